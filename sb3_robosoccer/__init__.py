@@ -1,0 +1,27 @@
+"""sb3_robosoccer: a batched robosoccer motion-planning benchmark for Stable-Baselines3.
+
+Importing the package registers its Gymnasium environments (``RoboSoccer-v0``,
+``RoboSoccerDynamic-v0``, ``RoboSoccerLarge-v0``), so
+``gymnasium.make("sb3_robosoccer:RoboSoccer-v0")`` works.
+"""
+
+from sb3_robosoccer.baselines import TargetToTargetPolicy, baseline_actions
+from sb3_robosoccer.domains import DomainConfig, DomainError, load_domain
+from sb3_robosoccer.envs import RoboSoccerEnv, register_envs
+from sb3_robosoccer.version import __version__
+from sb3_robosoccer.world import StepEvents, World, WorldState
+
+register_envs()
+
+__all__ = [
+    "DomainConfig",
+    "DomainError",
+    "RoboSoccerEnv",
+    "StepEvents",
+    "TargetToTargetPolicy",
+    "World",
+    "WorldState",
+    "__version__",
+    "baseline_actions",
+    "load_domain",
+]
