@@ -132,9 +132,17 @@ class DomainConfig:
     reward: RewardConfig = dataclasses.field(default_factory=RewardConfig)
 
     def replace(self, **changes: Any) -> DomainConfig:
-        """A copy with top-level fields changed, validated like a loaded file."""
+        """A copy with fields changed, validated like a loaded file.
+
+        A mapping given for a nested section (``observation={"n_closest": 5}``) changes
+        only the keys it names.
+        """
         data = domain_to_dict(self)
-        data.update(changes)
+        for key, value in changes.items():
+            if isinstance(value, Mapping) and isinstance(data.get(key), dict):
+                data[key] = {**data[key], **value}
+            else:
+                data[key] = value
         return parse_domain(data, source=f"domain {self.name!r}")
 
 

@@ -1,9 +1,216 @@
+"""The single-agent Gymnasium environment: a batch of one world."""
+
+from __future__ import annotations
+
+from typing import Any, SupportsFloat
+
 import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from sb3_robosoccer.baselines import baseline_actions
+from sb3_robosoccer.domains import DomainConfig, load_domain
+from sb3_robosoccer.observation import observation_bounds, observe
+from sb3_robosoccer.world import World
+
+__all__ = ["ENV_IDS", "RoboSoccerEnv", "register_envs"]
+
+#: Registered ids and the domain each one loads.
+ENV_IDS: dict[str, str] = {
+    "RoboSoccer-v0": "simple",
+    "RoboSoccerNav-v0": "simple",  # the same env under the name the project's overview uses
+    "RoboSoccerDynamic-v0": "dynamic",
+    "RoboSoccerLarge-v0": "large",
+}
+
+#: Problems drawn by a plain ``reset()`` take seeds and indices below this bound.
+_DRAW_BOUND = 2**31
 
 
-class RoboSoccerEnv(gym.Env):
-    pass
+class RoboSoccerEnv(gym.Env[np.ndarray, np.ndarray]):
+    """
+    ## Description
+
+    Robosoccer navigation on a RoboCup SSL field (9 m x 6 m). The controlled agent,
+    a disc of its own radius and top speed, must visit its sequence of targets in
+    order while it keeps clear of circular obstacles (opponents) that stand still or
+    chase an agent. The world is the batched simulator of
+    :mod:`sb3_robosoccer.world` with a batch of one; ``../shared/SPEC.md`` of the
+    project defines every rule.
+
+    In a domain with several agents (``dynamic``, ``large``) the env controls agent 0
+    and its teammates follow the straight-line baseline; the teammates in play, the
+    opponents and the targets other than the current one are obstacle entities.
+
+    ## Action Space
+
+    ``Box(-1, 1, (2,), float32)``: the desired displacement as a fraction of the agent's
+    step length. Any finite 2-vector is accepted and clipped radially (its direction is
+    kept, its length capped at 1), so the agent moves ``v_a * a / max(1, |a|)`` metres.
+    NaN or infinite actions raise ``ValueError`` and never reach the state.
+
+    ## Observation Space
+
+    ``Box(low, high, (4 + 4N,), float32)`` in the paper mode (44 numbers for N = 10):
+    ``[x_a, y_a, x_t, y_t] + N x [x_o, y_o, r_o, d_o]``, scaled to O(1); or the
+    egocentric relative mode. :mod:`sb3_robosoccer.observation` documents the layout,
+    the scaling and the padding; the bounds are tight.
+
+    ## Rewards
+
+    Paper eq. 1 per step: ``-alpha D(u, v) + sum_i g(D(u, o_i), r_i)`` over the N closest
+    obstacle entities, with ``v`` the target that was current when the action was
+    chosen; or the score-aligned reward (``reward.mode: score``). See
+    :class:`sb3_robosoccer.domains.RewardConfig`.
+
+    ## Starting State
+
+    Problem ``i`` of seed ``s`` of the domain (``SPEC.md``, "Spawning").
+    ``reset(seed=s, options={"problem": i})`` loads exactly that problem, the same one
+    every command of the project uses; ``options={"problem": i}`` without a seed uses
+    the seed of the last seeded reset (0 if none). A reset without ``"problem"`` draws
+    a problem ``(s', i')`` from the env's ``np_random`` (both below 2**31), so
+    ``reset(seed=s)`` starts a reproducible stream of problems that in practice never
+    coincides with the test problems 0-99 of the evaluation seeds.
+
+    ## Episode End
+
+    Terminated when the controlled agent has reached all its targets; truncated at the
+    domain's horizon (200 steps). ``info`` carries the step's ``targets_reached`` and
+    ``collisions`` of the controlled agent, the same for the whole team
+    (``team_targets_reached``, ``team_collisions``), its ``clearance`` (metres, negative
+    in collision) and the ``seed`` and ``problem`` of the episode.
+
+    ## Arguments
+
+    - ``domain``: ``"simple"`` (default), ``"dynamic"``, ``"large"``, the path to a domain
+      YAML file, or a :class:`~sb3_robosoccer.domains.DomainConfig`.
+    - ``render_mode``: ``None`` or ``"rgb_array"`` (the field, obstacles with keep-out
+      rings, numbered targets, agents and their paths).
+
+    ## Version History
+
+    - v0: initial release.
+    """
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 10}
+
+    def __init__(self, domain: str | DomainConfig = "simple", render_mode: str | None = None) -> None:
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"render_mode must be one of {self.metadata['render_modes']}, got {render_mode!r}")
+        self.config = load_domain(domain)
+        self.world = World(self.config)
+        self.render_mode = render_mode
+        low, high = observation_bounds(self.config)
+        self.observation_space = spaces.Box(low, high, dtype=np.float32)
+        self.action_space = spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
+        self._problem_seed = 0
+        self._agent_trail: list[np.ndarray] = []
+        self._obstacle_trail: list[np.ndarray] = []
+
+    # -- Gymnasium API ----------------------------------------------------------------
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[np.ndarray, dict[str, Any]]:
+        super().reset(seed=seed)
+        options = options or {}
+        unknown = set(options) - {"problem"}
+        if unknown:
+            raise ValueError(f"unknown reset options {sorted(unknown)}: only 'problem' is accepted")
+        if seed is not None:
+            self._problem_seed = int(seed)
+        if "problem" in options:
+            problem_seed, problem = self._problem_seed, int(options["problem"])
+        else:
+            problem_seed, problem = (int(x) for x in self.np_random.integers(0, _DRAW_BOUND, size=2))
+        self.world.reset(problem_seed, [problem])
+        state = self.world.state
+        assert state is not None
+        self._agent_trail = [state.agent_pos[0].copy()]
+        self._obstacle_trail = [state.obstacle_pos[0].copy()]
+        return self._observation(), {"seed": problem_seed, "problem": problem}
+
+    def step(self, action: np.ndarray) -> tuple[np.ndarray, SupportsFloat, bool, bool, dict[str, Any]]:
+        state = self.world.state
+        if state is None:
+            raise RuntimeError("call reset() before step()")
+        actions = self._joint_action(np.asarray(action, dtype=np.float64).reshape(1, 2))
+        events = self.world.step(actions)
+        state = self.world.state
+        self._agent_trail.append(state.agent_pos[0].copy())
+        self._obstacle_trail.append(state.obstacle_pos[0].copy())
+        terminated = bool(state.done[0, 0])
+        truncated = bool(state.t[0] >= self.config.horizon) and not terminated
+        info = {
+            "targets_reached": int(events.reached[0, 0]),
+            "collisions": int(events.collided[0, 0]),
+            "team_targets_reached": int(events.reached[0].sum()),
+            "team_collisions": int(events.collided[0].sum()),
+            "clearance": float(events.clearance[0, 0]),
+            "seed": int(state.seed[0]),
+            "problem": int(state.problem[0]),
+        }
+        return self._observation(), float(events.reward[0, 0]), terminated, truncated, info
+
+    def render(self) -> np.ndarray | None:
+        if self.render_mode is None:
+            gym.logger.warn("render() called without a render_mode; pass render_mode='rgb_array'")
+            return None
+        if self.world.state is None:
+            raise RuntimeError("call reset() before render()")
+        from sb3_robosoccer.rendering import render_rgb
+
+        return render_rgb(
+            self.config,
+            self.world.state,
+            0,
+            agent_trail=np.stack(self._agent_trail),
+            obstacle_trail=np.stack(self._obstacle_trail),
+        )
+
+    # -- candidate actions (for BatchMeanREINFORCE) -----------------------------------
+    def score_actions(self, actions: np.ndarray) -> np.ndarray:
+        """Rewards of K candidate actions of the controlled agent from the current state.
+
+        Nothing is committed: the state stays as it is. Teammates take their baseline
+        actions, as they would in :meth:`step`.
+
+        :param actions: (K, 2) candidate actions
+        :return: (K,) rewards, each the reward :meth:`step` would return for that action
+        """
+        if self.world.state is None:
+            raise RuntimeError("call reset() before score_actions()")
+        actions = np.asarray(actions, dtype=np.float64)
+        if actions.ndim != 2 or actions.shape[1] != 2:
+            raise ValueError(f"actions must have shape (K, 2), got {actions.shape}")
+        if not np.isfinite(actions).all():
+            raise ValueError("actions must be finite: got NaN or infinite values")
+        state = self.world.state
+        joint = np.repeat(baseline_actions(state)[:, None], len(actions), axis=1)  # (1, K, A, 2)
+        joint[0, :, 0] = actions
+        return self.world.score_actions(joint)[0, :, 0]
+
+    # -- helpers ------------------------------------------------------------------------
+    def _joint_action(self, action: np.ndarray) -> np.ndarray:
+        """(1, A, 2): agent 0 takes ``action`` (1, 2), teammates the baseline."""
+        state = self.world.state
+        assert state is not None
+        joint = baseline_actions(state) if self.config.n_agents > 1 else np.empty((1, 1, 2))
+        joint[:, 0] = action
+        return joint
+
+    def _observation(self) -> np.ndarray:
+        state = self.world.state
+        assert state is not None
+        return observe(self.config, state, self.world.entities())[0, 0]
 
 
-def register_envs():
-    pass
+def register_envs() -> None:
+    """Register the env ids with Gymnasium (called when the package is imported)."""
+    for env_id, domain in ENV_IDS.items():
+        if env_id not in gym.registry:
+            gym.register(
+                id=env_id,
+                entry_point="sb3_robosoccer.envs.robosoccer_env:RoboSoccerEnv",
+                kwargs={"domain": domain},
+            )
