@@ -3,7 +3,7 @@
 Lengths are scaled by ``s = 2 / field.length`` and positions are centred on the field
 centre ``c``, so x lies in [-1, 1] and y in [-width/length, width/length] (the SSL
 field: [-2/3, 2/3]). The N slots hold the N closest obstacle entities by centre
-distance, closest first (ties by entity order: obstacles, agents, targets); see
+distance, closest first; see
 :func:`sb3_robosoccer.world.entity_distances` for what counts as one.
 
 ``mode: paper`` (4 + 4N numbers, 44 for N = 10), the paper's features::
@@ -28,7 +28,7 @@ from __future__ import annotations
 import numpy as np
 
 from sb3_robosoccer.domains import DomainConfig
-from sb3_robosoccer.world import Entities, WorldState, closest
+from sb3_robosoccer.world import Entities, WorldState, closest, gather
 
 __all__ = ["observation_bounds", "observation_size", "observe", "target_offset"]
 
@@ -80,9 +80,9 @@ def observe(config: DomainConfig, state: WorldState, entities: Entities) -> np.n
     if E < N:  # fewer entities than slots: pad the index, the slots stay empty
         idx = np.concatenate([idx, np.zeros((B, A, N - E), dtype=idx.dtype)], axis=-1)
         filled = np.concatenate([filled, np.zeros((B, A, N - E), dtype=bool)], axis=-1)
-    pos = np.take_along_axis(entities.pos[:, None, :, :], idx[..., None], axis=2)  # (B, A, N, 2)
-    radius = np.take_along_axis(entities.radius, idx.reshape(B, A * N), axis=1).reshape(B, A, N)
-    dist = np.take_along_axis(entities.dist, idx, axis=-1)
+    pos = gather(entities.pos, idx)  # (B, A, N, 2)
+    radius = gather(entities.radius, idx)
+    dist = gather(entities.dist.reshape(B * A, E), idx.reshape(B * A, N)).reshape(B, A, N)
     agent = state.agent_pos
     target = state.current_target_pos
     if config.observation.mode == "paper":

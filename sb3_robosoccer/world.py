@@ -29,7 +29,29 @@ import numpy as np
 from sb3_robosoccer.domains import DomainConfig, load_domain
 from sb3_robosoccer.problems import generate_problems
 
-__all__ = ["Entities", "StepEvents", "World", "WorldState", "entity_distances", "transition"]
+__all__ = ["Entities", "StepEvents", "World", "WorldState", "entity_distances", "gather", "transition"]
+
+
+def gather(values: np.ndarray, idx: np.ndarray) -> np.ndarray:
+    """Row-wise gather along axis 1: ``out[r, ...j] = values[r, idx[r, ...j]]``.
+
+    :param values: (R, E, *rest)
+    :param idx: (R, *k) integers in ``[0, E)``
+    :return: (R, *k, *rest)
+
+    One flat ``take``: several times faster than ``np.take_along_axis`` on the small
+    trailing axes of the world's arrays.
+    """
+    R, E = values.shape[:2]
+    flat = idx.reshape(R, -1) + (np.arange(R) * E)[:, None]
+    out = values.reshape(R * E, *values.shape[2:]).take(flat.ravel(), axis=0)
+    return out.reshape(idx.shape + values.shape[2:])
+
+
+def _gather_per_agent(values: np.ndarray, idx: np.ndarray) -> np.ndarray:
+    """``values`` (B, A, E), ``idx`` (B, A, N) -> (B, A, N)."""
+    B, A, E = values.shape
+    return gather(values.reshape(B * A, E), idx.reshape(B * A, -1)).reshape(idx.shape)
 
 
 @dataclass
@@ -77,12 +99,12 @@ class WorldState:
         """(B, A) index of each agent's current target (its last one once done)."""
         M = self.agent_targets.shape[-1]
         step = np.minimum(self.agent_progress, M - 1)[..., None]
-        return np.take_along_axis(self.agent_targets, step, axis=-1)[..., 0]
+        return _gather_per_agent(self.agent_targets, step)[..., 0]
 
     @property
     def current_target_pos(self) -> np.ndarray:
         """(B, A, 2) centre of each agent's current target."""
-        return np.take_along_axis(self.target_pos, self.current_target[..., None], axis=1)
+        return gather(self.target_pos, self.current_target)
 
     def copy(self) -> WorldState:
         """A deep copy (a few small arrays: cheap)."""
@@ -162,32 +184,34 @@ def entity_distances(
     radius = np.concatenate(
         [state.obstacle_radius, state.agent_radius, np.full((B, M), config.target_radius)], axis=1
     )
-    diff = agent_pos[:, :, None, :] - pos[:, None, :, :]
-    dist = np.sqrt(diff[..., 0] ** 2 + diff[..., 1] ** 2)
+    dx = agent_pos[:, :, None, 0] - pos[:, None, :, 0]
+    dy = agent_pos[:, :, None, 1] - pos[:, None, :, 1]
+    dist = np.sqrt(dx * dx + dy * dy)
     in_play = ~state.done
     valid = np.ones((B, A, O + A + M), dtype=bool)
     valid[:, :, O : O + A] = in_play[:, None, :] & ~np.eye(A, dtype=bool)
-    target_valid = valid[:, :, O + A :]
-    np.put_along_axis(target_valid, state.current_target[..., None], False, axis=-1)
+    valid[:, :, O + A :] = np.arange(M) != state.current_target[..., None]
     return Entities(pos, radius, dist, valid)
 
 
 def closest(entities: Entities, n: int, ordered: bool) -> tuple[np.ndarray, np.ndarray]:
     """Indices (B, A, n) of the ``n`` closest valid entities and whether each slot holds one.
 
-    With ``ordered`` the slots go closest first (ties broken by entity order); otherwise
-    they are the ``n`` closest in no particular order (cheaper, enough for sums).
+    With ``ordered`` the slots go closest first; otherwise they are the ``n`` closest in
+    no particular order (cheaper, enough for sums). Exact ties in distance (of measure
+    zero between real entities) are broken deterministically but not by entity order.
     """
     masked = np.where(entities.valid, entities.dist, np.inf)
     E = masked.shape[-1]
-    if ordered:
-        idx = np.argsort(masked, axis=-1, kind="stable")[..., :n]
-    elif E > n:
+    if E > n:
         idx = np.argpartition(masked, n - 1, axis=-1)[..., :n]
+        d = _gather_per_agent(masked, idx)
     else:
-        idx = np.broadcast_to(np.arange(E), masked.shape)
-    filled = np.isfinite(np.take_along_axis(masked, idx, axis=-1))
-    return idx, filled
+        idx, d = np.broadcast_to(np.arange(E), masked.shape), masked
+    if ordered:
+        order = np.argsort(d, axis=-1, kind="stable")
+        idx, d = _gather_per_agent(idx, order), _gather_per_agent(d, order)
+    return idx, np.isfinite(d)
 
 
 def _reward(
@@ -205,9 +229,8 @@ def _reward(
     d_target = np.sqrt(to_target[..., 0] ** 2 + to_target[..., 1] ** 2)
     if rc.mode == "paper":
         idx, filled = closest(entities, config.observation.n_closest, ordered=False)
-        d = np.take_along_axis(entities.dist, idx, axis=-1)
-        radius = np.broadcast_to(entities.radius[:, None, :], entities.dist.shape)
-        r_e = np.take_along_axis(radius, idx, axis=-1)
+        d = _gather_per_agent(entities.dist, idx)
+        r_e = gather(entities.radius, idx)
         gap = d - (r_e + state.agent_radius[..., None])
         g = np.where(gap >= 0, rc.beta1 * gap, rc.beta2 * gap)
         reward = -rc.alpha * d_target + np.sum(np.where(filled, g, 0.0), axis=-1)
@@ -257,9 +280,9 @@ def transition(
     obstacle_pos = state.obstacle_pos
     if state.obstacle_chases.size and (state.obstacle_chases >= 0).any():
         chased = np.maximum(state.obstacle_chases, 0)
-        goal = np.take_along_axis(state.agent_pos, chased[..., None], axis=1)
-        speed = np.take_along_axis(state.agent_speed, chased, axis=1)
-        active = (state.obstacle_chases >= 0) & np.take_along_axis(in_play, chased, axis=1)
+        goal = gather(state.agent_pos, chased)
+        speed = gather(state.agent_speed, chased)
+        active = (state.obstacle_chases >= 0) & gather(in_play, chased)
         delta = goal - obstacle_pos
         dist = np.sqrt(delta[..., 0] ** 2 + delta[..., 1] ** 2)
         frac = np.where(active & (dist > 0), np.minimum(speed, dist) / np.maximum(dist, 1e-300), 0.0)
@@ -294,12 +317,11 @@ def transition(
     events = StepEvents(reward, reached, collided, clearance, step_length, in_play, terminated, truncated)
 
     # Validity for the next state: the new current targets, and who is still in play.
+    M = state.target_pos.shape[1]
     if reached.any():
         valid = entities.valid.copy()
         valid[:, :, O : O + A] &= ~done[:, None, :]
-        target_valid = valid[:, :, O + A :]
-        target_valid[...] = True
-        np.put_along_axis(target_valid, next_state.current_target[..., None], False, axis=-1)
+        valid[:, :, O + A :] = np.arange(M) != next_state.current_target[..., None]
         entities = entities._replace(valid=valid)
     return next_state, events, entities
 

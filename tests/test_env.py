@@ -151,3 +151,15 @@ def test_render_rgb_array():
 def test_bad_render_mode():
     with pytest.raises(ValueError, match="render_mode"):
         RoboSoccerEnv(render_mode="human")
+
+
+def test_get_and_set_state_replay_the_same_steps():
+    env = RoboSoccerEnv("large")
+    env.reset(seed=10, options={"problem": 2})
+    saved = env.get_state()
+    first = [env.step(np.array([0.3, 0.9], dtype=np.float32))[1] for _ in range(10)]
+    env.set_state(saved)
+    again = [env.step(np.array([0.3, 0.9], dtype=np.float32))[1] for _ in range(10)]
+    assert first == again
+    with pytest.raises(ValueError, match="does not fit"):
+        RoboSoccerEnv("simple").set_state(saved)

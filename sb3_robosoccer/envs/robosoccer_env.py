@@ -11,7 +11,7 @@ from gymnasium import spaces
 from sb3_robosoccer.baselines import baseline_actions
 from sb3_robosoccer.domains import DomainConfig, load_domain
 from sb3_robosoccer.observation import observation_bounds, observe
-from sb3_robosoccer.world import World
+from sb3_robosoccer.world import World, WorldState
 
 __all__ = ["ENV_IDS", "RoboSoccerEnv", "register_envs"]
 
@@ -168,7 +168,21 @@ class RoboSoccerEnv(gym.Env[np.ndarray, np.ndarray]):
             obstacle_trail=np.stack(self._obstacle_trail),
         )
 
-    # -- candidate actions (for BatchMeanREINFORCE) -----------------------------------
+    # -- state copy and restore, candidate actions (for BatchMeanREINFORCE) -----------
+    def get_state(self) -> WorldState:
+        """A copy of the world's state (B = 1), to restore with :meth:`set_state`."""
+        if self.world.state is None:
+            raise RuntimeError("call reset() before get_state()")
+        return self.world.get_state()
+
+    def set_state(self, state: WorldState) -> None:
+        """Restore a state taken with :meth:`get_state`; the rendered paths restart there."""
+        if state.n_worlds != 1 or state.agent_pos.shape[1] != self.config.n_agents:
+            raise ValueError("the state does not fit this env (one world of this domain)")
+        self.world.set_state(state)
+        self._agent_trail = [state.agent_pos[0].copy()]
+        self._obstacle_trail = [state.obstacle_pos[0].copy()]
+
     def score_actions(self, actions: np.ndarray) -> np.ndarray:
         """Rewards of K candidate actions of the controlled agent from the current state.
 
