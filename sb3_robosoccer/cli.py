@@ -10,6 +10,8 @@ from __future__ import annotations
 import functools
 import sys
 from collections.abc import Callable
+from enum import Enum
+from pathlib import Path
 from typing import Annotated, Any, TypeVar
 
 import typer
@@ -97,3 +99,69 @@ def main(
 
 def run() -> None:  # pragma: no cover - console entry point alternative
     sys.exit(app())
+
+
+class PolicyName(str, Enum):
+    """Policies the ``render`` command can run (trained models come later)."""
+
+    baseline = "baseline"
+
+
+RENDER_SUFFIXES = {".png": "plot", ".gif": "animation"}
+
+
+@app.command()
+@reports_errors
+def render(
+    out: Annotated[
+        Path,
+        typer.Option(
+            "--out",
+            "-o",
+            help="File to write: .png for a plot of the whole episode, .gif for an animation.",
+        ),
+    ],
+    domain: DomainOpt = "simple",  # type: ignore[assignment]  # parsed into a DomainConfig
+    seed: Annotated[int, typer.Option(min=0, help="The problem's seed.")] = 10,
+    problem: Annotated[int, typer.Option(min=0, help="The problem's index within the seed.")] = 0,
+    policy: Annotated[
+        PolicyName, typer.Option(help="The policy that drives the agents.")
+    ] = PolicyName.baseline,
+    fps: Annotated[int, typer.Option(min=1, help="GIF only: frames per second (10 is real time).")] = 10,
+    max_frames: Annotated[
+        int | None,
+        typer.Option(min=2, help="GIF only: subsample to at most this many frames (default: every step)."),
+    ] = None,
+) -> None:
+    """Run a policy on one problem and draw the episode as a PNG plot or a GIF animation."""
+    kind = RENDER_SUFFIXES.get(out.suffix.lower())
+    if kind is None:
+        fail(
+            f"--out: cannot write {out.suffix or 'a file without suffix'!r}: "
+            "use .png (episode plot) or .gif (animation)",
+            code=2,
+        )
+    if out.is_dir():
+        raise CliError(f"--out: {out} is a directory")
+    from sb3_robosoccer import rendering
+    from sb3_robosoccer.baselines import TargetToTargetPolicy
+    from sb3_robosoccer.episode import record_episode
+
+    config = load_domain(domain)
+    agent = TargetToTargetPolicy(config)  # PolicyName.baseline, the only choice so far
+    episode = record_episode(config, seed, problem, agent)
+    try:
+        if kind == "plot":
+            rendering.plot_episode(episode, out)
+            frames = ""
+        else:
+            n = rendering.animate_episode(episode, out, fps=fps, max_frames=max_frames)
+            frames = f", {n} frames"
+    except OSError as exc:
+        raise CliError(f"cannot write {out}: {exc.strerror or exc}") from None
+    total = episode.n_agents * episode.n_targets
+    typer.echo(
+        f"wrote {out} ({kind}{frames}): {config.name} seed {seed} problem {problem}, {policy.value}, "
+        f"{episode.n_steps} steps, {episode.targets_reached}/{total} targets reached, "
+        f"{episode.collisions} collisions"
+    )
