@@ -304,4 +304,3 @@ def load_domain(domain: str | Path | DomainConfig | Mapping[str, Any]) -> Domain
     if isinstance(data, Mapping) and "name" not in data:
         data = {**data, "name": stem}
     return parse_domain(data, source=source)
-

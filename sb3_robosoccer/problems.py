@@ -130,5 +130,5 @@ def generate_problems(
         raise ValueError(f"seeds and problems differ in length: {seeds.size} and {problems.size}")
     if seeds.size == 0:
         raise ValueError("at least one problem is needed")
-    items = [generate_problem(config, int(s), int(i)) for s, i in zip(seeds, problems)]
+    items = [generate_problem(config, int(s), int(i)) for s, i in zip(seeds, problems, strict=True)]
     return {k: np.stack([p[k] for p in items]) for k in items[0]}

@@ -238,11 +238,7 @@ def _reward(
         before = state.agent_pos - target_pos
         d_before = np.sqrt(before[..., 0] ** 2 + before[..., 1] ** 2)
         progress = (d_before - d_target) / state.agent_speed
-        reward = (
-            rc.target_bonus * reached
-            - rc.collision_penalty * collided
-            + rc.progress_weight * progress
-        )
+        reward = rc.target_bonus * reached - rc.collision_penalty * collided + rc.progress_weight * progress
     return np.where(in_play, reward, 0.0)
 
 
@@ -303,8 +299,7 @@ def transition(
     target_pos = state.current_target_pos
     to_target = new_pos - target_pos
     reached = in_play & (
-        to_target[..., 0] ** 2 + to_target[..., 1] ** 2
-        <= (config.target_radius + state.agent_radius) ** 2
+        to_target[..., 0] ** 2 + to_target[..., 1] ** 2 <= (config.target_radius + state.agent_radius) ** 2
     )
     reward = _reward(config, state, entities, new_pos, target_pos, reached, collided, in_play)
 
@@ -353,7 +348,9 @@ class World:
             problem=np.asarray(problems, dtype=np.int64).reshape(-1).copy(),
         )
 
-    def reset(self, seeds: np.ndarray | list[int] | int, problems: np.ndarray | list[int] | None = None) -> WorldState:
+    def reset(
+        self, seeds: np.ndarray | list[int] | int, problems: np.ndarray | list[int] | None = None
+    ) -> WorldState:
         """Load problems into the batch and return the new state.
 
         ``reset(seed, [0, 1, 2])`` loads problems 0-2 of one seed; ``reset(seeds, problems)``

@@ -37,8 +37,7 @@ def test_every_subpackage_is_in_the_wheel():
     config = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]
     listed = set(config["packages"])
     found = {
-        ".".join(p.parent.relative_to(ROOT).parts)
-        for p in (ROOT / "sb3_robosoccer").rglob("__init__.py")
+        ".".join(p.parent.relative_to(ROOT).parts) for p in (ROOT / "sb3_robosoccer").rglob("__init__.py")
     }
     assert found <= listed
     assert (ROOT / "sb3_robosoccer" / "py.typed").exists()

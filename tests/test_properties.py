@@ -14,7 +14,11 @@ from sb3_robosoccer.world import World
 DOMAINS = {name: load_domain(name) for name in ("simple", "dynamic", "large")}
 finite = st.floats(-1e6, 1e6, allow_nan=False, allow_infinity=False)
 SETTINGS = settings(
-    max_examples=40, deadline=None, derandomize=True, database=None, suppress_health_check=[HealthCheck.too_slow]
+    max_examples=40,
+    deadline=None,
+    derandomize=True,
+    database=None,
+    suppress_health_check=[HealthCheck.too_slow],
 )
 
 

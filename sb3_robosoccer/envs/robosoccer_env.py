@@ -97,7 +97,9 @@ class RoboSoccerEnv(gym.Env[np.ndarray, np.ndarray]):
 
     def __init__(self, domain: str | DomainConfig = "simple", render_mode: str | None = None) -> None:
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise ValueError(f"render_mode must be one of {self.metadata['render_modes']}, got {render_mode!r}")
+            raise ValueError(
+                f"render_mode must be one of {self.metadata['render_modes']}, got {render_mode!r}"
+            )
         self.config = load_domain(domain)
         self.world = World(self.config)
         self.render_mode = render_mode
