@@ -1,0 +1,563 @@
+"""Batch-mean advantage REINFORCE, the paper's learner, as a Stable-Baselines3 algorithm."""
+
+from __future__ import annotations
+
+from collections import deque
+from typing import Any, ClassVar, Literal, TypeVar
+
+import numpy as np
+import torch as th
+from gymnasium import spaces
+from stable_baselines3.common.buffers import RolloutBuffer
+from stable_baselines3.common.callbacks import BaseCallback
+from stable_baselines3.common.on_policy_algorithm import OnPolicyAlgorithm
+from stable_baselines3.common.policies import BasePolicy
+from stable_baselines3.common.type_aliases import GymEnv, MaybeCallback, Schedule
+from stable_baselines3.common.utils import obs_as_tensor, safe_mean
+from stable_baselines3.common.vec_env import VecEnv
+
+from sb3_robosoccer.reinforce.buffers import (
+    BatchMeanSamples,
+    BranchRolloutBuffer,
+    EpisodeRolloutBuffer,
+)
+from sb3_robosoccer.reinforce.policies import BatchMeanPolicy, MlpPolicy
+
+__all__ = ["BatchMeanREINFORCE", "batch_mean_loss", "radial_clip"]
+
+SelfBatchMeanREINFORCE = TypeVar("SelfBatchMeanREINFORCE", bound="BatchMeanREINFORCE")
+
+ADVANTAGES = ("branch", "episode")
+ACTION_CLIPPINGS = ("component", "radial")
+
+
+def batch_mean_loss(log_prob: th.Tensor, advantages: th.Tensor) -> th.Tensor:
+    """The policy-gradient loss ``-mean(A * log pi(a | s))`` over all rows of an update.
+
+    :param log_prob: (N,) log-probabilities of the raw sampled actions
+    :param advantages: (N,) their advantages (constants: no gradient flows through them)
+    """
+    return -(advantages.detach() * log_prob).mean()
+
+
+def radial_clip(actions: np.ndarray) -> np.ndarray:
+    """Scale every action (last axis) down to length at most 1, keeping its direction.
+
+    The world applies exactly this clipping (``a / max(1, |a|)``), so a radially clipped
+    action moves the agent as the raw one does, and it lies inside ``Box(-1, 1)``.
+    """
+    actions = np.asarray(actions)
+    norm = np.linalg.norm(actions, axis=-1, keepdims=True)
+    return (actions / np.maximum(1.0, norm)).astype(actions.dtype, copy=False)
+
+
+class BatchMeanREINFORCE(OnPolicyAlgorithm):
+    """Batch-mean advantage REINFORCE (the paper's learner, ``SPEC.md`` "Learning").
+
+    **Branch mode** (``advantage="branch"``, the paper). At every decision, in every env,
+    K actions are sampled at once from the policy's Gaussian in the current state, each
+    is scored from that same state without committing (the env's
+    ``score_actions(actions (K, act_dim)) -> (K,)``, reached through
+    ``env_method`` per env, or one call of a VecEnv's own batched
+    ``score_actions(actions (n_envs, K, act_dim)) -> (n_envs, K)`` when it has one), and
+    the advantage of each sample is its reward minus the mean of the K rewards of its
+    state (optionally divided by their standard deviation + 1e-8). The loss is
+    ``-mean(A * log pi(a | s))`` over the K samples of all ``n_steps x n_envs`` states
+    of the update, one gradient step per update. The env then continues with one of the
+    K actions, chosen uniformly at random by a generator seeded with ``seed``. The
+    log-probabilities are those of the raw samples; ``action_clipping`` only decides
+    what the env receives.
+
+    **Episode mode** (``advantage="episode"``). Every update takes one batch: every env
+    is reset to a new start state, which is saved (``env_method("get_state")``); then K
+    rollouts are run from it, each to the end of its episode, the env restored
+    (``env.reset()`` so wrappers such as ``Monitor`` start a clean episode, then
+    ``env_method("set_state", ...)``) before each of rollouts 2..K. The advantage of a
+    step is its discounted return (``gamma``, no bootstrap at truncation) minus the mean
+    of the returns of the K rollouts at the same time step, over the rollouts that
+    lasted that long (a step only one rollout reached gets 0). One gradient step per
+    batch. The envs step together: an env whose rollout ended keeps being stepped (its
+    steps are discarded, neither learned from nor logged) until every env's rollout
+    has ended. ``n_steps`` is unused in this mode. Suited to the score-aligned reward
+    (``reward.mode: score``) rather than the paper's (``SPEC.md``).
+
+    **Training steps and ``total_timesteps``.** ``num_timesteps`` grows by ``n_envs``
+    per env step, as in SB3. In branch mode an update takes ``n_steps`` decisions of
+    every env, so ``gradient updates = total_timesteps / (n_steps * n_envs)``
+    (rounded up). The paper's "4000 training steps" (one Adam step per decision, one
+    env) is ``n_steps=1`` and ``total_timesteps = 4000 * n_envs``: 4000 with one env,
+    32000 with 8 (each update then averages over 8 states). The K scored samples are
+    not counted as timesteps. In episode mode an update costs
+    ``K * (longest rollout among the envs) * n_envs`` timesteps.
+
+    **Paper settings and what learns.** The defaults are the paper's (``SPEC.md``):
+    K = 8, gamma = 0.99, Adam at 8e-3 with weight decay 1e-4, one update per decision,
+    samples clipped per component to the Box. Taken literally they do not learn on this
+    world (the mean leaves the Box, every sample clips to a corner, the K rewards tie
+    and the gradient vanishes). What learns: ``action_clipping="radial"``,
+    ``normalize_advantage=True`` and ``learning_rate=1e-3`` (with the ``relative``
+    observation mode of the domain).
+
+    :param policy: the policy model (``"MlpPolicy"``: see
+        :mod:`sb3_robosoccer.reinforce.policies`; its value head is unused)
+    :param env: the environment to learn from; branch mode needs ``score_actions``,
+        episode mode ``get_state`` and ``set_state`` (as
+        :class:`~sb3_robosoccer.RoboSoccerEnv` has)
+    :param learning_rate: Adam's learning rate, or a schedule of the progress remaining
+        (from 1 to 0); the paper's 8e-3
+    :param n_steps: branch mode, decisions of every env per gradient update (1: the
+        paper's one update per decision)
+    :param n_action_samples: K, the actions sampled per state (branch) or the rollouts
+        per start state (episode); at least 2
+    :param gamma: discount factor of the returns (episode mode; branch mode uses one-step
+        rewards)
+    :param advantage: ``"branch"`` (one-step rewards of K actions from every state, the
+        paper) or ``"episode"`` (K rollouts from one start state)
+    :param normalize_advantage: divide the advantages by the standard deviation of the K
+        rewards of the same state (branch) or of the K returns at the same time step
+        (episode), plus 1e-8: per-state normalization, not over the whole batch
+    :param action_clipping: what the env receives: ``"component"`` clips every sample
+        per component to the Box, as SB3 does (the paper's literal setting);
+        ``"radial"`` passes the raw sample and the world clips it radially to length 1.
+        ``predict`` follows it: with ``"radial"`` it returns the radially clipped action
+        (inside the Box, and the move the world makes of the raw one)
+    :param ent_coef: entropy bonus coefficient (0: the paper has none)
+    :param max_grad_norm: clip the gradient to this norm; ``None`` (the paper) leaves it
+    :param stats_window_size: episodes averaged by the ``rollout/`` logs
+    :param tensorboard_log: the tensorboard log directory (``None``: no tensorboard)
+    :param policy_kwargs: arguments of the policy; ``optimizer_class`` defaults to
+        ``th.optim.Adam`` and ``optimizer_kwargs`` to ``dict(weight_decay=1e-4)`` (the
+        paper), each only when not given
+    :param verbose: 0 silent, 1 info (the logs), 2 debug
+    :param seed: seeds Python, numpy, torch, the env and the choice of the continuing
+        action, so a run repeats on the CPU
+    :param device: ``"cpu"``, ``"cuda"`` or ``"auto"`` (the small MLP is fastest on the CPU)
+    :param _init_setup_model: whether to build the network at construction
+    """
+
+    policy_aliases: ClassVar[dict[str, type[BasePolicy]]] = {"MlpPolicy": MlpPolicy}
+    policy: BatchMeanPolicy
+    rollout_buffer: BranchRolloutBuffer | EpisodeRolloutBuffer  # type: ignore[assignment]
+
+    def __init__(
+        self,
+        policy: str | type[BatchMeanPolicy],
+        env: GymEnv | str,
+        learning_rate: float | Schedule = 8e-3,
+        n_steps: int = 1,
+        n_action_samples: int = 8,
+        gamma: float = 0.99,
+        advantage: Literal["branch", "episode"] = "branch",
+        normalize_advantage: bool = False,
+        action_clipping: Literal["component", "radial"] = "component",
+        ent_coef: float = 0.0,
+        max_grad_norm: float | None = None,
+        stats_window_size: int = 100,
+        tensorboard_log: str | None = None,
+        policy_kwargs: dict[str, Any] | None = None,
+        verbose: int = 0,
+        seed: int | None = None,
+        device: th.device | str = "auto",
+        _init_setup_model: bool = True,
+    ) -> None:
+        if advantage not in ADVANTAGES:
+            raise ValueError(f"advantage must be one of {ADVANTAGES}, got {advantage!r}")
+        if action_clipping not in ACTION_CLIPPINGS:
+            raise ValueError(f"action_clipping must be one of {ACTION_CLIPPINGS}, got {action_clipping!r}")
+        if int(n_action_samples) < 2:
+            raise ValueError(f"n_action_samples (K) must be at least 2, got {n_action_samples}")
+        if int(n_steps) < 1:
+            raise ValueError(f"n_steps must be at least 1, got {n_steps}")
+        super().__init__(
+            policy,
+            env,
+            learning_rate=learning_rate,
+            n_steps=n_steps,
+            gamma=gamma,
+            gae_lambda=1.0,  # no value function, no GAE
+            ent_coef=ent_coef,
+            vf_coef=0.0,  # the value head is unused
+            max_grad_norm=max_grad_norm,  # type: ignore[arg-type]
+            use_sde=False,
+            sde_sample_freq=-1,
+            stats_window_size=stats_window_size,
+            tensorboard_log=tensorboard_log,
+            policy_kwargs=policy_kwargs,
+            verbose=verbose,
+            seed=seed,
+            device=device,
+            _init_setup_model=False,
+            supported_action_spaces=(spaces.Box,),
+        )
+        self.n_action_samples = int(n_action_samples)
+        self.advantage = advantage
+        self.normalize_advantage = normalize_advantage
+        self.action_clipping = action_clipping
+
+        # The paper's optimizer, unless the user chose another.
+        self.policy_kwargs.setdefault("optimizer_class", th.optim.Adam)
+        self.policy_kwargs.setdefault("optimizer_kwargs", dict(weight_decay=1e-4))
+
+        # Per env, the targets reached and collisions of the running episode, and of the
+        # last finished episodes (for rollout/ep_targets_reached_mean, ep_collisions_mean).
+        self._ep_targets: np.ndarray | None = None
+        self._ep_collisions: np.ndarray | None = None
+        self.ep_targets_buffer: deque[float] | None = None
+        self.ep_collisions_buffer: deque[float] | None = None
+        self._choice_rng = np.random.default_rng(seed)
+
+        if _init_setup_model:
+            self._setup_model()
+
+    # -- setup --------------------------------------------------------------------------
+    def _setup_model(self) -> None:
+        self._setup_lr_schedule()
+        self.set_random_seed(self.seed)
+        if self.env is not None:
+            self._check_env(self.env)
+        if self.advantage == "branch":
+            self.rollout_buffer = BranchRolloutBuffer(
+                self.n_steps,
+                self.n_envs,
+                self.n_action_samples,
+                self.observation_space,
+                self.action_space,  # type: ignore[arg-type]
+                device=self.device,
+            )
+        else:
+            self.rollout_buffer = EpisodeRolloutBuffer(
+                self.n_envs,
+                self.n_action_samples,
+                self.observation_space,
+                self.action_space,  # type: ignore[arg-type]
+                gamma=self.gamma,
+                device=self.device,
+            )
+        self.policy = self.policy_class(  # type: ignore[assignment]
+            self.observation_space, self.action_space, self.lr_schedule, use_sde=False, **self.policy_kwargs
+        )
+        self.policy = self.policy.to(self.device)
+        self._maybe_recommend_cpu(mlp_class_name=BatchMeanPolicy.__name__)
+
+    def set_random_seed(self, seed: int | None = None) -> None:
+        """Seed Python, numpy, torch, the env, and the choice of the continuing action."""
+        super().set_random_seed(seed)
+        if seed is not None:
+            self._choice_rng = np.random.default_rng(seed)
+
+    def _check_env(self, env: VecEnv) -> None:
+        """Fail early, with the reason, on an env this mode cannot learn from."""
+        if self.advantage == "branch":
+            if callable(getattr(env, "score_actions", None)) or env.has_attr("score_actions"):
+                return
+            raise ValueError(
+                "BatchMeanREINFORCE(advantage='branch') needs an env with score_actions(actions (K, "
+                "act_dim)) -> (K,) rewards, to score K candidate actions from the same state without "
+                f"stepping; {_describe_env(env)} is not one. Use an env that can score candidate "
+                "actions (sb3_robosoccer.RoboSoccerEnv) or another algorithm."
+            )
+        missing = [name for name in ("get_state", "set_state") if not env.has_attr(name)]
+        if missing:
+            raise ValueError(
+                "BatchMeanREINFORCE(advantage='episode') needs an env with get_state() and "
+                "set_state(state), to run K rollouts from the same start state; "
+                f"{_describe_env(env)} is not one (it lacks {', '.join(missing)})."
+            )
+
+    def _setup_learn(
+        self,
+        total_timesteps: int,
+        callback: MaybeCallback = None,
+        reset_num_timesteps: bool = True,
+        tb_log_name: str = "run",
+        progress_bar: bool = False,
+    ) -> tuple[int, BaseCallback]:
+        assert self.env is not None, "BatchMeanREINFORCE needs an env to learn: pass one or call set_env()"
+        self._check_env(self.env)
+        fresh = reset_num_timesteps or self._last_obs is None
+        total_timesteps, callback = super()._setup_learn(
+            total_timesteps, callback, reset_num_timesteps, tb_log_name, progress_bar
+        )
+        n_envs = self.env.num_envs
+        if fresh or self._ep_targets is None or len(self._ep_targets) != n_envs:
+            self._ep_targets = np.zeros(n_envs)
+            self._ep_collisions = np.zeros(n_envs)
+        if self.ep_targets_buffer is None or reset_num_timesteps:
+            self.ep_targets_buffer = deque(maxlen=self._stats_window_size)
+            self.ep_collisions_buffer = deque(maxlen=self._stats_window_size)
+        return total_timesteps, callback
+
+    # -- sampling, scoring and the loss (small pieces, each testable) --------------------
+    def sample_actions(self, obs: th.Tensor) -> th.Tensor:
+        """K raw samples of the policy in every state, drawn at once.
+
+        :param obs: (n, *obs_shape) observations
+        :return: (n, K, act_dim)
+        """
+        distribution = self.policy.get_distribution(obs).distribution  # torch Normal, batch (n, act_dim)
+        return distribution.sample((self.n_action_samples,)).transpose(0, 1)
+
+    def log_prob_of_samples(self, obs: th.Tensor, actions: th.Tensor) -> th.Tensor:
+        """``log pi(actions[s, k] | obs[s])`` of K samples per state.
+
+        The (n, K, act_dim) samples are flattened to (n * K, act_dim) rows, each with its
+        own state, before ``log_prob``: SB3's Gaussian sums the log-density over every
+        axis after the first, so a (K, n, act_dim) tensor would be summed over envs.
+
+        :param obs: (n, *obs_shape)
+        :param actions: (n, K, act_dim)
+        :return: (n, K)
+        """
+        n, K = actions.shape[:2]
+        rows = obs.repeat_interleave(K, dim=0)
+        log_prob = self.policy.get_distribution(rows).log_prob(actions.reshape(n * K, -1))
+        return log_prob.reshape(n, K)
+
+    def compute_loss(self, samples: BatchMeanSamples) -> tuple[th.Tensor, th.Tensor, th.Tensor]:
+        """The loss of one update and what it is made of.
+
+        :return: ``(loss, log_prob (N,), entropy (N,))`` with ``loss =
+            batch_mean_loss(log_prob, advantages) - ent_coef * mean(entropy)``
+        """
+        distribution = self.policy.get_distribution(samples.observations)
+        log_prob = distribution.log_prob(samples.actions)
+        entropy = distribution.entropy()
+        assert entropy is not None  # a Gaussian has one
+        loss = batch_mean_loss(log_prob, samples.advantages) - self.ent_coef * entropy.mean()
+        return loss, log_prob, entropy
+
+    def _env_actions(self, actions: np.ndarray) -> np.ndarray:
+        """What the env receives for raw samples (``action_clipping``)."""
+        if self.action_clipping == "component":
+            return np.clip(actions, self.action_space.low, self.action_space.high)  # type: ignore[attr-defined]
+        return actions
+
+    def score_candidates(self, env: VecEnv, actions: np.ndarray) -> np.ndarray:
+        """Rewards of K candidate actions per env from the envs' current states.
+
+        Prefers the VecEnv's own batched ``score_actions`` (one call); otherwise calls
+        each env's ``score_actions`` through ``env_method``.
+
+        :param actions: (n_envs, K, act_dim) the actions as the envs receive them
+        :return: (n_envs, K)
+        """
+        batched = getattr(env, "score_actions", None)
+        if callable(batched):
+            rewards = np.asarray(batched(actions), dtype=np.float64)
+        else:
+            rewards = np.stack(
+                [
+                    np.asarray(env.env_method("score_actions", actions[i], indices=[i])[0], dtype=np.float64)
+                    for i in range(env.num_envs)
+                ]
+            )
+        if rewards.shape != actions.shape[:2]:
+            raise ValueError(f"score_actions returned shape {rewards.shape}, expected {actions.shape[:2]}")
+        return rewards
+
+    # -- rollouts ----------------------------------------------------------------------
+    def collect_rollouts(
+        self,
+        env: VecEnv,
+        callback: BaseCallback,
+        rollout_buffer: RolloutBuffer,  # type: ignore[override]
+        n_rollout_steps: int,
+    ) -> bool:
+        """Fill the buffer for one update (branch: ``n_rollout_steps`` decisions; episode: K rollouts).
+
+        :return: False if a callback stopped the training
+        """
+        assert self._last_obs is not None, "No previous observation was provided"
+        self.policy.set_training_mode(False)
+        if self.advantage == "branch":
+            return self._collect_branch(env, callback, n_rollout_steps)
+        return self._collect_episodes(env, callback)
+
+    def _collect_branch(self, env: VecEnv, callback: BaseCallback, n_rollout_steps: int) -> bool:
+        buffer = self.rollout_buffer
+        assert isinstance(buffer, BranchRolloutBuffer)
+        buffer.reset()
+        callback.on_rollout_start()
+        n_envs, K = env.num_envs, self.n_action_samples
+        rows = np.arange(n_envs)
+        n_steps = 0
+        while n_steps < n_rollout_steps:
+            with th.no_grad():
+                obs_tensor = obs_as_tensor(self._last_obs, self.device)  # type: ignore[arg-type]
+                samples = self.sample_actions(obs_tensor).cpu().numpy()  # (n_envs, K, act_dim)
+            candidates = self._env_actions(samples)
+            rewards = self.score_candidates(env, candidates)
+            chosen = self._choice_rng.integers(K, size=n_envs)
+            actions = candidates[rows, chosen]
+
+            new_obs, _, dones, infos = env.step(actions)
+            self.num_timesteps += n_envs
+            callback.update_locals(locals())
+            if not callback.on_step():
+                return False
+            self._update_info_buffer(infos, dones)
+            self._update_episode_metrics(infos, dones, np.ones(n_envs, dtype=bool))
+            buffer.add(self._last_obs, samples, rewards)  # type: ignore[arg-type]
+            n_steps += 1
+            self._last_obs = new_obs  # type: ignore[assignment]
+            self._last_episode_starts = dones
+
+        buffer.compute_advantages(self.normalize_advantage)
+        callback.update_locals(locals())
+        callback.on_rollout_end()
+        return True
+
+    def _collect_episodes(self, env: VecEnv, callback: BaseCallback) -> bool:
+        buffer = self.rollout_buffer
+        assert isinstance(buffer, EpisodeRolloutBuffer)
+        buffer.reset()
+        n_envs = env.num_envs
+        start_obs = env.reset()
+        start_states = env.env_method("get_state")
+        callback.on_rollout_start()
+        for k in range(self.n_action_samples):
+            if k > 0:
+                env.reset()  # wrappers (Monitor) start a clean episode; then back to the start state
+                for i, state in enumerate(start_states):
+                    env.env_method("set_state", state, indices=[i])
+            assert self._ep_targets is not None and self._ep_collisions is not None
+            self._ep_targets[:] = 0
+            self._ep_collisions[:] = 0
+            obs = np.array(start_obs, copy=True)
+            active = np.ones(n_envs, dtype=bool)
+            while active.any():
+                with th.no_grad():
+                    obs_tensor = obs_as_tensor(obs, self.device)
+                    samples = self.policy.get_distribution(obs_tensor).sample().cpu().numpy()
+                samples = samples.reshape(n_envs, -1)
+                new_obs, rewards, dones, infos = env.step(self._env_actions(samples))
+                self.num_timesteps += n_envs
+                callback.update_locals(locals())
+                if not callback.on_step():
+                    return False
+                live = np.flatnonzero(active)
+                self._update_info_buffer([infos[i] for i in live], dones[live])
+                self._update_episode_metrics(infos, dones, active)
+                buffer.add(k, obs, samples, rewards, active)
+                active &= ~dones
+                obs = new_obs
+            self._last_obs = obs  # type: ignore[assignment]
+            self._last_episode_starts = dones
+
+        buffer.compute_advantages(self.normalize_advantage)
+        callback.update_locals(locals())
+        callback.on_rollout_end()
+        return True
+
+    def _update_episode_metrics(
+        self, infos: list[dict[str, Any]], dones: np.ndarray, live: np.ndarray
+    ) -> None:
+        """Accumulate ``targets_reached`` and ``collisions`` per env; file them at episode ends."""
+        assert self._ep_targets is not None and self._ep_collisions is not None
+        assert self.ep_targets_buffer is not None and self.ep_collisions_buffer is not None
+        for i in np.flatnonzero(live):
+            info = infos[i]
+            if "targets_reached" not in info and "collisions" not in info:
+                continue
+            self._ep_targets[i] += info.get("targets_reached", 0)
+            self._ep_collisions[i] += info.get("collisions", 0)
+            if dones[i]:
+                self.ep_targets_buffer.append(float(self._ep_targets[i]))
+                self.ep_collisions_buffer.append(float(self._ep_collisions[i]))
+                self._ep_targets[i] = 0
+                self._ep_collisions[i] = 0
+
+    # -- training ----------------------------------------------------------------------
+    def train(self) -> None:
+        """One gradient step on the buffer's K x states rows (branch) or K rollouts (episode)."""
+        self.policy.set_training_mode(True)
+        self._update_learning_rate(self.policy.optimizer)
+        samples = self.rollout_buffer.get()
+        loss, _, entropy = self.compute_loss(samples)
+
+        self.policy.optimizer.zero_grad()
+        loss.backward()
+        if self.max_grad_norm is not None:
+            th.nn.utils.clip_grad_norm_(self.policy.parameters(), self.max_grad_norm)
+        self.policy.optimizer.step()
+        self._n_updates += 1
+
+        self.logger.record("train/loss", loss.item())
+        self.logger.record("train/advantage_std", samples.advantages.std(unbiased=False).item())
+        self.logger.record("train/entropy", entropy.mean().item())
+        self.logger.record("train/n_updates", self._n_updates, exclude="tensorboard")
+        if isinstance(self.rollout_buffer, BranchRolloutBuffer):
+            self.logger.record("train/reward_mean", float(self.rollout_buffer.rewards.mean()))
+        if hasattr(self.policy, "log_std"):
+            self.logger.record("train/std", th.exp(self.policy.log_std).mean().item())
+
+    def dump_logs(self, iteration: int = 0) -> None:
+        """SB3's logs plus the mean targets reached and collisions of the last episodes."""
+        if self.ep_targets_buffer:
+            self.logger.record("rollout/ep_targets_reached_mean", safe_mean(list(self.ep_targets_buffer)))
+            self.logger.record("rollout/ep_collisions_mean", safe_mean(list(self.ep_collisions_buffer or [])))
+        super().dump_logs(iteration)
+
+    def learn(
+        self: SelfBatchMeanREINFORCE,
+        total_timesteps: int,
+        callback: MaybeCallback = None,
+        log_interval: int = 100,
+        tb_log_name: str = "BatchMeanREINFORCE",
+        reset_num_timesteps: bool = True,
+        progress_bar: bool = False,
+    ) -> SelfBatchMeanREINFORCE:
+        """Train for ``total_timesteps`` env steps (see the class docstring for the update count).
+
+        :param log_interval: updates between two dumps of the logs
+        """
+        return super().learn(
+            total_timesteps=total_timesteps,
+            callback=callback,
+            log_interval=log_interval,
+            tb_log_name=tb_log_name,
+            reset_num_timesteps=reset_num_timesteps,
+            progress_bar=progress_bar,
+        )
+
+    def predict(
+        self,
+        observation: np.ndarray | dict[str, np.ndarray],
+        state: tuple[np.ndarray, ...] | None = None,
+        episode_start: np.ndarray | None = None,
+        deterministic: bool = False,
+    ) -> tuple[np.ndarray, tuple[np.ndarray, ...] | None]:
+        """The policy's action, clipped as in training (``action_clipping``).
+
+        ``"component"``: SB3's own ``predict`` (clipped to the Box per component).
+        ``"radial"``: the action scaled to length at most 1 (:func:`radial_clip`), which
+        is in the Box and moves the agent as the raw sample would have in training.
+        """
+        if self.action_clipping == "component":
+            return super().predict(observation, state, episode_start, deterministic)
+        self.policy.set_training_mode(False)
+        obs_tensor, vectorized = self.policy.obs_to_tensor(observation)
+        with th.no_grad():
+            actions = self.policy._predict(obs_tensor, deterministic=deterministic)
+        actions = radial_clip(actions.cpu().numpy().reshape((-1, *self.action_space.shape)))  # type: ignore[misc]
+        if not vectorized:
+            actions = actions.squeeze(axis=0)
+        return actions, state
+
+    def _excluded_save_params(self) -> list[str]:
+        # The per-env running sums belong to the episodes in progress in the current env.
+        return [*super()._excluded_save_params(), "_ep_targets", "_ep_collisions"]
+
+
+def _describe_env(env: VecEnv) -> str:
+    """The env's id (``'Pendulum-v1'``) or, without a spec, its class name."""
+    try:
+        spec = env.get_attr("spec", indices=[0])[0]
+    except AttributeError:
+        spec = None
+    if spec is not None and getattr(spec, "id", None):
+        return repr(spec.id)
+    try:
+        return type(env.get_attr("unwrapped", indices=[0])[0]).__name__
+    except AttributeError:
+        return type(env).__name__
