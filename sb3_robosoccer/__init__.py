@@ -7,7 +7,7 @@ Importing the package registers its Gymnasium environments (``RoboSoccer-v0``,
 
 from sb3_robosoccer.baselines import TargetToTargetPolicy, baseline_actions
 from sb3_robosoccer.domains import DomainConfig, DomainError, load_domain
-from sb3_robosoccer.envs import RoboSoccerEnv, register_envs
+from sb3_robosoccer.envs import RoboSoccerEnv, RoboSoccerVecEnv, make_vec_env, register_envs
 from sb3_robosoccer.version import __version__
 from sb3_robosoccer.world import StepEvents, World, WorldState
 
@@ -17,6 +17,7 @@ __all__ = [
     "DomainConfig",
     "DomainError",
     "RoboSoccerEnv",
+    "RoboSoccerVecEnv",
     "StepEvents",
     "TargetToTargetPolicy",
     "World",
@@ -24,4 +25,5 @@ __all__ = [
     "__version__",
     "baseline_actions",
     "load_domain",
+    "make_vec_env",
 ]

@@ -366,8 +366,12 @@ class World:
 
     def reset_worlds(self, index: np.ndarray, seeds: np.ndarray, problems: np.ndarray) -> None:
         """Replace the worlds at ``index`` with new problems (auto-reset of a VecEnv)."""
+        self.put(index, self.make_state(seeds, problems))
+
+    def put(self, index: np.ndarray, state: WorldState) -> None:
+        """Overwrite the worlds at ``index`` with the worlds of ``state``."""
         assert self.state is not None, "call reset() first"
-        self.state.put(index, self.make_state(seeds, problems))
+        self.state.put(index, state)
         self._entities = None
 
     def set_state(self, state: WorldState) -> None:

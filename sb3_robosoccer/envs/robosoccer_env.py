@@ -11,9 +11,17 @@ from gymnasium import spaces
 from sb3_robosoccer.baselines import baseline_actions
 from sb3_robosoccer.domains import DomainConfig, load_domain
 from sb3_robosoccer.observation import observation_bounds, observe
-from sb3_robosoccer.world import World, WorldState
+from sb3_robosoccer.world import StepEvents, World, WorldState
 
-__all__ = ["ENV_IDS", "RoboSoccerEnv", "register_envs"]
+__all__ = [
+    "ENV_IDS",
+    "RoboSoccerEnv",
+    "choose_problem",
+    "joint_action",
+    "register_envs",
+    "score_controlled",
+    "step_info",
+]
 
 #: Registered ids and the domain each one loads.
 ENV_IDS: dict[str, str] = {
@@ -25,6 +33,54 @@ ENV_IDS: dict[str, str] = {
 
 #: Problems drawn by a plain ``reset()`` take seeds and indices below this bound.
 _DRAW_BOUND = 2**31
+
+
+def joint_action(state: WorldState, actions: np.ndarray) -> np.ndarray:
+    """(B, A, 2): agent 0 of every world takes ``actions`` (B, 2), teammates the baseline."""
+    if state.agent_pos.shape[1] == 1:
+        return actions.reshape(-1, 1, 2)
+    joint = baseline_actions(state)
+    joint[:, 0] = actions
+    return joint
+
+
+def score_controlled(world: World, actions: np.ndarray) -> np.ndarray:
+    """(B, K) rewards of agent 0 for K candidate actions (B, K, 2), teammates on the baseline."""
+    joint = np.repeat(baseline_actions(world.state)[:, None], actions.shape[1], axis=1)  # (B, K, A, 2)
+    joint[:, :, 0] = actions
+    return world.score_actions(joint)[..., 0]
+
+
+def step_info(events: StepEvents, state: WorldState, b: int) -> dict[str, Any]:
+    """The ``info`` of world ``b`` after a step: agent 0's and the team's events."""
+    return {
+        "targets_reached": int(events.reached[b, 0]),
+        "collisions": int(events.collided[b, 0]),
+        "team_targets_reached": int(events.reached[b].sum()),
+        "team_collisions": int(events.collided[b].sum()),
+        "clearance": float(events.clearance[b, 0]),
+        "seed": int(state.seed[b]),
+        "problem": int(state.problem[b]),
+    }
+
+
+def choose_problem(
+    np_random: np.random.Generator, options: dict[str, Any] | None, last_seed: int
+) -> tuple[int, int]:
+    """The (seed, problem) a reset loads (see :class:`RoboSoccerEnv`, Starting State).
+
+    :param np_random: the env's generator, drawn from when no problem is given
+    :param options: reset options; ``{"problem": i}`` picks problem ``i`` of ``last_seed``
+    :param last_seed: the seed of the last seeded reset (0 if none)
+    """
+    options = options or {}
+    unknown = set(options) - {"problem"}
+    if unknown:
+        raise ValueError(f"unknown reset options {sorted(unknown)}: only 'problem' is accepted")
+    if "problem" in options:
+        return last_seed, int(options["problem"])
+    seed, problem = np_random.integers(0, _DRAW_BOUND, size=2)
+    return int(seed), int(problem)
 
 
 class RoboSoccerEnv(gym.Env[np.ndarray, np.ndarray]):
@@ -115,16 +171,9 @@ class RoboSoccerEnv(gym.Env[np.ndarray, np.ndarray]):
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[np.ndarray, dict[str, Any]]:
         super().reset(seed=seed)
-        options = options or {}
-        unknown = set(options) - {"problem"}
-        if unknown:
-            raise ValueError(f"unknown reset options {sorted(unknown)}: only 'problem' is accepted")
         if seed is not None:
             self._problem_seed = int(seed)
-        if "problem" in options:
-            problem_seed, problem = self._problem_seed, int(options["problem"])
-        else:
-            problem_seed, problem = (int(x) for x in self.np_random.integers(0, _DRAW_BOUND, size=2))
+        problem_seed, problem = choose_problem(self.np_random, options, self._problem_seed)
         self.world.reset(problem_seed, [problem])
         state = self.world.state
         assert state is not None
@@ -136,22 +185,14 @@ class RoboSoccerEnv(gym.Env[np.ndarray, np.ndarray]):
         state = self.world.state
         if state is None:
             raise RuntimeError("call reset() before step()")
-        actions = self._joint_action(np.asarray(action, dtype=np.float64).reshape(1, 2))
+        actions = joint_action(state, np.asarray(action, dtype=np.float64).reshape(1, 2))
         events = self.world.step(actions)
         state = self.world.state
         self._agent_trail.append(state.agent_pos[0].copy())
         self._obstacle_trail.append(state.obstacle_pos[0].copy())
         terminated = bool(state.done[0, 0])
         truncated = bool(state.t[0] >= self.config.horizon) and not terminated
-        info = {
-            "targets_reached": int(events.reached[0, 0]),
-            "collisions": int(events.collided[0, 0]),
-            "team_targets_reached": int(events.reached[0].sum()),
-            "team_collisions": int(events.collided[0].sum()),
-            "clearance": float(events.clearance[0, 0]),
-            "seed": int(state.seed[0]),
-            "problem": int(state.problem[0]),
-        }
+        info = step_info(events, state, 0)
         return self._observation(), float(events.reward[0, 0]), terminated, truncated, info
 
     def render(self) -> np.ndarray | None:
@@ -201,20 +242,9 @@ class RoboSoccerEnv(gym.Env[np.ndarray, np.ndarray]):
             raise ValueError(f"actions must have shape (K, 2), got {actions.shape}")
         if not np.isfinite(actions).all():
             raise ValueError("actions must be finite: got NaN or infinite values")
-        state = self.world.state
-        joint = np.repeat(baseline_actions(state)[:, None], len(actions), axis=1)  # (1, K, A, 2)
-        joint[0, :, 0] = actions
-        return self.world.score_actions(joint)[0, :, 0]
+        return score_controlled(self.world, actions[None])[0]
 
     # -- helpers ------------------------------------------------------------------------
-    def _joint_action(self, action: np.ndarray) -> np.ndarray:
-        """(1, A, 2): agent 0 takes ``action`` (1, 2), teammates the baseline."""
-        state = self.world.state
-        assert state is not None
-        joint = baseline_actions(state) if self.config.n_agents > 1 else np.empty((1, 1, 2))
-        joint[:, 0] = action
-        return joint
-
     def _observation(self) -> np.ndarray:
         state = self.world.state
         assert state is not None
