@@ -11,15 +11,13 @@ whose one-line message names the file and the key.
 from __future__ import annotations
 
 import dataclasses
-import math
-import typing
 from collections.abc import Mapping
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
 from typing import Any, Literal
 
-import yaml
+from sb3_robosoccer.config import ConfigError, build_config, plain, read_yaml
 
 __all__ = [
     "BUILTIN_DOMAINS",
@@ -37,7 +35,7 @@ __all__ = [
 BUILTIN_DOMAINS: tuple[str, ...] = ("simple", "dynamic", "large")
 
 
-class DomainError(ValueError):
+class DomainError(ConfigError):
     """A domain could not be found, read or validated. The message is one line."""
 
 
@@ -169,65 +167,6 @@ _MINIMA: dict[str, tuple[float, bool]] = {
 }
 
 
-def _check_value(value: Any, hint: Any, key: str, err: typing.Callable[[str, str], DomainError]) -> Any:
-    origin = typing.get_origin(hint)
-    if dataclasses.is_dataclass(hint):
-        return _build(hint, value, key, err)
-    if origin is Literal:
-        choices = typing.get_args(hint)
-        if value not in choices:
-            raise err(key, f"must be one of {', '.join(map(str, choices))}, got {value!r}")
-        return value
-    if hint is int:
-        if isinstance(value, bool) or not isinstance(value, int):
-            raise err(key, f"must be an integer, got {value!r}")
-        return value
-    if hint is float:
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise err(key, f"must be a number, got {value!r}")
-        if not math.isfinite(value):
-            raise err(key, f"must be finite, got {value!r}")
-        return float(value)
-    if hint is str:
-        if not isinstance(value, str) or not value:
-            raise err(key, f"must be a non-empty string, got {value!r}")
-        return value
-    if hint == Range or (origin is tuple and typing.get_args(hint) == (float, float)):
-        if isinstance(value, bool) or isinstance(value, (int, float)):
-            value = [value, value]
-        if not isinstance(value, (list, tuple)) or len(value) != 2:
-            raise err(key, f"must be a range [lo, hi], got {value!r}")
-        lo, hi = (_check_value(v, float, key, err) for v in value)
-        if lo > hi:
-            raise err(key, f"range is inverted: lo {lo} > hi {hi}")
-        return (lo, hi)
-    raise TypeError(f"unsupported config type {hint!r} for {key}")  # pragma: no cover
-
-
-def _build(cls: Any, data: Any, prefix: str, err: typing.Callable[[str, str], DomainError]) -> Any:
-    if isinstance(data, cls):
-        data = dataclasses.asdict(data)
-    if not isinstance(data, Mapping):
-        raise err(prefix or "(top level)", f"must be a mapping, got {type(data).__name__}")
-    hints = typing.get_type_hints(cls)
-    names = {f.name for f in dataclasses.fields(cls)}
-    for key in data:
-        if key not in names:
-            where = f"{prefix}.{key}" if prefix else str(key)
-            raise err(where, f"unknown key (expected one of {', '.join(sorted(names))})")
-    values = {}
-    for name in names & set(data):
-        key = f"{prefix}.{name}" if prefix else name
-        values[name] = _check_value(data[name], hints[name], key, err)
-        if key in _MINIMA:
-            minimum, inclusive = _MINIMA[key]
-            parts = values[name] if isinstance(values[name], tuple) else (values[name],)
-            if any(p < minimum or (p == minimum and not inclusive) for p in parts):
-                bound = f">= {minimum}" if inclusive else f"> {minimum}"
-                raise err(key, f"must be {bound}, got {data[name]!r}")
-    return cls(**values)
-
-
 def parse_domain(data: Mapping[str, Any], source: str = "<domain>") -> DomainConfig:
     """Validate a mapping (as read from YAML) into a :class:`DomainConfig`.
 
@@ -235,28 +174,19 @@ def parse_domain(data: Mapping[str, Any], source: str = "<domain>") -> DomainCon
     :param source: where it came from, for error messages (a file name)
     :raises DomainError: on an unknown key, a wrong type or an out-of-range value
     """
-
-    def err(key: str, message: str) -> DomainError:
-        return DomainError(f"{source}: {key}: {message}")
-
-    config: DomainConfig = _build(DomainConfig, data, "", err)
+    try:
+        config: DomainConfig = build_config(DomainConfig, data, source, _MINIMA)
+    except ConfigError as exc:
+        raise DomainError(str(exc)) from None
     f = config.field
     if 2 * f.spawn_margin >= min(f.length, f.width):
-        raise err("field.spawn_margin", "leaves no room to spawn inside the field")
+        raise DomainError(f"{source}: field.spawn_margin: leaves no room to spawn inside the field")
     return config
 
 
 def domain_to_dict(config: DomainConfig) -> dict[str, Any]:
     """The config as plain YAML-ready data (ranges as lists)."""
-
-    def plain(value: Any) -> Any:
-        if isinstance(value, dict):
-            return {k: plain(v) for k, v in value.items()}
-        if isinstance(value, tuple):
-            return list(value)
-        return value
-
-    return plain(dataclasses.asdict(config))
+    return plain(config)
 
 
 def _builtin_path(name: str) -> Any:
@@ -276,10 +206,10 @@ def load_domain(domain: str | Path | DomainConfig | Mapping[str, Any]) -> Domain
     if isinstance(domain, Mapping):
         return parse_domain(domain)
     if isinstance(domain, str) and domain in BUILTIN_DOMAINS:
-        text = _builtin_path(domain).read_text(encoding="utf-8")
-        source, stem = f"{domain}.yaml", domain
+        path, text = f"{domain}.yaml", _builtin_path(domain).read_text(encoding="utf-8")
+        stem = domain
     else:
-        path = Path(domain)
+        path, text = Path(domain), None
         if path.suffix.lower() not in (".yaml", ".yml") and not path.exists():
             raise DomainError(
                 f"unknown domain {str(domain)!r}: expected one of "
@@ -287,20 +217,13 @@ def load_domain(domain: str | Path | DomainConfig | Mapping[str, Any]) -> Domain
             )
         if not path.is_file():
             raise DomainError(f"{path}: no such domain file")
-        try:
-            text = path.read_text(encoding="utf-8")
-        except (OSError, UnicodeDecodeError) as exc:
-            raise DomainError(f"{path}: cannot read: {exc}") from None
-        source, stem = str(path), path.stem
+        stem = path.stem
     try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        where = f" at line {mark.line + 1}" if mark is not None else ""
-        problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
-        raise DomainError(f"{source}: invalid YAML{where}: {problem}") from None
+        data = read_yaml(path, text)
+    except ConfigError as exc:
+        raise DomainError(str(exc)) from None
     if data is None:
         data = {}
     if isinstance(data, Mapping) and "name" not in data:
         data = {**data, "name": stem}
-    return parse_domain(data, source=source)
+    return parse_domain(data, source=str(path))
