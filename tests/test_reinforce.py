@@ -82,6 +82,9 @@ def test_defaults_are_the_papers():
     assert model.policy.net_arch == dict(pi=[64, 64], vf=[])
     assert isinstance(model.policy.activation_fn(), th.nn.Tanh)
     np.testing.assert_allclose(model.policy.log_std.detach().numpy(), 0.0)
+    # the unused value head is still there and PPO's forward still runs
+    actions, values, log_prob = model.policy(th.as_tensor(model.env.reset()))
+    assert actions.shape == (2, 2) and values.shape == (2, 1) and log_prob.shape == (2,)
 
 
 def test_policy_kwargs_keep_the_paper_optimizer_unless_overridden():
@@ -278,6 +281,21 @@ def test_same_seed_same_weights():
     for name in first:
         assert th.equal(first[name], second[name]), name
     assert not all(th.equal(first[n], other[n]) for n in first)
+
+
+def test_a_callback_can_stop_the_training():
+    class StopAfter(BaseCallback):
+        def _on_step(self) -> bool:
+            return self.n_calls < 3
+
+    model = make_model()
+    model.learn(total_timesteps=2 * 10, callback=StopAfter())
+    assert model.num_timesteps == 2 * 3 and model._n_updates == 2
+
+
+def test_progress_bar():
+    pytest.importorskip("tqdm")
+    make_model().learn(total_timesteps=2 * 3, progress_bar=True)
 
 
 def test_logs_train_and_episode_metrics(tmp_path):
