@@ -127,3 +127,17 @@ def test_get_images_and_bad_arguments():
     assert len(images) == 2 and images[0].ndim == 3
     with pytest.raises(ValueError, match="n_envs"):
         RoboSoccerVecEnv("simple", 0)
+
+
+def test_pending_seeds_apply_to_the_next_explicit_reset_only():
+    # As in DummyVecEnv: seed() after a reset does not touch automatic resets.
+    native, reference = RoboSoccerVecEnv("simple", 2), dummy("simple", 2, 3)
+    native.seed(3)
+    native.reset(), reference.reset()
+    native.seed(99), reference.seed(99)
+    for _ in range(200):  # every episode is truncated at 200 and auto-resets
+        a = np.zeros((2, 2), dtype=np.float32)
+        obs_n, *_ = native.step(a)
+        obs_r, *_ = reference.step(a)
+    np.testing.assert_array_equal(obs_n, obs_r)
+    np.testing.assert_array_equal(native.reset(), reference.reset())

@@ -73,20 +73,26 @@ class RoboSoccerVecEnv(VecEnv):
         self._actions: np.ndarray | None = None
 
     # -- problems -------------------------------------------------------------------------
-    def _next_problems(self, indices: Iterable[int]) -> tuple[list[int], list[int]]:
-        """Draw the next problem of each sub-environment, as its ``RoboSoccerEnv`` would."""
+    def _next_problems(self, indices: Iterable[int], explicit: bool) -> tuple[list[int], list[int]]:
+        """Draw the next problem of each sub-environment, as its ``RoboSoccerEnv`` would.
+
+        Seeds and options set with ``seed()`` / ``set_options()`` apply to the next
+        explicit :meth:`reset` only; an automatic reset after an episode ends uses
+        neither, as in ``DummyVecEnv``.
+        """
         seeds, problems = [], []
         for i in indices:
-            seed = self._seeds[i]
+            seed, options = (self._seeds[i], self._options[i]) if explicit else (None, None)
             if seed is not None or self._rngs[i] is None:
                 self._rngs[i], _ = seeding.np_random(seed)
             if seed is not None:
                 self._problem_seeds[i] = int(seed)
-            s, p = choose_problem(self._rngs[i], self._options[i], self._problem_seeds[i])
+            s, p = choose_problem(self._rngs[i], options, self._problem_seeds[i])
             seeds.append(s)
             problems.append(p)
-            self._seeds[i] = None
-            self._options[i] = {}
+        if explicit:
+            self._reset_seeds()
+            self._reset_options()
         return seeds, problems
 
     def _observe(self) -> np.ndarray:
@@ -94,7 +100,7 @@ class RoboSoccerVecEnv(VecEnv):
 
     # -- VecEnv API -------------------------------------------------------------------------
     def reset(self) -> np.ndarray:
-        seeds, problems = self._next_problems(range(self.num_envs))
+        seeds, problems = self._next_problems(range(self.num_envs), explicit=True)
         self.world.reset(seeds, problems)
         self.reset_infos = [{"seed": s, "problem": p} for s, p in zip(seeds, problems, strict=True)]
         return self._observe()
@@ -121,7 +127,7 @@ class RoboSoccerVecEnv(VecEnv):
             index = np.flatnonzero(dones)
             for b in index:
                 infos[b]["terminal_observation"] = obs[b]
-            seeds, problems = self._next_problems(index)
+            seeds, problems = self._next_problems(index, explicit=False)
             self.world.reset_worlds(index, np.array(seeds), np.array(problems))
             for j, b in enumerate(index):
                 self.reset_infos[b] = {"seed": seeds[j], "problem": problems[j]}
