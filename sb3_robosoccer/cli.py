@@ -165,3 +165,92 @@ def render(
         f"{episode.n_steps} steps, {episode.targets_reached}/{total} targets reached, "
         f"{episode.collisions} collisions"
     )
+
+
+def _train_config_path(value: str) -> Path:
+    """A shipped config name (``paper``, ``default``, ``ppo``) or a path."""
+    from sb3_robosoccer.training import builtin_train_config
+
+    path = Path(value)
+    if not path.exists() and path.suffix == "" and builtin_train_config(value).is_file():
+        return builtin_train_config(value)
+    return path
+
+
+@app.command()
+@reports_errors
+def train(
+    config: Annotated[
+        str,
+        typer.Option(
+            "--config", "-c", help="Training config: paper, default, ppo, or the path of a YAML file."
+        ),
+    ] = "default",
+    seed: Annotated[int | None, typer.Option(min=0, help="Override the config's seed.")] = None,
+    steps: Annotated[
+        int | None, typer.Option(min=1, help="Override the number of training steps (updates).")
+    ] = None,
+    out: Annotated[
+        Path | None, typer.Option("--out", "-o", help="Run folder (default: runs/CONFIG_seedSEED).")
+    ] = None,
+    set_: Annotated[
+        list[str] | None,
+        typer.Option("--set", help="Override a config key, e.g. --set hyperparams.learning_rate=1e-3."),
+    ] = None,
+    resume: Annotated[
+        Path | None, typer.Option(help="Continue the run in this folder from its last checkpoint.")
+    ] = None,
+    force: Annotated[bool, typer.Option(help="Overwrite a finished run in the output folder.")] = False,
+    progress: Annotated[bool, typer.Option(help="Show a progress bar.")] = True,
+    verbose: Annotated[bool, typer.Option(help="Also print SB3's log tables.")] = False,
+) -> None:
+    """Train a policy (BatchMeanREINFORCE or PPO) from a YAML config into a run folder."""
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+    from sb3_robosoccer.training import TrainingInterrupted, load_train_config
+    from sb3_robosoccer.training import train as run_training
+
+    if resume is not None:
+        run_dir, cfg = resume, None
+        if set_ or seed is not None or steps is not None:
+            raise CliError("--resume continues a run as configured: drop --set, --seed and --steps")
+    else:
+        overrides = list(set_ or [])
+        if seed is not None:
+            overrides.append(f"seed={seed}")
+        if steps is not None:
+            overrides.append(f"training_steps={steps}")
+        path = _train_config_path(config)
+        cfg = load_train_config(path, overrides)
+        run_dir = out or Path("runs") / f"{path.stem}_seed{cfg.seed}"
+
+    bar = Progress(
+        TextColumn("[bold]train[/bold]"),
+        BarColumn(),
+        MofNCompleteColumn(),
+        TextColumn("steps"),
+        TimeElapsedColumn(),
+        TextColumn("{task.fields[stats]}"),
+        disable=not progress,
+        transient=False,
+    )
+    task = bar.add_task("train", total=None, stats="")
+
+    def report(step: int, target: int, stats: dict[str, float]) -> None:
+        text = " ".join(f"{k} {v:.3g}" for k, v in stats.items())
+        bar.update(task, completed=step, total=target, stats=text)
+
+    try:
+        with bar:
+            result = run_training(cfg, run_dir, resume=resume is not None, force=force, progress=report)
+    except TrainingInterrupted as exc:
+        typer.echo(
+            f"interrupted: checkpoint saved to {exc.checkpoint}; continue with: "
+            f"robosoccer train --resume {run_dir}",
+            err=True,
+        )
+        raise typer.Exit(130) from None
+    typer.echo(
+        f"trained {result.training_steps} steps ({result.num_timesteps} env steps) in "
+        f"{result.wall_time_s:.1f} s: {result.model_path}"
+    )

@@ -1,4 +1,4 @@
-"""Configs as data: YAML read with ``yaml.safe_load`` into typed, validated dataclasses.
+"""Configs as data: YAML read safely (``yaml.SafeLoader``) into typed, validated dataclasses.
 
 One mechanism serves every config of the project (domains, training runs): a frozen
 dataclass declares the keys, their types and defaults; :func:`build_config` checks a
@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import re
 import types
 import typing
 from collections.abc import Callable, Mapping, Sequence
@@ -21,6 +22,21 @@ from typing import Any, Literal
 import yaml
 
 __all__ = ["ConfigError", "apply_overrides", "build_config", "plain", "read_yaml"]
+
+
+class _Loader(yaml.SafeLoader):
+    """``yaml.SafeLoader`` that also reads ``1e-3`` as a float (YAML 1.1 wants ``1.0e-3``)."""
+
+
+_Loader.add_implicit_resolver(
+    "tag:yaml.org,2002:float",
+    re.compile(r"^[-+]?(?:[0-9][0-9_]*)(?:\.[0-9_]*)?[eE][-+]?[0-9]+$"),
+    list("-+0123456789"),
+)
+
+
+def _safe_load(text: str) -> Any:
+    return yaml.load(text, Loader=_Loader)  # noqa: S506 - a SafeLoader subclass
 
 
 class ConfigError(ValueError):
@@ -139,7 +155,7 @@ def read_yaml(path: str | Path, text: str | None = None, source: str | None = No
         except (OSError, UnicodeDecodeError) as exc:
             raise ConfigError(f"{path}: cannot read: {exc}") from None
     try:
-        return yaml.safe_load(text)
+        return _safe_load(text)
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         where = f" at line {mark.line + 1}" if mark is not None else ""
@@ -171,7 +187,7 @@ def apply_overrides(
         if not sep or not key.strip():
             raise ConfigError(f"{source}: expected key=value, got {item!r}")
         try:
-            value = yaml.safe_load(raw) if raw.strip() else raw
+            value = _safe_load(raw) if raw.strip() else raw
         except yaml.YAMLError:
             value = raw
         node = result

@@ -1,0 +1,480 @@
+"""Training runs: a validated YAML config in, a run folder out (``robosoccer train``).
+
+A run folder holds::
+
+    config.yaml          the resolved config (every default filled in, the domain inline)
+    model.zip            the final model (SB3 ``save``; load with the algorithm's ``load``)
+    checkpoints/step_000500.zip         the model after 500 training steps
+    checkpoints/step_000500.state.pkl   what else a bit-exact resume needs (RNG states,
+                                        the environment, the step count)
+    progress.csv         SB3's CSV log; events.out.tfevents.*: TensorBoard
+
+A *training step* is one iteration of the on-policy loop: one rollout, then its update.
+For BatchMeanREINFORCE in branch mode that is one gradient update from ``n_steps``
+decisions of each of the ``n_envs`` worlds (the paper: ``n_steps = 1``, one Adam step per
+decision); for PPO one rollout of ``n_steps x n_envs`` env steps and its epochs. So
+``total_timesteps = training_steps * n_steps * n_envs``; in BatchMeanREINFORCE's episode
+mode, where a training step is K whole episodes, the run stops after ``training_steps``
+updates.
+
+Every file is written atomically; an interrupted run (Ctrl-C) finishes the training step
+in progress, writes a checkpoint and raises :class:`TrainingInterrupted`, and
+:func:`train` with ``resume=True`` continues from the last checkpoint to the same
+weights as an uninterrupted run with the same seed.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import inspect
+import random
+import signal
+import time
+from collections.abc import Callable, Iterator, Mapping, Sequence
+from contextlib import contextmanager
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+from typing import Any, Literal
+
+import cloudpickle
+import numpy as np
+import torch as th
+import yaml
+from stable_baselines3 import PPO
+from stable_baselines3.common.base_class import BaseAlgorithm
+from stable_baselines3.common.callbacks import BaseCallback
+from stable_baselines3.common.logger import CSVOutputFormat, Logger, make_output_format
+from stable_baselines3.common.vec_env import VecEnv
+
+from sb3_robosoccer.config import ConfigError, apply_overrides, build_config, plain, read_yaml
+from sb3_robosoccer.domains import DomainConfig, DomainError, domain_to_dict, load_domain
+from sb3_robosoccer.envs.vec_env import make_vec_env
+from sb3_robosoccer.fileio import atomic_path
+from sb3_robosoccer.reinforce import BatchMeanREINFORCE
+
+__all__ = [
+    "ALGORITHMS",
+    "TrainConfig",
+    "TrainResult",
+    "TrainingInterrupted",
+    "build_model",
+    "load_train_config",
+    "train",
+]
+
+#: Algorithms a config can name.
+ALGORITHMS: dict[str, type[BaseAlgorithm]] = {"batch_mean_reinforce": BatchMeanREINFORCE, "ppo": PPO}
+
+_ACTIVATIONS = {"tanh": th.nn.Tanh, "relu": th.nn.ReLU, "elu": th.nn.ELU, "leaky_relu": th.nn.LeakyReLU}
+_OPTIMIZERS = {
+    "adam": th.optim.Adam,
+    "adamw": th.optim.AdamW,
+    "sgd": th.optim.SGD,
+    "rmsprop": th.optim.RMSprop,
+}
+# Constructor arguments a config does not set: the trainer passes them.
+_RESERVED = {"self", "policy", "env", "seed", "device", "verbose", "tensorboard_log", "policy_kwargs"}
+
+
+class TrainingInterrupted(Exception):
+    """Training stopped on request (Ctrl-C); ``checkpoint`` is where it was saved."""
+
+    def __init__(self, checkpoint: Path) -> None:
+        super().__init__(f"interrupted: checkpoint saved to {checkpoint}")
+        self.checkpoint = checkpoint
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    """A training run (``configs/train/*.yaml``).
+
+    :param algorithm: ``"batch_mean_reinforce"`` or ``"ppo"``
+    :param domain: a domain name, the path to a domain YAML file, or a domain mapping
+    :param domain_overrides: changes to the domain (``{observation: {mode: relative}}``)
+    :param n_envs: worlds stepped together (the native batched VecEnv)
+    :param training_steps: training steps (one rollout and its update each; see the module)
+    :param seed: seeds the algorithm (Python, numpy, torch) and the environments
+    :param checkpoint_every: write a checkpoint every this many training steps
+    :param log_interval: write the logs every this many training steps
+    :param policy: the policy alias (``"MlpPolicy"``)
+    :param hyperparams: constructor arguments of the algorithm (``learning_rate``, ...)
+    :param policy_kwargs: arguments of the policy; ``activation_fn`` and
+        ``optimizer_class`` by name (``tanh``, ``relu``; ``adam``, ``adamw``, ``sgd``)
+    :param device: torch device (``"cpu"``: the small MLPs are fastest there)
+    """
+
+    algorithm: Literal["batch_mean_reinforce", "ppo"] = "batch_mean_reinforce"
+    domain: str | dict[str, Any] = "simple"
+    domain_overrides: dict[str, Any] = dataclasses.field(default_factory=dict)
+    n_envs: int = 1
+    training_steps: int = 4000
+    seed: int = 10
+    checkpoint_every: int = 500
+    log_interval: int = 100
+    policy: str = "MlpPolicy"
+    hyperparams: dict[str, Any] = dataclasses.field(default_factory=dict)
+    policy_kwargs: dict[str, Any] = dataclasses.field(default_factory=dict)
+    device: str = "cpu"
+
+    @property
+    def algorithm_class(self) -> type[BaseAlgorithm]:
+        return ALGORITHMS[self.algorithm]
+
+    def domain_config(self) -> DomainConfig:
+        base = load_domain(self.domain)
+        return base.replace(**self.domain_overrides) if self.domain_overrides else base
+
+    @property
+    def n_steps(self) -> int:
+        default = inspect.signature(self.algorithm_class.__init__).parameters["n_steps"].default
+        return int(self.hyperparams.get("n_steps", default))
+
+    @property
+    def total_timesteps(self) -> int:
+        return self.training_steps * self.n_steps * self.n_envs
+
+    def resolved(self) -> dict[str, Any]:
+        """Plain data with the domain inline: what ``config.yaml`` of a run holds."""
+        data = plain(self)
+        data["domain"] = domain_to_dict(self.domain_config())
+        data["domain_overrides"] = {}
+        return data
+
+
+_MINIMA = {
+    "n_envs": (1, True),
+    "training_steps": (1, True),
+    "seed": (0, True),
+    "checkpoint_every": (1, True),
+    "log_interval": (1, True),
+}
+
+
+def _validate(config: TrainConfig, source: str) -> TrainConfig:
+    def err(key: str, message: str) -> ConfigError:
+        return ConfigError(f"{source}: {key}: {message}")
+
+    try:
+        config.domain_config()
+    except DomainError as exc:
+        raise err("domain", str(exc)) from None
+    params = inspect.signature(config.algorithm_class.__init__).parameters
+    for key, value in config.hyperparams.items():
+        if key not in params or key in _RESERVED:
+            allowed = ", ".join(sorted(set(params) - _RESERVED - {"_init_setup_model"}))
+            raise err(f"hyperparams.{key}", f"unknown for {config.algorithm} (expected one of {allowed})")
+        if key == "learning_rate" and (
+            isinstance(value, bool) or not isinstance(value, (int, float)) or not value > 0
+        ):
+            raise err("hyperparams.learning_rate", f"must be a number > 0, got {value!r}")
+    if config.policy not in config.algorithm_class.policy_aliases:
+        raise err("policy", f"must be one of {', '.join(config.algorithm_class.policy_aliases)}")
+    for key, table in (("activation_fn", _ACTIVATIONS), ("optimizer_class", _OPTIMIZERS)):
+        if key in config.policy_kwargs and config.policy_kwargs[key] not in table:
+            raise err(f"policy_kwargs.{key}", f"must be one of {', '.join(table)}")
+    return config
+
+
+def parse_train_config(data: Any, source: str) -> TrainConfig:
+    """Validate a mapping into a :class:`TrainConfig` (one-line :class:`ConfigError`)."""
+    if isinstance(data, Mapping) and "algorithm" in data and data["algorithm"] not in ALGORITHMS:
+        raise ConfigError(
+            f"{source}: algorithm: unknown algorithm {data['algorithm']!r} "
+            f"(expected one of {', '.join(ALGORITHMS)})"
+        )
+    return _validate(build_config(TrainConfig, data, source, _MINIMA), source)
+
+
+def builtin_train_config(name: str) -> Path:
+    """The path of a shipped training config (``paper``, ``default``, ``ppo``)."""
+    return Path(str(resources.files("sb3_robosoccer.configs").joinpath("train", f"{name}.yaml")))
+
+
+def load_train_config(path: str | Path, overrides: Sequence[str] = ()) -> TrainConfig:
+    """Read, override (``key.sub=value``) and validate a training config file."""
+    data = read_yaml(path)
+    if data is None:
+        data = {}
+    if not isinstance(data, Mapping):
+        raise ConfigError(f"{path}: (top level): must be a mapping, got {type(data).__name__}")
+    if overrides:
+        data = apply_overrides(data, overrides)
+    return parse_train_config(data, str(path))
+
+
+# -- model ----------------------------------------------------------------------------------
+def _policy_kwargs(config: TrainConfig) -> dict[str, Any]:
+    kwargs = dict(config.policy_kwargs)
+    if "activation_fn" in kwargs:
+        kwargs["activation_fn"] = _ACTIVATIONS[kwargs["activation_fn"]]
+    if "optimizer_class" in kwargs:
+        kwargs["optimizer_class"] = _OPTIMIZERS[kwargs["optimizer_class"]]
+    return kwargs
+
+
+def build_env(config: TrainConfig) -> VecEnv:
+    """The batched VecEnv of the run's domain, seeded with the run's seed."""
+    return make_vec_env(config.domain_config(), n_envs=config.n_envs, seed=config.seed)
+
+
+def build_model(config: TrainConfig, env: VecEnv, tensorboard_log: str | None = None) -> BaseAlgorithm:
+    """A fresh model of the configured algorithm on ``env``."""
+    return config.algorithm_class(
+        config.policy,
+        env,
+        seed=config.seed,
+        device=config.device,
+        tensorboard_log=tensorboard_log,
+        policy_kwargs=_policy_kwargs(config) or None,
+        **config.hyperparams,
+    )
+
+
+# -- checkpoints -------------------------------------------------------------------------------
+_NOT_STATE = ("venv", "class_attributes")  # a VecEnvWrapper's link and its cached class members
+
+
+def _env_layers(env: VecEnv) -> Iterator[VecEnv]:
+    while True:
+        yield env
+        if not hasattr(env, "venv"):
+            return
+        env = env.venv
+
+
+def env_snapshot(env: VecEnv) -> list[dict[str, Any]]:
+    """The state of a VecEnv and its wrappers (the attributes of every layer)."""
+    return [{k: v for k, v in vars(layer).items() if k not in _NOT_STATE} for layer in _env_layers(env)]
+
+
+def env_restore(env: VecEnv, snapshot: list[dict[str, Any]]) -> None:
+    """Put a snapshot back into a VecEnv built the same way (same wrappers)."""
+    layers = list(_env_layers(env))
+    if len(layers) != len(snapshot):
+        raise ValueError("the environment does not have the checkpoint's wrappers")
+    for layer, state in zip(layers, snapshot, strict=True):
+        vars(layer).update(state)
+
+
+def checkpoint_name(step: int) -> str:
+    return f"step_{step:06d}"
+
+
+def list_checkpoints(run_dir: Path) -> list[tuple[int, Path]]:
+    """``(training step, model path)`` of every complete checkpoint, in order."""
+    found = []
+    for path in (run_dir / "checkpoints").glob("step_*.zip"):
+        try:
+            step = int(path.stem.split("_")[1])
+        except (IndexError, ValueError):
+            continue
+        if path.with_suffix(".state.pkl").is_file():
+            found.append((step, path))
+    return sorted(found)
+
+
+def _save_checkpoint(model: BaseAlgorithm, run_dir: Path, step: int) -> Path:
+    path = run_dir / "checkpoints" / f"{checkpoint_name(step)}.zip"
+    extra = {
+        "training_step": step,
+        "torch_rng": th.get_rng_state(),
+        "numpy_rng": np.random.get_state(),
+        "python_rng": random.getstate(),
+        "generators": {k: v for k, v in vars(model).items() if isinstance(v, np.random.Generator)},
+        "env": env_snapshot(model.get_env()),
+    }
+    with atomic_path(path.with_suffix(".state.pkl")) as tmp:
+        tmp.write_bytes(cloudpickle.dumps(extra))
+    with atomic_path(path) as tmp:
+        model.save(tmp)
+    return path
+
+
+def _load_checkpoint(config: TrainConfig, path: Path) -> tuple[BaseAlgorithm, int]:
+    try:
+        extra = cloudpickle.loads(path.with_suffix(".state.pkl").read_bytes())
+        env = build_env(config)
+        env_restore(env, extra["env"])
+        model = config.algorithm_class.load(path, env=env, device=config.device, force_reset=False)
+    except Exception as exc:  # a truncated or foreign file: say which
+        raise ConfigError(f"{path}: cannot resume from this checkpoint: {exc}") from None
+    # load() reseeds everything with the run's seed: put back the states of the moment.
+    th.set_rng_state(extra["torch_rng"])
+    np.random.set_state(extra["numpy_rng"])
+    random.setstate(extra["python_rng"])
+    for name, generator in extra["generators"].items():
+        setattr(model, name, generator)
+    return model, int(extra["training_step"])
+
+
+# -- logging and progress ---------------------------------------------------------------------
+class _AppendingCSV(CSVOutputFormat):
+    """SB3's CSV writer, but appending to an existing ``progress.csv`` (for resumes)."""
+
+    def __init__(self, filename: str) -> None:
+        path = Path(filename)
+        header = path.read_text(encoding="utf-8").splitlines()[:1] if path.exists() else []
+        # r+ so that SB3's header rewrite (seek(0), write) overwrites in place, as with w+.
+        self.file = open(filename, "r+t" if header else "w+t", encoding="utf-8")  # noqa: SIM115
+        self.file.seek(0, 2)
+        self.keys = header[0].split(",") if header and header[0] else []
+        self.separator = ","
+        self.quotechar = '"'
+
+
+def _logger(run_dir: Path, verbose: bool) -> Logger:
+    formats = [_AppendingCSV(str(run_dir / "progress.csv")), make_output_format("tensorboard", str(run_dir))]
+    if verbose:
+        formats.append(make_output_format("stdout", str(run_dir)))
+    return Logger(str(run_dir), formats)
+
+
+class _RunCallback(BaseCallback):
+    """Counts training steps; checkpoints; stops at the target or on Ctrl-C; reports progress."""
+
+    def __init__(
+        self,
+        run_dir: Path,
+        start: int,
+        target: int,
+        every: int,
+        progress: Callable[[int, int, dict[str, float]], None] | None,
+    ) -> None:
+        super().__init__()
+        self.run_dir, self.step, self.target, self.every = run_dir, start, target, every
+        self.progress = progress
+        self.stop_requested = False
+        self._first = True
+        self.last_checkpoint: Path | None = None
+
+    def _on_rollout_start(self) -> None:
+        # A rollout starts after the previous training step's update: a clean boundary.
+        if self._first:
+            self._first = False
+        else:
+            self.step += 1
+            if self.step % self.every == 0 or self.step >= self.target:
+                self.last_checkpoint = _save_checkpoint(self.model, self.run_dir, self.step)
+            if self.progress is not None:
+                self.progress(self.step, self.target, self._stats())
+        if self.stop_requested and self.step < self.target:
+            if self.last_checkpoint is None or not self.last_checkpoint.stem.endswith(f"{self.step:06d}"):
+                self.last_checkpoint = _save_checkpoint(self.model, self.run_dir, self.step)
+            raise TrainingInterrupted(self.last_checkpoint)
+
+    def _on_step(self) -> bool:
+        return self.step < self.target
+
+    def _stats(self) -> dict[str, float]:
+        buf = self.model.ep_info_buffer
+        if buf:
+            return {"ep_rew_mean": float(np.mean([e["r"] for e in buf]))}
+        return {}
+
+
+@contextmanager
+def _sigint_requests_stop(callback: _RunCallback) -> Iterator[None]:
+    """The first Ctrl-C asks for a clean stop; a second one interrupts at once."""
+
+    def handler(signum: int, frame: Any) -> None:
+        if callback.stop_requested:
+            raise KeyboardInterrupt
+        callback.stop_requested = True
+
+    try:
+        previous = signal.signal(signal.SIGINT, handler)
+    except ValueError:  # not the main thread: leave signals alone
+        yield
+        return
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
+# -- the run -----------------------------------------------------------------------------------
+@dataclass
+class TrainResult:
+    """What a finished run produced."""
+
+    run_dir: Path
+    model_path: Path
+    training_steps: int
+    num_timesteps: int
+    wall_time_s: float
+
+
+def _write_yaml(path: Path, data: Any) -> None:
+    with atomic_path(path) as tmp:
+        tmp.write_text(yaml.safe_dump(data, sort_keys=False), encoding="utf-8")
+
+
+def train(
+    config: TrainConfig | None,
+    run_dir: str | Path,
+    *,
+    resume: bool = False,
+    force: bool = False,
+    progress: Callable[[int, int, dict[str, float]], None] | None = None,
+    verbose: bool = False,
+) -> TrainResult:
+    """Train one run into ``run_dir``.
+
+    :param config: the run's config; with ``resume`` it may be ``None`` (read from
+        ``run_dir/config.yaml``)
+    :param resume: continue from the last checkpoint of ``run_dir``
+    :param force: start over in a folder that already holds a finished run
+    :param progress: called after every training step with (step, target, stats)
+    :param verbose: also log to stdout (SB3's table)
+    :raises ConfigError: a bad config, a finished run without ``force``, nothing to resume
+    :raises TrainingInterrupted: Ctrl-C; a checkpoint was written
+    """
+    run_dir = Path(run_dir)
+    if resume:
+        if not (run_dir / "config.yaml").is_file():
+            raise ConfigError(f"{run_dir}: nothing to resume: no config.yaml")
+        config = parse_train_config(read_yaml(run_dir / "config.yaml"), str(run_dir / "config.yaml"))
+        checkpoints = list_checkpoints(run_dir)
+        if not checkpoints:
+            raise ConfigError(f"{run_dir}: nothing to resume: no checkpoint")
+        model, start = _load_checkpoint(config, checkpoints[-1][1])
+    else:
+        assert config is not None
+        if (run_dir / "model.zip").exists() and not force:
+            raise ConfigError(f"{run_dir}: holds a finished run (model.zip); pass --force to overwrite it")
+        if run_dir.exists() and force:
+            for old in [*run_dir.glob("checkpoints/step_*"), *run_dir.glob("events.out.tfevents.*")]:
+                old.unlink()
+            (run_dir / "progress.csv").unlink(missing_ok=True)
+            (run_dir / "model.zip").unlink(missing_ok=True)
+        run_dir.mkdir(parents=True, exist_ok=True)
+        _write_yaml(run_dir / "config.yaml", config.resolved())
+        model = build_model(config, build_env(config))
+        start = 0
+    model.set_logger(_logger(run_dir, verbose))
+    callback = _RunCallback(run_dir, start, config.training_steps, config.checkpoint_every, progress)
+    remaining = (config.training_steps - start) * config.n_steps * config.n_envs
+    if getattr(model, "advantage", "branch") == "episode":  # variable-length steps: the callback stops it
+        remaining = (config.training_steps - start) * 10**9
+    began = time.perf_counter()
+    with _sigint_requests_stop(callback):
+        if remaining > 0:
+            model.learn(
+                remaining,
+                callback=callback,
+                log_interval=config.log_interval,
+                reset_num_timesteps=not resume,
+            )
+    # learn() ends after the last update, before the next rollout: count it.
+    if callback.step < config.training_steps:
+        callback.step += 1
+        callback.last_checkpoint = _save_checkpoint(model, run_dir, callback.step)
+        if progress is not None:
+            progress(callback.step, config.training_steps, callback._stats())
+    with atomic_path(run_dir / "model.zip") as tmp:
+        model.save(tmp)
+    model.logger.close()
+    return TrainResult(
+        run_dir, run_dir / "model.zip", callback.step, int(model.num_timesteps), time.perf_counter() - began
+    )

@@ -1,0 +1,232 @@
+"""Training runs: configs, run folders, checkpoints, Ctrl-C and bit-exact resume, the CLI."""
+
+from __future__ import annotations
+
+import os
+import signal
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch as th
+import yaml
+from typer.testing import CliRunner
+
+from sb3_robosoccer.cli import app
+from sb3_robosoccer.config import ConfigError
+from sb3_robosoccer.reinforce import BatchMeanREINFORCE
+from sb3_robosoccer.training import (
+    TrainingInterrupted,
+    builtin_train_config,
+    list_checkpoints,
+    load_train_config,
+    parse_train_config,
+    train,
+)
+
+TINY = {
+    "algorithm": "batch_mean_reinforce",
+    "domain": "simple",
+    "n_envs": 2,
+    "training_steps": 12,
+    "seed": 3,
+    "checkpoint_every": 4,
+    "log_interval": 2,
+    "hyperparams": {"n_steps": 2, "learning_rate": 1e-3, "action_clipping": "radial"},
+    "policy_kwargs": {"net_arch": {"pi": [16], "vf": []}},
+}
+
+
+def weights(path: Path) -> list[np.ndarray]:
+    model = BatchMeanREINFORCE.load(path, device="cpu")
+    return [p.detach().numpy().copy() for p in model.policy.parameters()]
+
+
+def same(a: list[np.ndarray], b: list[np.ndarray]) -> bool:
+    return all(np.array_equal(x, y) for x, y in zip(a, b, strict=True))
+
+
+@pytest.mark.parametrize("name", ["paper", "default", "ppo"])
+def test_shipped_configs_load(name):
+    config = load_train_config(builtin_train_config(name))
+    assert config.total_timesteps == config.training_steps * config.n_steps * config.n_envs
+
+
+def test_paper_config_is_the_paper_protocol():
+    c = load_train_config(builtin_train_config("paper"))
+    assert (c.algorithm, c.n_envs, c.training_steps, c.n_steps, c.total_timesteps) == (
+        "batch_mean_reinforce",
+        1,
+        4000,
+        1,
+        4000,
+    )
+    h = c.hyperparams
+    assert (h["n_action_samples"], h["gamma"], h["learning_rate"], h["advantage"]) == (
+        8,
+        0.99,
+        0.008,
+        "branch",
+    )
+    assert c.policy_kwargs["optimizer_kwargs"] == {"weight_decay": 0.0001}
+    assert c.domain_config().name == "simple" and c.domain_config().observation.n_closest == 10
+
+
+BAD = [
+    ({"algorithm": "dqn"}, "algorithm: unknown algorithm 'dqn'"),
+    ({"lerning_rate": 1.0}, "lerning_rate: unknown key"),
+    ({"hyperparams": {"learning_rate": 0}}, "hyperparams.learning_rate: must be a number > 0"),
+    ({"hyperparams": {"learning_rate": -1e-3}}, "hyperparams.learning_rate: must be a number > 0"),
+    ({"hyperparams": {"clip_range": 0.2}}, "hyperparams.clip_range: unknown for batch_mean_reinforce"),
+    ({"n_envs": 0}, "n_envs: must be >= 1"),
+    ({"training_steps": "many"}, "training_steps: must be an integer"),
+    ({"domain": "nowhere"}, "domain: unknown domain 'nowhere'"),
+    ({"domain_overrides": {"n_agents": -2}}, "n_agents: must be >= 1"),
+    ({"policy_kwargs": {"activation_fn": "gelu"}}, "policy_kwargs.activation_fn: must be one of"),
+]
+
+
+@pytest.mark.parametrize(("change", "message"), BAD, ids=[m for _, m in BAD])
+def test_bad_configs_are_one_line_errors(change, message):
+    with pytest.raises(ConfigError) as info:
+        parse_train_config({**TINY, **change}, "run.yaml")
+    assert message in str(info.value) and "\n" not in str(info.value)
+    assert str(info.value).startswith("run.yaml")
+
+
+def test_missing_and_malformed_files(tmp_path):
+    with pytest.raises(ConfigError, match="no such file"):
+        load_train_config(tmp_path / "missing.yaml")
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("algorithm: [ppo\n")
+    with pytest.raises(ConfigError, match="invalid YAML"):
+        load_train_config(bad)
+
+
+def test_overrides(tmp_path):
+    path = tmp_path / "tiny.yaml"
+    path.write_text(yaml.safe_dump(TINY))
+    config = load_train_config(path, ["hyperparams.learning_rate=5e-4", "n_envs=3", "domain=large"])
+    assert config.hyperparams["learning_rate"] == 5e-4 and config.n_envs == 3
+    assert config.domain_config().name == "large"
+    with pytest.raises(ConfigError, match="key=value"):
+        load_train_config(path, ["n_envs"])
+
+
+def test_run_folder_and_bit_exact_resume(tmp_path):
+    config = parse_train_config(TINY, "tiny")
+    full = train(config, tmp_path / "full")
+    assert full.training_steps == 12 and full.num_timesteps == 12 * 2 * 2
+    run = tmp_path / "full"
+    assert {p.name for p in run.iterdir()} >= {"model.zip", "config.yaml", "progress.csv", "checkpoints"}
+    assert any(p.name.startswith("events.out.tfevents") for p in run.iterdir())
+    assert [s for s, _ in list_checkpoints(run)] == [4, 8, 12]
+    resolved = yaml.safe_load((run / "config.yaml").read_text())
+    assert resolved["domain"]["n_obstacles"] == 10  # the domain is written out in full
+    # A run stopped after step 4 and resumed ends at the same weights.
+    part = tmp_path / "part"
+    train(config, part)
+    for p in [
+        part / "model.zip",
+        *part.glob("checkpoints/step_000008*"),
+        *part.glob("checkpoints/step_000012*"),
+    ]:
+        p.unlink()
+    resumed = train(None, part, resume=True)
+    assert resumed.training_steps == 12
+    assert same(weights(part / "model.zip"), weights(run / "model.zip"))
+    assert not same(weights(part / "checkpoints/step_000004.zip"), weights(run / "model.zip"))
+
+
+def test_ctrl_c_saves_a_checkpoint_and_resume_matches(tmp_path):
+    config = parse_train_config({**TINY, "checkpoint_every": 100}, "tiny")
+    reference = train(config, tmp_path / "ref")
+
+    def interrupt(step, target, stats):
+        if step == 5:
+            os.kill(os.getpid(), signal.SIGINT)
+
+    with pytest.raises(TrainingInterrupted) as info:
+        train(config, tmp_path / "run", progress=interrupt)
+    assert info.value.checkpoint.name == "step_000005.zip"  # stopped at the next step boundary
+    assert not (tmp_path / "run" / "model.zip").exists()
+    train(None, tmp_path / "run", resume=True)
+    assert same(weights(tmp_path / "run" / "model.zip"), weights(reference.model_path))
+
+
+def test_finished_run_needs_force(tmp_path):
+    config = parse_train_config({**TINY, "training_steps": 2}, "tiny")
+    train(config, tmp_path)
+    with pytest.raises(ConfigError, match="finished run.*--force"):
+        train(config, tmp_path)
+    before = (tmp_path / "model.zip").read_bytes()
+    train(config, tmp_path, force=True)
+    assert (tmp_path / "model.zip").read_bytes() != b"" and before != b""
+    with pytest.raises(ConfigError, match="nothing to resume"):
+        train(None, tmp_path / "empty", resume=True)
+
+
+def test_ppo_config_trains(tmp_path):
+    config = parse_train_config(
+        {
+            "algorithm": "ppo",
+            "n_envs": 2,
+            "training_steps": 2,
+            "hyperparams": {"n_steps": 16, "batch_size": 32},
+        },
+        "ppo",
+    )
+    result = train(config, tmp_path)
+    assert result.num_timesteps == 64 and result.model_path.exists()
+
+
+def test_same_seed_same_weights(tmp_path):
+    config = parse_train_config({**TINY, "training_steps": 5}, "tiny")
+    a, b = train(config, tmp_path / "a"), train(config, tmp_path / "b")
+    assert same(weights(a.model_path), weights(b.model_path))
+    th.manual_seed(0)  # a different global state before the run changes nothing
+    c = train(config, tmp_path / "c")
+    assert same(weights(c.model_path), weights(a.model_path))
+
+
+runner = CliRunner()
+
+
+def test_cli_train_and_resume(tmp_path):
+    cfg = tmp_path / "tiny.yaml"
+    cfg.write_text(yaml.safe_dump({**TINY, "training_steps": 4}))
+    out = tmp_path / "run"
+    result = runner.invoke(
+        app, ["train", "--config", str(cfg), "--out", str(out), "--no-progress", "--seed", "4"]
+    )
+    assert result.exit_code == 0, result.output
+    assert "trained 4 steps" in result.output
+    assert yaml.safe_load((out / "config.yaml").read_text())["seed"] == 4
+    again = runner.invoke(app, ["train", "--config", str(cfg), "--out", str(out), "--no-progress"])
+    assert again.exit_code == 1 and again.output.startswith("error:") and "--force" in again.output
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["--config", "nope.yaml"], "no such file"),
+        (
+            ["--config", "paper", "--set", "hyperparams.learning_rate=-1"],
+            "learning_rate: must be a number > 0",
+        ),
+        (["--config", "paper", "--set", "algorithm=a3c"], "unknown algorithm 'a3c'"),
+        (["--config", "paper", "--set", "optimiser=adam"], "optimiser: unknown key"),
+        (["--resume", "/nonexistent/run"], "nothing to resume"),
+    ],
+)
+def test_cli_train_errors(tmp_path, args, message):
+    result = runner.invoke(app, ["train", *args, "--out", str(tmp_path / "x"), "--no-progress"])
+    assert result.exit_code == 1
+    lines = result.output.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("error:") and message in lines[0]
+    assert not (tmp_path / "x" / "model.zip").exists()
+
+
+def test_cli_unknown_flag_is_a_usage_error():
+    result = runner.invoke(app, ["train", "--learning-rate", "1"])
+    assert result.exit_code == 2 and "No such option" in result.output
