@@ -250,6 +250,23 @@ def test_a_batched_vecenv_score_actions_is_preferred():
     assert BatchedScoring.calls == 3
 
 
+def test_the_native_vecenv_trains_exactly_as_a_dummyvecenv_of_envs():
+    vec_env = pytest.importorskip("sb3_robosoccer.envs.vec_env")
+
+    def train(env, **kwargs):
+        model = make_model(env, action_clipping="radial", normalize_advantage=True, **kwargs)
+        model.learn(total_timesteps=2 * 30)  # horizon 20: auto-resets included
+        return model
+
+    dummy = train(make_env())
+    native = train(vec_env.make_vec_env(SHORT, n_envs=2, seed=0))
+    for name, value in params(dummy).items():
+        assert th.equal(value, native.policy.state_dict()[name]), name
+    assert list(native.ep_targets_buffer) == list(dummy.ep_targets_buffer)
+    episode = train(vec_env.make_vec_env(SHORT, n_envs=2, seed=0), advantage="episode", n_action_samples=2)
+    assert episode._n_updates == 1 and (episode.rollout_buffer.lengths() == 20).all()
+
+
 # -- training ------------------------------------------------------------------------------
 @pytest.mark.parametrize("clipping", ["component", "radial"])
 def test_a_tiny_training_changes_the_policy_but_not_the_unused_value_head(clipping):

@@ -247,8 +247,12 @@ class BatchMeanREINFORCE(OnPolicyAlgorithm):
 
     def _check_env(self, env: VecEnv) -> None:
         """Fail early, with the reason, on an env this mode cannot learn from."""
+
+        def offers(name: str) -> bool:  # a batched VecEnv method, or one of every sub-env
+            return callable(getattr(env, name, None)) or env.has_attr(name)
+
         if self.advantage == "branch":
-            if callable(getattr(env, "score_actions", None)) or env.has_attr("score_actions"):
+            if offers("score_actions"):
                 return
             raise ValueError(
                 "BatchMeanREINFORCE(advantage='branch') needs an env with score_actions(actions (K, "
@@ -256,7 +260,7 @@ class BatchMeanREINFORCE(OnPolicyAlgorithm):
                 f"stepping; {_describe_env(env)} is not one. Use an env that can score candidate "
                 "actions (sb3_robosoccer.RoboSoccerEnv) or another algorithm."
             )
-        missing = [name for name in ("get_state", "set_state") if not env.has_attr(name)]
+        missing = [name for name in ("get_state", "set_state") if not offers(name)]
         if missing:
             raise ValueError(
                 "BatchMeanREINFORCE(advantage='episode') needs an env with get_state() and "
