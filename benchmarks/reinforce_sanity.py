@@ -27,6 +27,7 @@ from stable_baselines3.common.env_util import make_vec_env
 
 from sb3_robosoccer import RoboSoccerEnv, TargetToTargetPolicy
 from sb3_robosoccer.domains import DomainConfig, load_domain
+from sb3_robosoccer.envs.vec_env import make_vec_env as native_vec_env
 from sb3_robosoccer.reinforce import BatchMeanREINFORCE
 
 SETTINGS: dict[str, dict[str, Any]] = {
@@ -61,6 +62,12 @@ def main() -> None:
     parser.add_argument("--n-steps", type=int, default=1, help="decisions per env per update")
     parser.add_argument("--obs", choices=["paper", "relative"], default="paper", help="observation mode")
     parser.add_argument("--settings", nargs="+", choices=list(SETTINGS), default=list(SETTINGS))
+    parser.add_argument(
+        "--vec-env",
+        choices=["native", "dummy"],
+        default="native",
+        help="the batched RoboSoccerVecEnv, or SB3's DummyVecEnv of RoboSoccerEnv (same numbers, slower)",
+    )
     parser.add_argument("--seed", type=int, default=0, help="training seed")
     parser.add_argument("--eval-seed", type=int, default=10)
     parser.add_argument("--problems", type=int, default=20)
@@ -72,7 +79,12 @@ def main() -> None:
     baseline = evaluate(TargetToTargetPolicy(config), config, args.eval_seed, args.problems)
     rows = [{"policy": "baseline", **baseline}]
     for name in args.settings:
-        env = make_vec_env(RoboSoccerEnv, n_envs=args.n_envs, seed=args.seed, env_kwargs=dict(domain=config))
+        if args.vec_env == "native":
+            env = native_vec_env(config, n_envs=args.n_envs, seed=args.seed)
+        else:
+            env = make_vec_env(
+                RoboSoccerEnv, n_envs=args.n_envs, seed=args.seed, env_kwargs=dict(domain=config)
+            )
         model = BatchMeanREINFORCE(
             "MlpPolicy", env, n_steps=args.n_steps, seed=args.seed, device="cpu", **SETTINGS[name]
         )
