@@ -88,8 +88,10 @@ def test_defaults_are_the_papers():
 
 
 def test_policy_kwargs_keep_the_paper_optimizer_unless_overridden():
-    model = make_model(policy_kwargs=dict(net_arch=dict(pi=[16], vf=[])))
+    policy_kwargs = dict(net_arch=dict(pi=[16], vf=[]))
+    model = make_model(policy_kwargs=policy_kwargs)
     assert model.policy.optimizer.param_groups[0]["weight_decay"] == pytest.approx(1e-4)
+    assert policy_kwargs == dict(net_arch=dict(pi=[16], vf=[]))  # the caller's dict is left alone
     model = make_model(policy_kwargs=dict(optimizer_kwargs=dict(weight_decay=0.0)))
     assert model.policy.optimizer.param_groups[0]["weight_decay"] == 0.0
 

@@ -194,7 +194,8 @@ class BatchMeanREINFORCE(OnPolicyAlgorithm):
         self.normalize_advantage = normalize_advantage
         self.action_clipping = action_clipping
 
-        # The paper's optimizer, unless the user chose another.
+        # The paper's optimizer, unless the user chose another (on a copy: not the caller's dict).
+        self.policy_kwargs = dict(self.policy_kwargs)
         self.policy_kwargs.setdefault("optimizer_class", th.optim.Adam)
         self.policy_kwargs.setdefault("optimizer_kwargs", dict(weight_decay=1e-4))
 
