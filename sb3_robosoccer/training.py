@@ -102,6 +102,8 @@ class TrainConfig:
     :param policy_kwargs: arguments of the policy; ``activation_fn`` and
         ``optimizer_class`` by name (``tanh``, ``relu``; ``adam``, ``adamw``, ``sgd``)
     :param device: torch device (``"cpu"``: the small MLPs are fastest there)
+    :param max_wall_time_s: stop at the first training-step boundary after this many
+        seconds of training (``None``: no limit), for comparisons at equal wall time
     """
 
     algorithm: Literal["batch_mean_reinforce", "ppo"] = "batch_mean_reinforce"
@@ -116,6 +118,7 @@ class TrainConfig:
     hyperparams: dict[str, Any] = dataclasses.field(default_factory=dict)
     policy_kwargs: dict[str, Any] = dataclasses.field(default_factory=dict)
     device: str = "cpu"
+    max_wall_time_s: float | None = None
 
     @property
     def algorithm_class(self) -> type[BaseAlgorithm]:
@@ -148,6 +151,7 @@ _MINIMA = {
     "seed": (0, True),
     "checkpoint_every": (1, True),
     "log_interval": (1, True),
+    "max_wall_time_s": (0, False),
 }
 
 
@@ -330,6 +334,10 @@ def _logger(run_dir: Path, verbose: bool) -> Logger:
     return Logger(str(run_dir), formats)
 
 
+class _EndOfRun(Exception):
+    """Raised at a training-step boundary to end ``learn()`` there (target or time reached)."""
+
+
 class _RunCallback(BaseCallback):
     """Counts training steps; checkpoints; stops at the target or on Ctrl-C; reports progress."""
 
@@ -344,6 +352,7 @@ class _RunCallback(BaseCallback):
         super().__init__()
         self.run_dir, self.step, self.target, self.every = run_dir, start, target, every
         self.progress = progress
+        self.deadline = float("inf")
         self.stop_requested = False
         self._first = True
         self.last_checkpoint: Path | None = None
@@ -358,13 +367,17 @@ class _RunCallback(BaseCallback):
                 self.last_checkpoint = _save_checkpoint(self.model, self.run_dir, self.step)
             if self.progress is not None:
                 self.progress(self.step, self.target, self._stats())
-        if self.stop_requested and self.step < self.target:
-            if self.last_checkpoint is None or not self.last_checkpoint.stem.endswith(f"{self.step:06d}"):
+        out_of_time = time.perf_counter() > self.deadline
+        if self.step >= self.target or out_of_time or self.stop_requested:
+            if self.last_checkpoint is None or self.last_checkpoint.stem != checkpoint_name(self.step):
                 self.last_checkpoint = _save_checkpoint(self.model, self.run_dir, self.step)
-            raise TrainingInterrupted(self.last_checkpoint)
+            if self.stop_requested and self.step < self.target and not out_of_time:
+                raise TrainingInterrupted(self.last_checkpoint)
+            self.target = self.step
+            raise _EndOfRun
 
     def _on_step(self) -> bool:
-        return self.step < self.target
+        return True
 
     def _stats(self) -> dict[str, float]:
         buf = self.model.ep_info_buffer
@@ -451,6 +464,8 @@ def train(
         run_dir.mkdir(parents=True, exist_ok=True)
         _write_yaml(run_dir / "config.yaml", config.resolved())
         model = build_model(config, build_env(config))
+        # Recorded in the saved model, so evaluation can rebuild the observations.
+        model.robosoccer_observation = plain(config.domain_config().observation)
         start = 0
     model.set_logger(_logger(run_dir, verbose))
     callback = _RunCallback(run_dir, start, config.training_steps, config.checkpoint_every, progress)
@@ -458,16 +473,21 @@ def train(
     if getattr(model, "advantage", "branch") == "episode":  # variable-length steps: the callback stops it
         remaining = (config.training_steps - start) * 10**9
     began = time.perf_counter()
+    if config.max_wall_time_s is not None:
+        callback.deadline = began + config.max_wall_time_s
     with _sigint_requests_stop(callback):
         if remaining > 0:
-            model.learn(
-                remaining,
-                callback=callback,
-                log_interval=config.log_interval,
-                reset_num_timesteps=not resume,
-            )
+            try:
+                model.learn(
+                    remaining,
+                    callback=callback,
+                    log_interval=config.log_interval,
+                    reset_num_timesteps=not resume,
+                )
+            except _EndOfRun:
+                pass
     # learn() ends after the last update, before the next rollout: count it.
-    if callback.step < config.training_steps:
+    if callback.step < callback.target:
         callback.step += 1
         callback.last_checkpoint = _save_checkpoint(model, run_dir, callback.step)
         if progress is not None:

@@ -230,3 +230,25 @@ def test_cli_train_errors(tmp_path, args, message):
 def test_cli_unknown_flag_is_a_usage_error():
     result = runner.invoke(app, ["train", "--learning-rate", "1"])
     assert result.exit_code == 2 and "No such option" in result.output
+
+
+def test_wall_time_limit_ends_the_run_at_a_step_boundary(tmp_path):
+    config = parse_train_config({**TINY, "training_steps": 10**6, "max_wall_time_s": 0.5}, "tiny")
+    result = train(config, tmp_path)
+    assert 1 <= result.training_steps < 10**6
+    assert result.num_timesteps == result.training_steps * 2 * 2
+    assert list_checkpoints(tmp_path)[-1][0] == result.training_steps
+
+
+def test_the_model_records_its_observation_settings(tmp_path):
+    config = parse_train_config(
+        {
+            **TINY,
+            "training_steps": 1,
+            "domain_overrides": {"observation": {"mode": "relative", "n_closest": 4}},
+        },
+        "tiny",
+    )
+    result = train(config, tmp_path)
+    model = BatchMeanREINFORCE.load(result.model_path, device="cpu")
+    assert model.robosoccer_observation == {"mode": "relative", "n_closest": 4}

@@ -1,0 +1,164 @@
+"""Decentralized team evaluation: every agent of every problem runs the same policy.
+
+All agents of all problems step together in one batched :class:`~sb3_robosoccer.World`;
+each agent acts on its own observation, in which teammates still in play, opponents and
+the targets other than its current one are obstacle entities (``SPEC.md``,
+"Evaluation"). A policy is called once per step for the whole batch.
+
+Metrics per problem (``SPEC.md``): ``collisions`` (agent-steps in collision while in
+play), ``targets_reached``, ``score = 10 * targets_reached - collisions``, ``success``
+(every target reached, no collision), ``steps`` (until every agent is done, or the
+horizon), ``path_length`` (metres, all agents), ``min_clearance`` (metres, the smallest
+gap to an obstacle or teammate while in play; negative in collision) and
+``decision_us`` (policy time per agent-step in play, microseconds).
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Sequence
+from typing import Any, Protocol
+
+import numpy as np
+import pandas as pd
+import torch as th
+
+from sb3_robosoccer.baselines import baseline_actions
+from sb3_robosoccer.domains import DomainConfig, load_domain
+from sb3_robosoccer.observation import observation_size, observe
+from sb3_robosoccer.world import World, WorldState
+
+__all__ = [
+    "BaselinePolicy",
+    "ModelPolicy",
+    "TeamPolicy",
+    "domain_for_model",
+    "evaluate",
+    "model_observation",
+]
+
+
+class TeamPolicy(Protocol):
+    """Acts for every agent of every world: ``(obs (B, A, D), state) -> actions (B, A, 2)``."""
+
+    name: str
+
+    def __call__(self, obs: np.ndarray, state: WorldState) -> np.ndarray: ...
+
+
+class BaselinePolicy:
+    """The straight-line target-to-target heuristic."""
+
+    name = "baseline"
+
+    def __call__(self, obs: np.ndarray, state: WorldState) -> np.ndarray:
+        return baseline_actions(state)
+
+
+class ModelPolicy:
+    """An SB3 model (BatchMeanREINFORCE, PPO, ...) applied to every agent's observation.
+
+    :param model: anything with SB3's ``predict(obs, deterministic=...)``
+    :param deterministic: the mean action (default) or a sample
+    """
+
+    def __init__(self, model: Any, name: str = "model", deterministic: bool = True) -> None:
+        self.model, self.name, self.deterministic = model, name, deterministic
+
+    def __call__(self, obs: np.ndarray, state: WorldState) -> np.ndarray:
+        B, A, D = obs.shape
+        with th.no_grad():
+            actions, _ = self.model.predict(obs.reshape(B * A, D), deterministic=self.deterministic)
+        return np.asarray(actions, dtype=np.float64).reshape(B, A, 2)
+
+
+def model_observation(model: Any) -> dict[str, Any] | None:
+    """The observation settings a model of this project was trained with, if recorded."""
+    return getattr(model, "robosoccer_observation", None)
+
+
+def domain_for_model(domain: str | DomainConfig, model: Any) -> DomainConfig:
+    """The domain, with the observation settings the model was trained with.
+
+    :raises ValueError: the model's observation space does not fit the domain
+    """
+    config = load_domain(domain)
+    recorded = model_observation(model)
+    if recorded:
+        config = config.replace(observation=recorded)
+    shape = tuple(model.observation_space.shape)
+    if shape != (observation_size(config),):
+        raise ValueError(
+            f"the model's observations have shape {shape}, but domain {config.name!r} gives "
+            f"({observation_size(config)},) ({config.observation.mode} mode, N = "
+            f"{config.observation.n_closest})"
+        )
+    return config
+
+
+def evaluate(
+    policy: TeamPolicy | Callable[[np.ndarray, WorldState], np.ndarray],
+    domain: str | DomainConfig,
+    seeds: Sequence[int] = (10, 11, 12),
+    problems: int = 100,
+) -> pd.DataFrame:
+    """Run ``problems`` problems of every seed; one row per problem.
+
+    :return: columns ``domain, seed, problem, policy, n_agents, n_targets, n_obstacles,
+        obstacle_motion, collisions, targets_reached, targets_assigned, score, success,
+        steps, path_length, min_clearance, decision_us``
+    """
+    if problems < 1:
+        raise ValueError(f"problems must be >= 1, got {problems}")
+    config = load_domain(domain)
+    seeds_arr = np.repeat(np.asarray(seeds, dtype=np.int64), problems)
+    index = np.tile(np.arange(problems), len(seeds))
+    world = World(config)
+    world.reset(seeds_arr, index)
+    B, A = world.state.agent_radius.shape
+    collisions = np.zeros(B, dtype=np.int64)
+    path = np.zeros(B)
+    clearance = np.full(B, np.inf)
+    finished = np.full(B, config.horizon, dtype=np.int64)
+    agent_steps = 0
+    policy_time = 0.0
+    for t in range(config.horizon):
+        state = world.state
+        in_play = ~state.done
+        if not in_play.any():
+            break
+        obs = observe(config, state, world.entities())
+        start = time.perf_counter()
+        actions = policy(obs, state)
+        policy_time += time.perf_counter() - start
+        agent_steps += int(in_play.sum())
+        events = world.step(actions)
+        collisions += events.collided.sum(axis=1)
+        path += events.step_length.sum(axis=1)
+        gaps = np.where(events.in_play, events.clearance, np.inf).min(axis=1)
+        clearance = np.minimum(clearance, gaps)
+        newly = events.terminated & (finished == config.horizon)
+        finished[newly] = t + 1
+    reached = world.state.agent_progress.sum(axis=1)
+    assigned = A * config.n_targets
+    return pd.DataFrame(
+        {
+            "domain": config.name,
+            "seed": seeds_arr,
+            "problem": index,
+            "policy": getattr(policy, "name", "policy"),
+            "n_agents": A,
+            "n_targets": config.n_targets,
+            "n_obstacles": config.n_obstacles,
+            "obstacle_motion": config.obstacle_motion,
+            "collisions": collisions,
+            "targets_reached": reached,
+            "targets_assigned": assigned,
+            "score": 10 * reached - collisions,
+            "success": (reached == assigned) & (collisions == 0),
+            "steps": finished,
+            "path_length": path,
+            "min_clearance": np.where(np.isfinite(clearance), clearance, np.nan),
+            "decision_us": 1e6 * policy_time / max(agent_steps, 1),
+        }
+    )
