@@ -102,6 +102,8 @@ class TrainConfig:
     :param policy_kwargs: arguments of the policy; ``activation_fn`` and
         ``optimizer_class`` by name (``tanh``, ``relu``; ``adam``, ``adamw``, ``sgd``)
     :param device: torch device (``"cpu"``: the small MLPs are fastest there)
+    :param torch_threads: torch's CPU threads during the run (1: the small MLPs train
+        several times faster on one thread than on two here)
     :param max_wall_time_s: stop at the first training-step boundary after this many
         seconds of training (``None``: no limit), for comparisons at equal wall time
     """
@@ -119,6 +121,7 @@ class TrainConfig:
     policy_kwargs: dict[str, Any] = dataclasses.field(default_factory=dict)
     device: str = "cpu"
     max_wall_time_s: float | None = None
+    torch_threads: int = 1
 
     @property
     def algorithm_class(self) -> type[BaseAlgorithm]:
@@ -152,6 +155,7 @@ _MINIMA = {
     "checkpoint_every": (1, True),
     "log_interval": (1, True),
     "max_wall_time_s": (0, False),
+    "torch_threads": (1, True),
 }
 
 
@@ -467,6 +471,7 @@ def train(
         # Recorded in the saved model, so evaluation can rebuild the observations.
         model.robosoccer_observation = plain(config.domain_config().observation)
         start = 0
+    th.set_num_threads(config.torch_threads)
     model.set_logger(_logger(run_dir, verbose))
     callback = _RunCallback(run_dir, start, config.training_steps, config.checkpoint_every, progress)
     remaining = (config.training_steps - start) * config.n_steps * config.n_envs

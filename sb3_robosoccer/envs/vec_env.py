@@ -49,7 +49,8 @@ class RoboSoccerVecEnv(VecEnv):
     sub-environments share (``config``, ``render_mode``, spaces).
     """
 
-    _SHARED_ATTRS = ("config", "render_mode", "observation_space", "action_space", "metadata")
+    _SHARED_ATTRS = ("config", "render_mode", "observation_space", "action_space", "metadata", "spec")
+    spec = None  # no Gymnasium registry entry: the vector is built directly
 
     def __init__(
         self, domain: str | DomainConfig = "simple", n_envs: int = 8, render_mode: str | None = None
