@@ -10,7 +10,14 @@ play), ``targets_reached``, ``score = 10 * targets_reached - collisions``, ``suc
 (every target reached, no collision), ``steps`` (until every agent is done, or the
 horizon), ``path_length`` (metres, all agents), ``min_clearance`` (metres, the smallest
 gap to an obstacle or teammate while in play; negative in collision) and
-``decision_us`` (policy time per agent-step in play, microseconds).
+``decision_ms`` (policy time per agent-step in play, milliseconds).
+
+With ``trajectories=True``, :func:`evaluate` also returns the positions of every agent
+and obstacle at every step (and of every target once), in long format: one row per
+(problem, step, entity) with columns ``domain, seed, problem, step, entity`` (``agent``,
+``obstacle`` or ``target``), ``index``, ``x``, ``y`` (metres), ``radius`` and, for agents,
+``in_play``, ``current_target`` (-1 once done) and ``collided`` (in that step's move).
+Step 0 is the start; targets appear at step 0 only, as they never move.
 """
 
 from __future__ import annotations
@@ -101,12 +108,17 @@ def evaluate(
     domain: str | DomainConfig,
     seeds: Sequence[int] = (10, 11, 12),
     problems: int = 100,
-) -> pd.DataFrame:
-    """Run ``problems`` problems of every seed; one row per problem.
+    trajectories: bool = False,
+    progress: Callable[[int, int], None] | None = None,
+) -> pd.DataFrame | tuple[pd.DataFrame, pd.DataFrame]:
+    """Run ``problems`` problems of every seed, all at once; one row per problem.
 
+    :param trajectories: also return the long-format trajectories (module docstring)
+    :param progress: called after every step with (step, horizon)
     :return: columns ``domain, seed, problem, policy, n_agents, n_targets, n_obstacles,
         obstacle_motion, collisions, targets_reached, targets_assigned, score, success,
-        steps, path_length, min_clearance, decision_us``
+        steps, path_length, min_clearance, decision_ms``; with ``trajectories``, the pair
+        (episodes, trajectories)
     """
     if problems < 1:
         raise ValueError(f"problems must be >= 1, got {problems}")
@@ -122,6 +134,7 @@ def evaluate(
     finished = np.full(B, config.horizon, dtype=np.int64)
     agent_steps = 0
     policy_time = 0.0
+    record = _Recorder(world.state) if trajectories else None
     for t in range(config.horizon):
         state = world.state
         in_play = ~state.done
@@ -139,9 +152,13 @@ def evaluate(
         clearance = np.minimum(clearance, gaps)
         newly = events.terminated & (finished == config.horizon)
         finished[newly] = t + 1
+        if record is not None:
+            record.add(world.state, events.collided)
+        if progress is not None:
+            progress(t + 1, config.horizon)
     reached = world.state.agent_progress.sum(axis=1)
     assigned = A * config.n_targets
-    return pd.DataFrame(
+    episodes = pd.DataFrame(
         {
             "domain": config.name,
             "seed": seeds_arr,
@@ -159,6 +176,74 @@ def evaluate(
             "steps": finished,
             "path_length": path,
             "min_clearance": np.where(np.isfinite(clearance), clearance, np.nan),
-            "decision_us": 1e6 * policy_time / max(agent_steps, 1),
+            "decision_ms": 1e3 * policy_time / max(agent_steps, 1),
         }
     )
+    if record is None:
+        return episodes
+    return episodes, record.frame(config)
+
+
+class _Recorder:
+    """Positions of every step, turned into the long-format trajectory table at the end."""
+
+    def __init__(self, state: WorldState) -> None:
+        self.start = state.copy()
+        self.agents = [state.agent_pos.copy()]
+        self.obstacles = [state.obstacle_pos.copy()]
+        self.current = [np.where(state.done, -1, state.current_target)]
+        self.in_play = [~state.done]
+        self.collided = [np.zeros_like(state.done)]
+
+    def add(self, state: WorldState, collided: np.ndarray) -> None:
+        self.agents.append(state.agent_pos.copy())
+        self.obstacles.append(state.obstacle_pos.copy())
+        self.current.append(np.where(state.done, -1, state.current_target))
+        self.in_play.append(~state.done)
+        self.collided.append(collided)
+
+    def frame(self, config: DomainConfig) -> pd.DataFrame:
+        s = self.start
+        T = len(self.agents)
+        B, M = s.agent_radius.shape[0], s.target_pos.shape[1]
+
+        def block(entity: str, pos: np.ndarray, radius: np.ndarray, steps: int, **extra) -> pd.DataFrame:
+            # pos (steps, B, n, 2), radius (B, n) -> rows ordered by problem, step, index
+            n = pos.shape[2]
+            shape = (steps, B, n)
+            cols = {
+                "domain": config.name,
+                "seed": np.broadcast_to(s.seed[None, :, None], shape),
+                "problem": np.broadcast_to(s.problem[None, :, None], shape),
+                "step": np.broadcast_to(np.arange(steps)[:, None, None], shape),
+                "entity": entity,
+                "index": np.broadcast_to(np.arange(n)[None, None, :], shape),
+                "x": pos[..., 0],
+                "y": pos[..., 1],
+                "radius": np.broadcast_to(radius[None], shape),
+                **extra,
+            }
+            flat = {
+                k: (
+                    np.ascontiguousarray(v.transpose(1, 0, 2)).reshape(-1) if isinstance(v, np.ndarray) else v
+                )
+                for k, v in cols.items()
+            }
+            return pd.DataFrame(flat)
+
+        agents = block(
+            "agent",
+            np.stack(self.agents),
+            s.agent_radius,
+            T,
+            in_play=np.stack(self.in_play),
+            current_target=np.stack(self.current),
+            collided=np.stack(self.collided),
+        )
+        obstacles = block("obstacle", np.stack(self.obstacles), s.obstacle_radius, T)
+        targets = block("target", s.target_pos[None], np.full((B, M), config.target_radius), 1)
+        out = pd.concat([agents, obstacles, targets], ignore_index=True)
+        out["current_target"] = out["current_target"].astype("Int64")
+        out["in_play"] = out["in_play"].astype("boolean")
+        out["collided"] = out["collided"].astype("boolean")
+        return out.sort_values(["seed", "problem", "step"], kind="stable", ignore_index=True)

@@ -35,7 +35,7 @@ def test_a_model_runs_on_every_domain_with_its_observation_settings():
         config = domain_for_model(name, model)
         assert config.observation.mode == "relative"
         frame = evaluate(ModelPolicy(model), config, seeds=[10], problems=2)
-        assert np.isfinite(frame.decision_us).all()
+        assert np.isfinite(frame.decision_ms).all()
     del model.robosoccer_observation
     with pytest.raises(ValueError, match="observations have shape"):
         domain_for_model("large", model)
