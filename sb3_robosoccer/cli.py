@@ -2,12 +2,13 @@
 
 Errors a user can cause (a bad flag, an unknown domain, a broken YAML file) end with one
 line on stderr, ``error: ...``, and exit status 2 (usage) or 1 (anything else), never a
-traceback.
+traceback. ``ROBOSOCCER_DEBUG=1`` shows the traceback instead.
 """
 
 from __future__ import annotations
 
 import functools
+import os
 import sys
 from collections.abc import Callable
 from enum import Enum
@@ -53,6 +54,8 @@ def reports_errors(func: F) -> F:
         try:
             return func(*args, **kwargs)
         except (CliError, DomainError, ValueError, FileNotFoundError, PermissionError) as exc:
+            if os.environ.get("ROBOSOCCER_DEBUG"):
+                raise
             fail(str(exc))
         except KeyboardInterrupt:
             typer.echo("interrupted", err=True)
@@ -254,3 +257,192 @@ def train(
         f"trained {result.training_steps} steps ({result.num_timesteps} env steps) in "
         f"{result.wall_time_s:.1f} s: {result.model_path}"
     )
+
+
+class SeedList(list):
+    """A list of seeds, parsed from one ``10,11,12`` option value (not a repeated option)."""
+
+
+def _seeds(value: str | SeedList) -> SeedList:
+    """Typer parser for ``--seeds 10,11,12``."""
+    if isinstance(value, SeedList):
+        return value
+    try:
+        seeds = [int(part) for part in value.split(",")]
+    except ValueError:
+        raise typer.BadParameter(f"expected comma-separated non-negative integers, got {value!r}") from None
+    if not seeds or any(s < 0 for s in seeds) or len(set(seeds)) != len(seeds):
+        raise typer.BadParameter(f"expected distinct non-negative integers, got {value!r}")
+    return SeedList(seeds)
+
+
+class EvalPolicy(str, Enum):
+    """What ``eval`` runs: a model (``--model`` or the embedded one), the baseline, or an untrained net."""
+
+    model = "model"
+    baseline = "baseline"
+    untrained = "untrained"
+
+
+SeedsOpt = Annotated[
+    SeedList,
+    typer.Option("--seeds", parser=_seeds, metavar="S1,S2,...", help="Problem seeds (the paper: 10,11,12)."),
+]
+ProblemsOpt = Annotated[int, typer.Option(min=1, help="Problems per seed.")]
+ModelOpt = Annotated[
+    Path | None, typer.Option(help="A model file from robosoccer train (default: the embedded model).")
+]
+ForceOpt = Annotated[bool, typer.Option(help="Overwrite results already in --out.")]
+
+
+def _progress_bar(enabled: bool, label: str) -> Any:
+    from rich.progress import BarColumn, Progress, TaskProgressColumn, TextColumn, TimeElapsedColumn
+
+    return Progress(
+        TextColumn(f"[bold]{label}[/bold]"),
+        BarColumn(),
+        TaskProgressColumn(),
+        TimeElapsedColumn(),
+        disable=not enabled,
+        transient=True,
+    )
+
+
+def _run_with_progress(policies: list, seeds: list[int], problems: int, trajectories: bool, enabled: bool):
+    import torch
+
+    from sb3_robosoccer.evaluation import run_policies
+
+    # One thread: a batched small-MLP forward is several times faster than on two here.
+    torch.set_num_threads(int(os.environ.get("ROBOSOCCER_TORCH_THREADS", "1")))
+    with _progress_bar(enabled, "eval") as bar:
+        task = bar.add_task("eval", total=None)
+        return run_policies(
+            policies,
+            seeds,
+            problems,
+            trajectories=trajectories,
+            progress=lambda done, total: bar.update(task, completed=done, total=total),
+        )
+
+
+def _fmt(value: float) -> str:
+    return "" if value != value else f"{value:.3g}"  # NaN -> empty
+
+
+@app.command("eval")
+@reports_errors
+def eval_(
+    domain: DomainOpt = "large",  # type: ignore[assignment]
+    model: ModelOpt = None,
+    policy: Annotated[EvalPolicy, typer.Option(help="What to evaluate.")] = EvalPolicy.model,
+    seeds: SeedsOpt = "10,11,12",  # type: ignore[assignment]
+    problems: ProblemsOpt = 100,
+    out: Annotated[
+        Path | None, typer.Option("--out", "-o", help="Folder (default: results/eval/DOMAIN).")
+    ] = None,
+    stochastic: Annotated[bool, typer.Option(help="Sample actions instead of taking the mean.")] = False,
+    trajectories: Annotated[
+        bool, typer.Option(help="Also write trajectories.csv: every position at every step.")
+    ] = False,
+    force: ForceOpt = False,
+    progress: Annotated[bool, typer.Option(help="Show a progress bar.")] = True,
+) -> None:
+    """Evaluate a policy decentrally on a domain's problems; write episodes.csv and summary.csv."""
+    from rich.console import Console
+    from rich.table import Table
+
+    from sb3_robosoccer.evaluation import make_policy
+    from sb3_robosoccer.results import check_out_dir, summarize, write_csv
+
+    if model is not None and policy is not EvalPolicy.model:
+        raise CliError("--model goes with --policy model (the default); drop one of them")
+    out = out or Path("results") / "eval" / domain.name
+    names = ["episodes.csv", "summary.csv"] + (["trajectories.csv"] if trajectories else [])
+    check_out_dir(out, names, force)
+    chosen = make_policy(policy.value, model, domain, deterministic=not stochastic)
+    episodes, paths = _run_with_progress([chosen], seeds, problems, trajectories, progress)
+    summary = summarize(episodes)
+    out.mkdir(parents=True, exist_ok=True)
+    write_csv(episodes, out / "episodes.csv")
+    write_csv(summary, out / "summary.csv")
+    if paths is not None:
+        write_csv(paths, out / "trajectories.csv")
+    overall = summary[summary.seed == "all"]
+    table = Table(title=f"{chosen[0].name} on {domain.name}: {len(seeds)} seeds x {problems} problems")
+    for column in ("metric", "mean", "std", "95% CI"):
+        table.add_column(column, justify="left" if column == "metric" else "right")
+    for row in overall.itertuples():
+        table.add_row(
+            row.metric, _fmt(row.mean), _fmt(row.std), f"{_fmt(row.ci95_low)} .. {_fmt(row.ci95_high)}"
+        )
+    Console().print(table)
+    typer.echo(f"wrote {', '.join(str(out / n) for n in names)}")
+
+
+@app.command("compare-baseline")
+@reports_errors
+def compare_baseline(
+    domain: DomainOpt = "large",  # type: ignore[assignment]
+    model: ModelOpt = None,
+    seeds: SeedsOpt = "10,11,12",  # type: ignore[assignment]
+    problems: ProblemsOpt = 100,
+    out: Annotated[
+        Path | None, typer.Option("--out", "-o", help="Folder (default: results/compare/DOMAIN).")
+    ] = None,
+    force: ForceOpt = False,
+    progress: Annotated[bool, typer.Option(help="Show a progress bar.")] = True,
+) -> None:
+    """Run a model and the baseline on identical problems; write both and their paired differences."""
+    from rich.console import Console
+    from rich.table import Table
+
+    from sb3_robosoccer.evaluation import make_policy
+    from sb3_robosoccer.results import (
+        HIGHER_IS_BETTER,
+        check_out_dir,
+        paired_differences,
+        summarize,
+        write_csv,
+    )
+
+    out = out or Path("results") / "compare" / domain.name
+    names = ["episodes.csv", "paired.csv", "summary.csv"]
+    check_out_dir(out, names, force)
+    trained = make_policy("model", model, domain)
+    baseline = make_policy("baseline", None, domain)
+    episodes, _ = _run_with_progress([trained, baseline], seeds, problems, False, progress)
+    name = trained[0].name
+    paired = paired_differences(episodes, name, "baseline")
+    diff_summary = summarize(paired.assign(policy=f"{name} - baseline"))
+    summary = summarize(episodes)
+    out.mkdir(parents=True, exist_ok=True)
+    write_csv(episodes, out / "episodes.csv")
+    write_csv(paired, out / "paired.csv")
+    write_csv(pd_concat([summary, diff_summary]), out / "summary.csv")
+    table = Table(
+        title=f"{name} vs baseline on {domain.name}: {len(seeds)} seeds x {problems} problems, paired"
+    )
+    for column in ("metric", name, "baseline", "difference (95% CI)", "better"):
+        table.add_column(column, justify="left" if column in ("metric", "better") else "right")
+    overall = summary[summary.seed == "all"].set_index(["policy", "metric"])
+    for row in diff_summary[diff_summary.seed == "all"].itertuples():
+        if row.ci95_low > 0 or row.ci95_high < 0:
+            better = name if (row.mean > 0) == HIGHER_IS_BETTER[row.metric] else "baseline"
+        else:
+            better = "no clear difference"
+        table.add_row(
+            row.metric,
+            _fmt(overall.loc[(name, row.metric), "mean"]),
+            _fmt(overall.loc[("baseline", row.metric), "mean"]),
+            f"{_fmt(row.mean)} ({_fmt(row.ci95_low)} .. {_fmt(row.ci95_high)})",
+            better,
+        )
+    Console().print(table)
+    typer.echo(f"wrote {', '.join(str(out / n) for n in names)}")
+
+
+def pd_concat(frames: list) -> Any:
+    import pandas as pd
+
+    return pd.concat(frames, ignore_index=True)

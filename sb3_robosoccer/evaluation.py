@@ -22,8 +22,10 @@ Step 0 is the start; targets appear at step 0 only, as they never move.
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from collections.abc import Callable, Sequence
+from pathlib import Path
 from typing import Any, Protocol
 
 import numpy as np
@@ -41,7 +43,9 @@ __all__ = [
     "TeamPolicy",
     "domain_for_model",
     "evaluate",
+    "make_policy",
     "model_observation",
+    "run_policies",
 ]
 
 
@@ -247,3 +251,70 @@ class _Recorder:
         out["in_play"] = out["in_play"].astype("boolean")
         out["collided"] = out["collided"].astype("boolean")
         return out.sort_values(["seed", "problem", "step"], kind="stable", ignore_index=True)
+
+
+def make_policy(
+    kind: str, model_path: str | Path | None, domain: str | DomainConfig, deterministic: bool = True
+) -> tuple[TeamPolicy, DomainConfig, dict[str, str]]:
+    """The policy to evaluate, the domain with its observation settings, and its model file.
+
+    :param kind: ``"model"`` (``model_path``, or the embedded default model when it is
+        ``None``), ``"baseline"``, or ``"untrained"`` (the default config's network,
+        freshly initialized with the config's seed)
+    :return: (policy, domain config, ``{"model_file": ..., "model_sha256": ...}``)
+    :raises ModelFileError: the model file is missing or corrupt
+    :raises ValueError: the model's observations do not fit the domain
+    """
+    from sb3_robosoccer import models
+
+    config = load_domain(domain)
+    if kind == "baseline":
+        return BaselinePolicy(), config, {"model_file": "", "model_sha256": ""}
+    if kind == "untrained":
+        from sb3_robosoccer.training import build_env, build_model, builtin_train_config, load_train_config
+
+        train_config = load_train_config(builtin_train_config("default"))
+        model = build_model(train_config, build_env(train_config))
+        model.robosoccer_observation = dataclasses.asdict(train_config.domain_config().observation)
+        policy = ModelPolicy(model, "untrained", deterministic)
+        return policy, domain_for_model(config, model), {"model_file": "", "model_sha256": ""}
+    if kind != "model":
+        raise ValueError(f"unknown policy {kind!r}: expected model, baseline or untrained")
+    path = Path(model_path) if model_path is not None else models.default_model_path()
+    model = models.load_model(path)
+    name = "default_model" if model_path is None else type(model).__name__
+    policy = ModelPolicy(model, name, deterministic)
+    return (
+        policy,
+        domain_for_model(config, model),
+        {"model_file": str(path), "model_sha256": models.file_sha256(path)},
+    )
+
+
+def run_policies(
+    policies: Sequence[tuple[TeamPolicy, DomainConfig, dict[str, str]]],
+    seeds: Sequence[int],
+    problems: int,
+    trajectories: bool = False,
+    progress: Callable[[int, int], None] | None = None,
+) -> tuple[pd.DataFrame, pd.DataFrame | None]:
+    """Evaluate several policies on the same problems; episodes gain model file columns.
+
+    :param progress: called with (steps done, steps in all) across the policies
+    """
+    frames, paths = [], []
+    for i, (policy, config, files) in enumerate(policies):
+
+        def report(step: int, horizon: int, i: int = i) -> None:
+            if progress is not None:
+                progress(i * horizon + step, len(policies) * horizon)
+
+        result = evaluate(policy, config, seeds, problems, trajectories=trajectories, progress=report)
+        episodes, path = result if trajectories else (result, None)
+        episodes.insert(4, "model_file", files["model_file"])
+        episodes.insert(5, "model_sha256", files["model_sha256"])
+        frames.append(episodes)
+        if path is not None:
+            path.insert(3, "policy", policy.name)
+            paths.append(path)
+    return pd.concat(frames, ignore_index=True), (pd.concat(paths, ignore_index=True) if paths else None)

@@ -1,0 +1,92 @@
+"""Loading models: any model file this project trains, and the embedded default model.
+
+The embedded default model makes evaluation work out of the box, with no ``--model``.
+
+``sb3_robosoccer/data/default_model.zip`` is a :class:`BatchMeanREINFORCE` model trained
+by the project's own ``robosoccer train --config default --seed 10``;
+``default_model.json`` beside it records the exact command, the package version, the
+observation settings and the file's sha256. ``scripts/make_default_model.py``
+regenerates both; rerun it whenever the observation or the algorithm changes (a test
+checks that the model still fits the current observation space).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import zipfile
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+from stable_baselines3 import PPO
+from stable_baselines3.common.base_class import BaseAlgorithm
+
+from sb3_robosoccer.reinforce import BatchMeanREINFORCE
+
+__all__ = [
+    "ModelFileError",
+    "default_model_info",
+    "default_model_path",
+    "file_sha256",
+    "load_default_model",
+    "load_model",
+]
+
+
+class ModelFileError(ValueError):
+    """A model file is missing, unreadable or not a model of a known algorithm."""
+
+
+def file_sha256(path: str | Path) -> str:
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+
+
+def _algorithm_of(path: Path) -> type[BaseAlgorithm]:
+    """Tell the algorithm from the hyperparameters stored in the zip's ``data`` entry."""
+    try:
+        with zipfile.ZipFile(path) as archive:
+            data = json.loads(archive.read("data"))
+    except (zipfile.BadZipFile, KeyError, json.JSONDecodeError, UnicodeDecodeError) as exc:
+        raise ModelFileError(f"{path}: not a Stable-Baselines3 model file ({exc})") from None
+    if "n_action_samples" in data:
+        return BatchMeanREINFORCE
+    if "clip_range" in data:
+        return PPO
+    raise ModelFileError(
+        f"{path}: a model of an algorithm this project does not run (not BatchMeanREINFORCE or PPO)"
+    )
+
+
+def load_model(path: str | Path, device: str = "cpu") -> BaseAlgorithm:
+    """Load a BatchMeanREINFORCE or PPO model file, telling which it is from the file.
+
+    :raises ModelFileError: the file is missing, corrupt, or of another algorithm
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise ModelFileError(f"{path}: no such model file")
+    algorithm = _algorithm_of(path)
+    try:
+        return algorithm.load(path, device=device)
+    except Exception as exc:  # a damaged archive fails in many ways inside SB3 and torch
+        raise ModelFileError(f"{path}: cannot load the {algorithm.__name__} model: {exc}") from None
+
+
+def _data(name: str) -> Path:
+    return Path(str(resources.files("sb3_robosoccer").joinpath("data", name)))
+
+
+def default_model_path() -> Path:
+    """Where the embedded model's zip file is."""
+    return _data("default_model.zip")
+
+
+def default_model_info() -> dict[str, Any]:
+    """How the embedded model was made: command, version, observation settings, sha256."""
+    return json.loads(_data("default_model.json").read_text(encoding="utf-8"))
+
+
+def load_default_model(device: str = "cpu") -> BatchMeanREINFORCE:
+    """The embedded model, through SB3's ordinary ``load``."""
+    return BatchMeanREINFORCE.load(default_model_path(), device=device)

@@ -1,0 +1,186 @@
+"""robosoccer eval and compare-baseline: CSV schema, atomic writes, pairing, errors."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pandas as pd
+import pytest
+from typer.testing import CliRunner
+
+from sb3_robosoccer.cli import app
+from sb3_robosoccer.evaluation import domain_for_model
+from sb3_robosoccer.models import default_model_info, default_model_path, load_default_model
+from sb3_robosoccer.observation import observation_bounds
+from sb3_robosoccer.results import paired_differences, summarize, t_quantile, write_csv
+
+runner = CliRunner()
+EPISODE_COLUMNS = [
+    "domain",
+    "seed",
+    "problem",
+    "policy",
+    "model_file",
+    "model_sha256",
+    "n_agents",
+    "n_targets",
+    "n_obstacles",
+    "obstacle_motion",
+    "collisions",
+    "targets_reached",
+    "targets_assigned",
+    "score",
+    "success",
+    "steps",
+    "path_length",
+    "min_clearance",
+    "decision_ms",
+]
+
+
+def run(*args):
+    return runner.invoke(app, [*args, "--no-progress"])
+
+
+def test_embedded_model_loads_and_fits_the_current_observation():
+    model = load_default_model()
+    info = default_model_info()
+    assert info["observation"] == model.robosoccer_observation
+    for name in ("simple", "dynamic", "large"):
+        config = domain_for_model(name, model)
+        low, high = observation_bounds(config)
+        np.testing.assert_array_equal(model.observation_space.low, low)
+        np.testing.assert_array_equal(model.observation_space.high, high)
+    assert info["sha256"] == __import__("hashlib").sha256(default_model_path().read_bytes()).hexdigest()
+    assert "robosoccer train --config default --seed 10" in info["command"]
+
+
+def test_eval_writes_spreadsheet_csv(tmp_path):
+    out = tmp_path / "ev"
+    result = run("eval", "--domain", "dynamic", "--seeds", "10,11", "--problems", "3", "--out", str(out))
+    assert result.exit_code == 0, result.output
+    episodes = pd.read_csv(out / "episodes.csv")
+    assert list(episodes.columns) == EPISODE_COLUMNS
+    assert len(episodes) == 6 and set(episodes.seed) == {10, 11}
+    assert (episodes.score == 10 * episodes.targets_reached - episodes.collisions).all()
+    text = (out / "episodes.csv").read_text(encoding="utf-8")
+    assert "e-0" not in text and "e+0" not in text  # plain decimals
+    assert not text.startswith(",")  # no index column
+    summary = pd.read_csv(out / "summary.csv", dtype={"seed": str})
+    assert set(summary.seed) == {"10", "11", "all"}
+    assert {"mean", "std", "ci95_low", "ci95_high", "n"} <= set(summary.columns)
+    assert "targets_reached" in result.output  # the rich table
+
+
+def test_eval_refuses_to_overwrite_without_force(tmp_path):
+    args = ["eval", "--domain", "simple", "--policy", "baseline", "--problems", "2", "--out", str(tmp_path)]
+    assert run(*args).exit_code == 0
+    before = (tmp_path / "episodes.csv").read_text()
+    again = run(*args, "--seeds", "12")
+    assert again.exit_code == 1 and "--force" in again.output
+    assert (tmp_path / "episodes.csv").read_text() == before
+    assert run(*args, "--seeds", "12", "--force").exit_code == 0
+    assert (tmp_path / "episodes.csv").read_text() != before
+
+
+def test_eval_trajectories(tmp_path):
+    result = run(
+        "eval", "--domain", "large", "--policy", "baseline", "--problems", "1", "--seeds", "10",
+        "--trajectories", "--out", str(tmp_path),
+    )  # fmt: skip
+    assert result.exit_code == 0, result.output
+    frame = pd.read_csv(tmp_path / "trajectories.csv")
+    assert set(frame.entity) == {"agent", "obstacle", "target"}
+    assert (frame[frame.entity == "target"].step == 0).all()
+    start = frame[(frame.entity == "agent") & (frame.step == 0)]
+    assert len(start) == 3 and start.radius.between(0.09, 0.15).all()
+
+
+def test_compare_baseline_pairs_identical_problems(tmp_path):
+    result = run(
+        "compare-baseline", "--domain", "simple", "--seeds", "10", "--problems", "4", "--out", str(tmp_path)
+    )
+    assert result.exit_code == 0, result.output
+    episodes = pd.read_csv(tmp_path / "episodes.csv")
+    model = episodes[episodes.policy == "default_model"]
+    base = episodes[episodes.policy == "baseline"]
+    assert model[["seed", "problem"]].values.tolist() == base[["seed", "problem"]].values.tolist()
+    paired = pd.read_csv(tmp_path / "paired.csv")
+    assert len(paired) == 4
+    np.testing.assert_allclose(paired.score.values, model.score.values - base.score.values)
+    assert "better" in result.output and "baseline" in result.output
+
+
+def test_summary_and_paired_statistics():
+    frame = pd.DataFrame(
+        {
+            "domain": "d",
+            "policy": "p",
+            "seed": [1, 1, 2, 2],
+            "problem": [0, 1, 0, 1],
+            "score": [1.0, 3.0, 5.0, 7.0],
+        }
+    )
+    s = summarize(frame, ["score"]).set_index("seed")
+    assert s.loc["all", "mean"] == 4.0 and s.loc["all", "n"] == 4
+    half = t_quantile(3) * np.std([1, 3, 5, 7], ddof=1) / 2
+    assert s.loc["all", "ci95_high"] == pytest.approx(4.0 + half)
+    assert t_quantile(30) == pytest.approx(2.0423, abs=1e-3)
+    other = frame.assign(policy="q", score=frame.score - 1)
+    diff = paired_differences(pd.concat([frame, other]), "p", "q")
+    assert (diff.score == 1.0).all()
+    with pytest.raises(ValueError, match="same problems"):
+        paired_differences(pd.concat([frame, other.iloc[:3]]), "p", "q")
+
+
+def test_write_csv_is_atomic(tmp_path, monkeypatch):
+    path = tmp_path / "x.csv"
+    write_csv(pd.DataFrame({"a": [1]}), path)
+
+    def broken(self, *args, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(pd.DataFrame, "to_csv", broken)
+    with pytest.raises(KeyboardInterrupt):
+        write_csv(pd.DataFrame({"a": [2]}), path)
+    assert path.read_text() == "a\n1\n"
+    assert list(tmp_path.iterdir()) == [path]  # no temporary file left behind
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["eval", "--domain", "nope"], "unknown domain"),
+        (["eval", "--seeds", "10,x"], "comma-separated"),
+        (["eval", "--seeds", "10,10"], "distinct"),
+        (["eval", "--problems", "0"], "greater than or equal to 1"),
+        (["eval", "--model", "missing.zip"], "no such model file"),
+        (["eval", "--model", "CORRUPT"], "not a Stable-Baselines3 model file"),
+        (["eval", "--model", "OTHER_N"], "observations have shape"),
+        (["compare-baseline", "--model", "missing.zip"], "no such model file"),
+    ],
+)
+def test_bad_input_is_one_line_and_writes_nothing(tmp_path, args, message):
+    corrupt = tmp_path / "corrupt.zip"
+    corrupt.write_bytes(b"PK\x03\x04 this is not a zip")
+    args = [str(corrupt) if a == "CORRUPT" else a for a in args]
+    if "OTHER_N" in args:  # a model trained with another N
+        from sb3_robosoccer import BatchMeanREINFORCE, make_vec_env
+        from sb3_robosoccer.domains import load_domain
+
+        domain = load_domain("simple").replace(observation={"n_closest": 4})
+        model = BatchMeanREINFORCE("MlpPolicy", make_vec_env(domain, 1, seed=0), device="cpu")
+        model.save(tmp_path / "n4.zip")
+        args = [str(tmp_path / "n4.zip") if a == "OTHER_N" else a for a in args]
+    out = tmp_path / "out"
+    result = run(*args, "--out", str(out))
+    assert result.exit_code != 0
+    assert message in result.output and "Traceback" not in result.output
+    assert not out.exists() or not any(out.iterdir())
+
+
+def test_model_file_info_is_json():
+    assert (
+        json.loads(default_model_path().with_suffix(".json").read_text())["algorithm"] == "BatchMeanREINFORCE"
+    )
