@@ -446,3 +446,83 @@ def pd_concat(frames: list) -> Any:
     import pandas as pd
 
     return pd.concat(frames, ignore_index=True)
+
+
+def _domain_list(value: str) -> list[str]:
+    names = [v.strip() for v in value.split(",") if v.strip()]
+    for name in names:
+        domain_option(name)  # validates: a built-in name or a YAML path
+    if not names:
+        raise typer.BadParameter("expected comma-separated domains")
+    return names
+
+
+@app.command()
+@reports_errors
+def curves(
+    run_dirs: Annotated[list[Path], typer.Argument(help="Run folders of robosoccer train (several: bands).")],
+    domains: Annotated[str, typer.Option(help="Comma-separated domains.")] = "simple,dynamic,large",
+    seeds: SeedsOpt = "10,11,12",  # type: ignore[assignment]
+    problems: ProblemsOpt = 100,
+    out: Annotated[Path | None, typer.Option("--out", "-o", help="Folder (default: RUN_DIR/curves).")] = None,
+    force: ForceOpt = False,
+) -> None:
+    """Evaluate every checkpoint of training runs; draw the paper's Figures 2-4 per domain."""
+    import torch
+
+    from sb3_robosoccer import plotting
+    from sb3_robosoccer.protocol import checkpoint_curves
+    from sb3_robosoccer.results import check_out_dir, write_csv
+
+    torch.set_num_threads(int(os.environ.get("ROBOSOCCER_TORCH_THREADS", "1")))
+    names = _domain_list(domains)
+    out = out or run_dirs[0] / "curves"
+    files = ["curves.csv", *[f"curves_{Path(d).stem}.png" for d in names]]
+    check_out_dir(out, files, force)
+    table = checkpoint_curves(
+        run_dirs, names, seeds, problems, progress=lambda msg: typer.echo(msg, err=True)
+    )
+    out.mkdir(parents=True, exist_ok=True)
+    write_csv(table, out / "curves.csv")
+    for name in names:
+        plotting.plot_curves(table, load_domain(name).name, out / f"curves_{Path(name).stem}.png")
+    typer.echo(f"wrote {', '.join(str(out / f) for f in files)}")
+
+
+@app.command()
+@reports_errors
+def reproduce(
+    out: Annotated[Path, typer.Option("--out", "-o", help="Folder for runs, CSVs and figures.")] = Path(
+        "results/paper"
+    ),
+    config: Annotated[str, typer.Option(help="Training config (the paper's by default).")] = "paper",
+    training_seeds: Annotated[
+        SeedList, typer.Option(parser=_seeds, metavar="S1,S2,...", help="Training seeds.")
+    ] = "10,11,12",  # type: ignore[assignment]
+    seeds: SeedsOpt = "10,11,12",  # type: ignore[assignment]
+    problems: ProblemsOpt = 100,
+    force: ForceOpt = False,
+) -> None:
+    """The paper's protocol end to end: train 3 seeds, evaluate checkpoints on 3 domains, plot."""
+    import time
+
+    import torch
+
+    from sb3_robosoccer.protocol import reproduce as run_protocol
+    from sb3_robosoccer.results import check_out_dir
+
+    torch.set_num_threads(int(os.environ.get("ROBOSOCCER_TORCH_THREADS", "1")))
+    check_out_dir(out, ["curves.csv", "episodes.csv", "summary.csv"], force)
+    start = time.perf_counter()
+    files = run_protocol(
+        out,
+        config=_train_config_path(config),
+        training_seeds=training_seeds,
+        seeds=seeds,
+        problems=problems,
+        force=force,
+        progress=lambda msg: typer.echo(msg, err=True),
+    )
+    typer.echo(
+        f"reproduced in {time.perf_counter() - start:.0f} s: " + ", ".join(str(p) for p in files.values())
+    )

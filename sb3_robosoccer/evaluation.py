@@ -35,11 +35,12 @@ import torch as th
 from sb3_robosoccer.baselines import baseline_actions
 from sb3_robosoccer.domains import DomainConfig, load_domain
 from sb3_robosoccer.observation import observation_size, observe
-from sb3_robosoccer.world import World, WorldState
+from sb3_robosoccer.world import World, WorldState, entity_distances
 
 __all__ = [
     "BaselinePolicy",
     "ModelPolicy",
+    "StatePolicy",
     "TeamPolicy",
     "domain_for_model",
     "evaluate",
@@ -81,6 +82,21 @@ class ModelPolicy:
         with th.no_grad():
             actions, _ = self.model.predict(obs.reshape(B * A, D), deterministic=self.deterministic)
         return np.asarray(actions, dtype=np.float64).reshape(B, A, 2)
+
+
+class StatePolicy:
+    """A team policy as ``act(state) -> actions`` (what :func:`record_episode` drives).
+
+    :param policy: the team policy
+    :param domain: the domain whose observations it reads
+    """
+
+    def __init__(self, policy: TeamPolicy, domain: str | DomainConfig) -> None:
+        self.policy, self.config = policy, load_domain(domain)
+
+    def act(self, state: WorldState) -> np.ndarray:
+        obs = observe(self.config, state, entity_distances(self.config, state))
+        return self.policy(obs, state)
 
 
 def model_observation(model: Any) -> dict[str, Any] | None:

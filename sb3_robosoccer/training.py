@@ -471,6 +471,7 @@ def train(
         # Recorded in the saved model, so evaluation can rebuild the observations.
         model.robosoccer_observation = plain(config.domain_config().observation)
         start = 0
+        _save_checkpoint(model, run_dir, 0)  # the untrained policy: learning curves start here
     th.set_num_threads(config.torch_threads)
     model.set_logger(_logger(run_dir, verbose))
     callback = _RunCallback(run_dir, start, config.training_steps, config.checkpoint_every, progress)

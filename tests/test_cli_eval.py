@@ -184,3 +184,24 @@ def test_model_file_info_is_json():
     assert (
         json.loads(default_model_path().with_suffix(".json").read_text())["algorithm"] == "BatchMeanREINFORCE"
     )
+
+
+def test_curves_on_tiny_runs(tmp_path):
+    from sb3_robosoccer.training import parse_train_config, train
+
+    tiny = {
+        "n_envs": 2, "training_steps": 4, "checkpoint_every": 2,
+        "hyperparams": {"n_steps": 2, "learning_rate": 1e-3, "action_clipping": "radial"},
+    }  # fmt: skip
+    for seed in (1, 2):
+        train(parse_train_config({**tiny, "seed": seed}, "tiny"), tmp_path / f"run{seed}")
+    out = tmp_path / "curves"
+    args = ["curves", str(tmp_path / "run1"), str(tmp_path / "run2"), "--domains", "simple,large"]
+    result = runner.invoke(app, [*args, "--seeds", "10", "--problems", "2", "--out", str(out)])
+    assert result.exit_code == 0, result.output
+    table = pd.read_csv(out / "curves.csv")
+    assert sorted(table.training_step.unique()) == [0, 2, 4]
+    assert set(table.policy) == {"trained", "baseline"} and set(table.domain) == {"simple", "large"}
+    assert (out / "curves_simple.png").stat().st_size > 0 and (out / "curves_large.png").exists()
+    bad = runner.invoke(app, ["curves", str(tmp_path), "--out", str(tmp_path / "c2")])
+    assert bad.exit_code == 1 and "no checkpoints" in bad.output

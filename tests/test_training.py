@@ -120,7 +120,7 @@ def test_run_folder_and_bit_exact_resume(tmp_path):
     run = tmp_path / "full"
     assert {p.name for p in run.iterdir()} >= {"model.zip", "config.yaml", "progress.csv", "checkpoints"}
     assert any(p.name.startswith("events.out.tfevents") for p in run.iterdir())
-    assert [s for s, _ in list_checkpoints(run)] == [4, 8, 12]
+    assert [s for s, _ in list_checkpoints(run)] == [0, 4, 8, 12]
     resolved = yaml.safe_load((run / "config.yaml").read_text())
     assert resolved["domain"]["n_obstacles"] == 10  # the domain is written out in full
     # A run stopped after step 4 and resumed ends at the same weights.

@@ -1,0 +1,152 @@
+"""The paper's protocol: learning curves over checkpoints, and the whole reproduction.
+
+:func:`checkpoint_curves` evaluates every checkpoint of one or more training runs on
+the given domains (decentralized, the same problems for every checkpoint) next to the
+baseline, the data of the paper's Figures 2-4. :func:`reproduce` runs the paper's
+protocol end to end: train the paper config on seeds 10, 11 and 12, evaluate the
+checkpoints on the three domains with 100 problems per seed, write the CSVs, the
+figures and a Figure-1-style trajectory picture.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from pathlib import Path
+
+import pandas as pd
+
+from sb3_robosoccer.config import ConfigError
+from sb3_robosoccer.evaluation import (
+    BaselinePolicy,
+    ModelPolicy,
+    StatePolicy,
+    domain_for_model,
+    evaluate,
+    make_policy,
+    run_policies,
+)
+from sb3_robosoccer.models import load_model
+from sb3_robosoccer.results import summarize, write_csv
+from sb3_robosoccer.training import builtin_train_config, list_checkpoints, load_train_config, train
+
+__all__ = ["CURVE_METRICS", "checkpoint_curves", "reproduce"]
+
+#: The paper's three metrics, per problem.
+CURVE_METRICS = ("collisions", "targets_reached", "score")
+
+Progress = Callable[[str], None]
+
+
+def checkpoint_curves(
+    run_dirs: Sequence[str | Path],
+    domains: Sequence[str] = ("simple", "dynamic", "large"),
+    seeds: Sequence[int] = (10, 11, 12),
+    problems: int = 100,
+    progress: Progress | None = None,
+) -> pd.DataFrame:
+    """Mean metrics of every checkpoint of every run, and of the baseline, per domain.
+
+    :return: long format: ``run, training_seed, training_step, domain, policy, metric,
+        mean, n`` (the baseline has ``run`` and ``training_seed`` empty and one row per
+        training step of the first run, so it draws as a line)
+    :raises ConfigError: a run folder without checkpoints
+    """
+    rows: list[dict] = []
+    steps_seen: list[int] = []
+    for run_dir in map(Path, run_dirs):
+        checkpoints = list_checkpoints(run_dir)
+        if not checkpoints:
+            raise ConfigError(f"{run_dir}: no checkpoints (is it a run folder of robosoccer train?)")
+        config = load_train_config(run_dir / "config.yaml")
+        for step, path in checkpoints:
+            model = load_model(path)
+            for domain in domains:
+                frame = evaluate(
+                    ModelPolicy(model, "trained"), domain_for_model(domain, model), seeds, problems
+                )
+                for metric in CURVE_METRICS:
+                    rows.append(
+                        dict(
+                            run=str(run_dir),
+                            training_seed=config.seed,
+                            training_step=step,
+                            domain=domain,
+                            policy="trained",
+                            metric=metric,
+                            mean=float(frame[metric].mean()),
+                            n=len(frame),
+                        )
+                    )
+            if progress is not None:
+                progress(f"{run_dir.name} step {step}")
+            steps_seen.append(step)
+    for domain in domains:
+        frame = evaluate(BaselinePolicy(), domain, seeds, problems)
+        for step in sorted(set(steps_seen)):
+            for metric in CURVE_METRICS:
+                rows.append(
+                    dict(
+                        run="",
+                        training_seed=pd.NA,
+                        training_step=step,
+                        domain=domain,
+                        policy="baseline",
+                        metric=metric,
+                        mean=float(frame[metric].mean()),
+                        n=len(frame),
+                    )
+                )
+    return pd.DataFrame(rows)
+
+
+def reproduce(
+    out: str | Path,
+    config: str | Path = "paper",
+    training_seeds: Sequence[int] = (10, 11, 12),
+    seeds: Sequence[int] = (10, 11, 12),
+    problems: int = 100,
+    domains: Sequence[str] = ("simple", "dynamic", "large"),
+    force: bool = False,
+    progress: Progress | None = None,
+) -> dict[str, Path]:
+    """The paper's protocol end to end; returns the files written, by name.
+
+    Writes ``OUT/runs/SEED/`` (the training runs), ``OUT/curves.csv`` and
+    ``OUT/figure{2,3,4}_{domain}.png`` (learning curves against the baseline),
+    ``OUT/episodes.csv`` and ``OUT/summary.csv`` (the final models of every seed and the
+    baseline on every domain), and ``OUT/figure1_trajectory.png`` (the final model of the
+    first seed on problem 0 of seed 10 of the simple domain).
+    """
+    from sb3_robosoccer import plotting, rendering
+    from sb3_robosoccer.episode import record_episode
+
+    out = Path(out)
+    path = Path(config) if Path(config).exists() else builtin_train_config(str(config))
+    run_dirs = []
+    for seed in training_seeds:
+        run_dir = out / "runs" / f"seed{seed}"
+        result = train(load_train_config(path, [f"seed={seed}"]), run_dir, force=force)
+        if progress is not None:
+            progress(f"trained seed {seed} in {result.wall_time_s:.1f} s")
+        run_dirs.append(run_dir)
+    curves = checkpoint_curves(run_dirs, domains, seeds, problems, progress)
+    files = {"curves": write_csv(curves, out / "curves.csv")}
+    for number, domain in enumerate(domains, start=2):
+        files[f"figure{number}"] = plotting.plot_curves(curves, domain, out / f"figure{number}_{domain}.png")
+    finals = []
+    for run_dir in run_dirs:
+        for domain in domains:
+            policy, domain_config, model_file = make_policy("model", run_dir / "model.zip", domain)
+            policy.name = f"trained_{run_dir.name}"
+            finals.append((policy, domain_config, model_file))
+    for domain in domains:
+        finals.append(make_policy("baseline", None, domain))
+    episodes, _ = run_policies(finals, seeds, problems)
+    files["episodes"] = write_csv(episodes, out / "episodes.csv")
+    files["summary"] = write_csv(summarize(episodes), out / "summary.csv")
+    model = load_model(run_dirs[0] / "model.zip")
+    simple = domain_for_model("simple", model)
+    episode = record_episode(simple, 10, 0, StatePolicy(ModelPolicy(model), simple))
+    rendering.plot_episode(episode, out / "figure1_trajectory.png")
+    files["figure1"] = out / "figure1_trajectory.png"
+    return files
