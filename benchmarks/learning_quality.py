@@ -7,7 +7,7 @@ score-aligned reward, each for the wall-clock time the default config took, and
 evaluates every policy, the baseline and an untrained policy (the default config's
 network before training) decentrally on 100 problems of seed 10 of each domain.
 Writes ``OUT/quality.csv`` (one row per policy and domain: means over the problems),
-``OUT/train_times.csv``, and prints a Markdown table. ``--variant NAME:KEY=VALUE,...``
+``OUT/train_times.csv``, and prints a Markdown table. ``--variant "NAME:KEY=VALUE;KEY=VALUE"``
 adds a config variant (``default`` with overrides) for tuning experiments, and
 ``--only`` restricts the runs (for example ``--only default,variants``).
 """
@@ -53,7 +53,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--eval-seed", type=int, default=10)
     parser.add_argument("--problems", type=int, default=100)
     parser.add_argument("--only", default="paper,default,ppo,ppo_score,untrained,baseline,variants")
-    parser.add_argument("--variant", action="append", default=[], help="NAME:key=value,key=value")
+    parser.add_argument("--variant", action="append", default=[], help="NAME:key=value;key=value")
     parser.add_argument("--threads", type=int, default=1, help="torch threads")
     args = parser.parse_args(argv)
     th.set_num_threads(args.threads)
@@ -96,7 +96,7 @@ def main(argv: list[str] | None = None) -> int:
     if "variants" in only:
         for spec in args.variant:
             name, _, sets = spec.partition(":")
-            run(name, "default", [s for s in sets.split(",") if s])
+            run(name, "default", [s for s in sets.split(";") if s])
     if budget is not None:
         limit = [f"max_wall_time_s={budget}", "training_steps=100000"]
         if "ppo" in only:

@@ -29,11 +29,13 @@ def main() -> int:
     subprocess.run(shlex.split(COMMAND), cwd=ROOT, check=True)
     wall = time.perf_counter() - start
     import sb3_robosoccer
+    from sb3_robosoccer.fileio import atomic_path
     from sb3_robosoccer.reinforce import BatchMeanREINFORCE
 
     source = ROOT / "runs" / "default_seed10" / "model.zip"
     target = ROOT / "sb3_robosoccer" / "data" / "default_model.zip"
-    shutil.copyfile(source, target)
+    with atomic_path(target) as tmp:
+        shutil.copyfile(source, tmp)
     model = BatchMeanREINFORCE.load(target, device="cpu")
     info = {
         "command": COMMAND,
@@ -47,7 +49,8 @@ def main() -> int:
         "num_timesteps": int(model.num_timesteps),
         "sha256": hashlib.sha256(target.read_bytes()).hexdigest(),
     }
-    (target.with_suffix(".json")).write_text(json.dumps(info, indent=2) + "\n", encoding="utf-8")
+    with atomic_path(target.with_suffix(".json")) as tmp:
+        tmp.write_text(json.dumps(info, indent=2) + "\n", encoding="utf-8")
     print(json.dumps(info, indent=2))
     return 0
 

@@ -1,7 +1,8 @@
 # The setting that learns (docs/experiments.md has the experiments behind it):
 # BatchMeanREINFORCE in branch mode with radial action handling, advantages
-# normalized per state across the K samples, a smaller learning rate, egocentric
-# (relative) observations, and 16 worlds x 200 decisions per update.
+# normalized per state across the K samples, egocentric (relative) observations, and
+# 16 worlds x 200 decisions per update (300 updates, about 2-3 minutes on one core).
+# With those, the learning rate can be the paper's order of magnitude (1e-2).
 algorithm: batch_mean_reinforce
 domain: simple
 domain_overrides:
@@ -17,7 +18,7 @@ hyperparams:
   n_action_samples: 8
   n_steps: 200
   gamma: 0.99
-  learning_rate: 0.001
+  learning_rate: 0.01
   normalize_advantage: true
   action_clipping: radial
 policy_kwargs:
