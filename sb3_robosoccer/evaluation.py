@@ -44,6 +44,7 @@ __all__ = [
     "TeamPolicy",
     "domain_for_model",
     "evaluate",
+    "evaluate_state",
     "make_policy",
     "model_observation",
     "run_policies",
@@ -147,6 +148,21 @@ def evaluate(
     index = np.tile(np.arange(problems), len(seeds))
     world = World(config)
     world.reset(seeds_arr, index)
+    return evaluate_state(policy, config, world.state, trajectories, progress)
+
+
+def evaluate_state(
+    policy: TeamPolicy | Callable[[np.ndarray, WorldState], np.ndarray],
+    domain: str | DomainConfig,
+    state: WorldState,
+    trajectories: bool = False,
+    progress: Callable[[int, int], None] | None = None,
+) -> pd.DataFrame | tuple[pd.DataFrame, pd.DataFrame]:
+    """:func:`evaluate` from a given start state (a batch of problems, hand-built or not)."""
+    config = load_domain(domain)
+    world = World(config)
+    world.set_state(state)
+    seeds_arr, index = world.state.seed, world.state.problem
     B, A = world.state.agent_radius.shape
     collisions = np.zeros(B, dtype=np.int64)
     path = np.zeros(B)

@@ -44,3 +44,22 @@ def test_a_model_runs_on_every_domain_with_its_observation_settings():
 def test_zero_problems_is_an_error():
     with pytest.raises(ValueError, match="problems"):
         evaluate(BaselinePolicy(), "simple", problems=0)
+
+
+def test_metrics_of_a_hand_built_episode():
+    # One agent (r 0.1, 0.2 m/step) drives straight from x = 1 to a target at x = 3
+    # through an obstacle (r 0.2) at x = 2: after the moves it is at 1.2, 1.4, ...; it
+    # overlaps the obstacle (gap < 0.3) at 1.8, 2.0 and 2.2, and reaches the target
+    # (within 0.35) at 2.8, on step 9.
+    from conftest import build_state
+
+    from sb3_robosoccer.evaluation import evaluate_state
+
+    state = build_state([[1.0, 3.0]], [[3.0, 3.0]], obstacle_pos=[[2.0, 3.0]], obstacle_radius=[0.2])
+    domain = load_domain("simple").replace(n_targets=1, n_obstacles=1)
+    frame = evaluate_state(BaselinePolicy(), domain, state)
+    row = frame.iloc[0]
+    assert (row.collisions, row.targets_reached, row.targets_assigned, row.steps) == (3, 1, 1, 9)
+    assert row.score == 10 * 1 - 3 and not row.success
+    assert row.path_length == pytest.approx(1.8)
+    assert row.min_clearance == pytest.approx(-0.3)  # at x = 2.0: centres coincide
