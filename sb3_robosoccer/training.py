@@ -307,7 +307,9 @@ def _load_checkpoint(config: TrainConfig, path: Path) -> tuple[BaseAlgorithm, in
         model = config.algorithm_class.load(path, env=env, device=config.device, force_reset=False)
     except Exception as exc:  # a truncated or foreign file: say which
         raise ConfigError(f"{path}: cannot resume from this checkpoint: {exc}") from None
-    # load() reseeds everything with the run's seed: put back the states of the moment.
+    # load() reseeds everything with the run's seed (the env's next reset included): put
+    # back the states of the moment.
+    env_restore(model.get_env(), extra["env"])
     th.set_rng_state(extra["torch_rng"])
     np.random.set_state(extra["numpy_rng"])
     random.setstate(extra["python_rng"])

@@ -57,6 +57,7 @@ class Recorder(BaseCallback):
     def __init__(self) -> None:
         super().__init__()
         self.start_states: list = []
+        self.episode_starts: list = []
         self.steps: list[dict] = []
 
     def _on_rollout_start(self) -> None:
@@ -65,6 +66,8 @@ class Recorder(BaseCallback):
     def _on_step(self) -> bool:
         keep = ("samples", "candidates", "rewards", "chosen", "actions", "new_obs", "dones")
         self.steps.append({k: np.copy(self.locals[k]) for k in keep if k in self.locals})
+        if "start_states" in self.locals:  # episode mode: the saved start of the K rollouts
+            self.episode_starts.append(self.locals["start_states"])
         return True
 
 
@@ -390,9 +393,9 @@ def test_episode_mode_rollouts_really_restart_from_the_saved_state():
     model = make_model(env, advantage="episode", n_action_samples=2)
     recorder = Recorder()
     model.learn(total_timesteps=1, callback=recorder)
-    (start,) = recorder.start_states[0]
-    # the env's start state (saved at the rollout start, after the first reset) is the one
-    # the buffer's rollouts start from
+    (start,) = recorder.episode_starts[0]
+    # the env's start state (saved after the batch's reset) is the one the buffer's
+    # rollouts start from
     reference = RoboSoccerEnv(SHORT)
     reference.reset(seed=0)
     reference.set_state(start)

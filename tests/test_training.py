@@ -252,3 +252,23 @@ def test_the_model_records_its_observation_settings(tmp_path):
     result = train(config, tmp_path)
     model = BatchMeanREINFORCE.load(result.model_path, device="cpu")
     assert model.robosoccer_observation == {"mode": "relative", "n_closest": 4}
+
+
+def test_episode_mode_resume_is_bit_exact(tmp_path):
+    episode = {
+        **TINY, "training_steps": 3, "checkpoint_every": 1, "domain_overrides": {"horizon": 20},
+        "hyperparams": {"advantage": "episode", "n_action_samples": 2, "action_clipping": "radial"},
+    }  # fmt: skip
+    config = parse_train_config(episode, "episode")
+    full = train(config, tmp_path / "full")
+    assert full.training_steps == 3
+    part = tmp_path / "part"
+    train(config, part)
+    for p in [
+        part / "model.zip",
+        *part.glob("checkpoints/step_000002*"),
+        *part.glob("checkpoints/step_000003*"),
+    ]:
+        p.unlink()
+    train(None, part, resume=True)
+    assert same(weights(part / "model.zip"), weights(full.model_path))

@@ -416,10 +416,11 @@ class BatchMeanREINFORCE(OnPolicyAlgorithm):
         buffer = self.rollout_buffer
         assert isinstance(buffer, EpisodeRolloutBuffer)
         buffer.reset()
+        # Before the reset: a rollout start is a clean boundary for checkpoints and resume.
+        callback.on_rollout_start()
         n_envs = env.num_envs
         start_obs = env.reset()
         start_states = env.env_method("get_state")
-        callback.on_rollout_start()
         for k in range(self.n_action_samples):
             if k > 0:
                 env.reset()  # wrappers (Monitor) start a clean episode; then back to the start state
