@@ -1,6 +1,6 @@
 """Print a Markdown table of a summary.csv (means over every seed): the README's tables.
 
-    python scripts/results_table.py results/paper/summary.csv
+python scripts/results_table.py results/paper/summary.csv
 """
 
 from __future__ import annotations
@@ -9,7 +9,12 @@ import sys
 
 import pandas as pd
 
-METRICS = {"targets_reached": "targets reached", "collisions": "collisions", "score": "score", "success": "success"}
+METRICS = {
+    "targets_reached": "targets reached",
+    "collisions": "collisions",
+    "score": "score",
+    "success": "success",
+}
 
 
 def main(path: str) -> int:
