@@ -81,7 +81,7 @@ def _stats(values: pd.Series) -> dict[str, float]:
     x = values.astype(float).dropna().to_numpy()
     n = len(x)
     mean = float(x.mean()) if n else math.nan
-    std = float(x.std(ddof=1)) if n > 1 else math.nan
+    std = (0.0 if (x == x[0]).all() else float(x.std(ddof=1))) if n > 1 else math.nan  # no 1e-19 noise
     half = t_quantile(n - 1) * std / math.sqrt(n) if n > 1 else math.nan
     return {"n": n, "mean": mean, "std": std, "ci95_low": mean - half, "ci95_high": mean + half}
 
