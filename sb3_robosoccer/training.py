@@ -450,6 +450,11 @@ def train(
     :raises TrainingInterrupted: Ctrl-C; a checkpoint was written
     """
     run_dir = Path(run_dir)
+    # Before any model is built: torch's orthogonal init (a QR) differs with the thread
+    # count, so the same seed gives the same weights only with the same threads.
+    config_threads = config.torch_threads if config is not None else None
+    if config_threads is not None:
+        th.set_num_threads(config_threads)
     if resume:
         if not (run_dir / "config.yaml").is_file():
             raise ConfigError(f"{run_dir}: nothing to resume: no config.yaml")
@@ -474,7 +479,7 @@ def train(
         model.robosoccer_observation = plain(config.domain_config().observation)
         start = 0
         _save_checkpoint(model, run_dir, 0)  # the untrained policy: learning curves start here
-    th.set_num_threads(config.torch_threads)
+    th.set_num_threads(config.torch_threads)  # (again: a resumed run reads its config above)
     model.set_logger(_logger(run_dir, verbose))
     callback = _RunCallback(run_dir, start, config.training_steps, config.checkpoint_every, progress)
     remaining = (config.training_steps - start) * config.n_steps * config.n_envs

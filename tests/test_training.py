@@ -272,3 +272,17 @@ def test_episode_mode_resume_is_bit_exact(tmp_path):
         p.unlink()
     train(None, part, resume=True)
     assert same(weights(part / "model.zip"), weights(full.model_path))
+
+
+def test_same_weights_whatever_the_callers_thread_count(tmp_path):
+    # The default 64x64 network: its orthogonal init depends on torch's thread count.
+    config = parse_train_config({**TINY, "training_steps": 1, "policy_kwargs": {}}, "tiny")
+    before = th.get_num_threads()
+    try:
+        th.set_num_threads(2)
+        a = train(config, tmp_path / "a")
+        th.set_num_threads(1)
+        b = train(config, tmp_path / "b")
+    finally:
+        th.set_num_threads(before)
+    assert same(weights(a.model_path), weights(b.model_path))
