@@ -526,3 +526,46 @@ def reproduce(
     typer.echo(
         f"reproduced in {time.perf_counter() - start:.0f} s: " + ", ".join(str(p) for p in files.values())
     )
+
+
+@app.command()
+@reports_errors
+def bench(
+    out: Annotated[Path, typer.Option("--out", "-o", help="Folder for the CSVs and plots.")] = Path(
+        "results/bench"
+    ),
+    sections: Annotated[
+        str, typer.Option(help="Comma-separated: env, scaling, protocol (minutes).")
+    ] = "env,scaling",
+    batch_sizes: Annotated[
+        str, typer.Option(help="Envs per vector for the env section.")
+    ] = "1,8,64,1024,4096",
+    domains: Annotated[str, typer.Option(help="Domains for the env section.")] = "simple,dynamic,large",
+    repeats: Annotated[int, typer.Option(min=1, help="Timed runs per cell (the median is reported).")] = 5,
+) -> None:
+    """Measure throughput (native VecEnv against DummyVecEnv), scaling and memory, on one core."""
+    import shlex
+
+    from sb3_robosoccer.bench import SECTIONS, run_bench
+
+    chosen = [s.strip() for s in sections.split(",") if s.strip()]
+    unknown = [s for s in chosen if s not in SECTIONS]
+    if unknown or not chosen:
+        fail(f"--sections: unknown {', '.join(unknown) or '(none)'}; expected {', '.join(SECTIONS)}", code=2)
+    try:
+        sizes = [int(b) for b in batch_sizes.split(",")]
+    except ValueError:
+        sizes = []
+    if not sizes or min(sizes) < 1:
+        fail(f"--batch-sizes: expected comma-separated positive integers, got {batch_sizes!r}", code=2)
+    names = _domain_list(domains)
+    files = run_bench(
+        out,
+        chosen,
+        sizes,
+        names,
+        repeats,
+        command="robosoccer bench " + shlex.join(sys.argv[2:]) if len(sys.argv) > 1 else "robosoccer bench",
+        progress=lambda msg: typer.echo(msg, err=True),
+    )
+    typer.echo("wrote " + ", ".join(str(p) for p in files.values()))

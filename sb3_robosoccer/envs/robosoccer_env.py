@@ -20,7 +20,7 @@ __all__ = [
     "joint_action",
     "register_envs",
     "score_controlled",
-    "step_info",
+    "step_infos",
 ]
 
 #: Registered ids and the domain each one loads.
@@ -51,17 +51,33 @@ def score_controlled(world: World, actions: np.ndarray) -> np.ndarray:
     return world.score_actions(joint)[..., 0]
 
 
-def step_info(events: StepEvents, state: WorldState, b: int) -> dict[str, Any]:
-    """The ``info`` of world ``b`` after a step: agent 0's and the team's events."""
-    return {
-        "targets_reached": int(events.reached[b, 0]),
-        "collisions": int(events.collided[b, 0]),
-        "team_targets_reached": int(events.reached[b].sum()),
-        "team_collisions": int(events.collided[b].sum()),
-        "clearance": float(events.clearance[b, 0]),
-        "seed": int(state.seed[b]),
-        "problem": int(state.problem[b]),
-    }
+_INFO_KEYS = (
+    "targets_reached",
+    "collisions",
+    "team_targets_reached",
+    "team_collisions",
+    "clearance",
+    "seed",
+    "problem",
+)
+
+
+def step_infos(events: StepEvents, state: WorldState) -> list[dict[str, Any]]:
+    """The ``info`` of every world after a step: agent 0's and the team's events.
+
+    Built from whole columns (``tolist`` once per key), not per world: for a VecEnv of
+    thousands of worlds this is the difference between one and a dozen milliseconds.
+    """
+    columns = (
+        events.reached[:, 0].astype(np.int64).tolist(),
+        events.collided[:, 0].astype(np.int64).tolist(),
+        events.reached.sum(axis=1).tolist(),
+        events.collided.sum(axis=1).tolist(),
+        events.clearance[:, 0].tolist(),
+        state.seed.tolist(),
+        state.problem.tolist(),
+    )
+    return [dict(zip(_INFO_KEYS, values, strict=True)) for values in zip(*columns, strict=True)]
 
 
 def choose_problem(
@@ -192,7 +208,7 @@ class RoboSoccerEnv(gym.Env[np.ndarray, np.ndarray]):
         self._obstacle_trail.append(state.obstacle_pos[0].copy())
         terminated = bool(state.done[0, 0])
         truncated = bool(state.t[0] >= self.config.horizon) and not terminated
-        info = step_info(events, state, 0)
+        (info,) = step_infos(events, state)
         return self._observation(), float(events.reward[0, 0]), terminated, truncated, info
 
     def render(self) -> np.ndarray | None:

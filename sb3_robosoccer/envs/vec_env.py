@@ -27,7 +27,7 @@ from sb3_robosoccer.envs.robosoccer_env import (
     choose_problem,
     joint_action,
     score_controlled,
-    step_info,
+    step_infos,
 )
 from sb3_robosoccer.observation import observation_bounds, observe
 from sb3_robosoccer.world import World, WorldState
@@ -121,9 +121,9 @@ class RoboSoccerVecEnv(VecEnv):
         terminated = state.done[:, 0]
         truncated = (state.t >= self.config.horizon) & ~terminated
         dones = terminated | truncated
-        infos = [step_info(events, state, b) for b in range(self.num_envs)]
-        for b, info in enumerate(infos):  # as DummyVecEnv: on every step
-            info["TimeLimit.truncated"] = bool(truncated[b])
+        infos = step_infos(events, state)
+        for info, flag in zip(infos, truncated.tolist(), strict=True):  # as DummyVecEnv: every step
+            info["TimeLimit.truncated"] = flag
         if dones.any():
             index = np.flatnonzero(dones)
             for b in index:

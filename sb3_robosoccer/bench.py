@@ -1,0 +1,273 @@
+"""The benchmark suite behind ``robosoccer bench``: throughput, scaling, memory.
+
+Every section runs in a fresh child process (so its peak memory is its own) pinned to
+one core where the platform allows, with numpy and torch on one thread, and reports
+medians over repeated timed runs after a warm-up:
+
+- ``env``: env-steps/s of the native batched VecEnv (``make_vec_env``) against SB3's
+  ``DummyVecEnv`` of ``RoboSoccerEnv`` for the same domain and number of envs, per
+  domain and batch size; the ratio native / dummy.
+- ``scaling``: the cost of one batched world step (observations included) as agents
+  (1 to 22) and obstacles (10 to 100) grow.
+- ``protocol`` (optional, minutes): wall time of training the paper protocol and of
+  ``robosoccer reproduce`` with fewer problems.
+"""
+
+from __future__ import annotations
+
+import json
+import multiprocessing
+import os
+import platform
+import resource
+import statistics
+import time
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+__all__ = ["SECTIONS", "run_bench"]
+
+
+def _one_core() -> None:
+    for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+        os.environ[var] = "1"
+    if hasattr(os, "sched_setaffinity"):
+        try:
+            os.sched_setaffinity(0, {sorted(os.sched_getaffinity(0))[0]})
+        except OSError:
+            pass
+    import torch
+
+    torch.set_num_threads(1)
+
+
+def _median_rate(step: Callable[[], None], steps: int, repeats: int) -> tuple[float, float]:
+    """Median seconds per call of ``step`` over ``repeats`` runs of ``steps`` calls, and the min."""
+    step()  # warm-up
+    runs = []
+    for _ in range(repeats):
+        start = time.perf_counter()
+        for _ in range(steps):
+            step()
+        runs.append((time.perf_counter() - start) / steps)
+    return statistics.median(runs), min(runs)
+
+
+def _vec_rate(venv: Any, steps: int, repeats: int) -> float:
+    venv.reset()
+    n = venv.num_envs
+    rng = np.random.default_rng(0)
+    actions = rng.uniform(-1, 1, size=(n, 2)).astype(np.float32)
+    median, _ = _median_rate(lambda: venv.step(actions), steps, repeats)
+    return median
+
+
+def section_env(batch_sizes: Sequence[int], domains: Sequence[str], repeats: int) -> list[dict]:
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    from sb3_robosoccer import RoboSoccerEnv, make_vec_env
+
+    rows = []
+    for domain in domains:
+        agents = RoboSoccerEnv(domain).config.n_agents
+        for n in batch_sizes:
+            # Fewer steps where one step is slow, so every cell takes about the same time.
+            native = _vec_rate(
+                make_vec_env(domain, n_envs=n, seed=0, monitor=False), max(5, 20000 // n), repeats
+            )
+            dummy_envs = DummyVecEnv([lambda d=domain: RoboSoccerEnv(d) for _ in range(n)])
+            dummy_envs.seed(0)
+            dummy = _vec_rate(dummy_envs, max(2, 2000 // n), max(3, repeats // 2))
+            rows.append(
+                dict(
+                    domain=domain,
+                    n_envs=n,
+                    agents_per_world=agents,
+                    native_ms_per_step=native * 1e3,
+                    native_env_steps_per_s=n / native,
+                    native_agent_steps_per_s=n * agents / native,
+                    dummy_ms_per_step=dummy * 1e3,
+                    dummy_env_steps_per_s=n / dummy,
+                    speedup=dummy / native,
+                )
+            )
+    return rows
+
+
+def section_scaling(repeats: int, n_worlds: int = 256) -> list[dict]:
+    from sb3_robosoccer import World
+    from sb3_robosoccer.baselines import baseline_actions
+    from sb3_robosoccer.domains import load_domain
+    from sb3_robosoccer.observation import observe
+
+    rows = []
+    cases = [("agents", a, 10) for a in (1, 2, 3, 5, 8, 11, 16, 22)]
+    cases += [("obstacles", 3, o) for o in (10, 20, 40, 60, 80, 100)]
+    for vary, agents, obstacles in cases:
+        domain = load_domain("large").replace(
+            n_agents=agents, n_obstacles=obstacles, obstacle_radius=[0.1, 0.2]
+        )
+        world = World(domain)
+        world.reset(0, np.arange(n_worlds))
+        actions = baseline_actions(world.state)
+
+        def step(world: World = world, actions: np.ndarray = actions) -> None:
+            world.step(actions)
+            observe(world.config, world.state, world.entities())
+
+        median, _ = _median_rate(step, 20, repeats)
+        entities = obstacles + agents + domain.n_targets
+        rows.append(
+            dict(
+                vary=vary,
+                n_agents=agents,
+                n_obstacles=obstacles,
+                n_entities=entities,
+                n_worlds=n_worlds,
+                ms_per_step=median * 1e3,
+                us_per_agent_step=median * 1e6 / (n_worlds * agents),
+                agent_steps_per_s=n_worlds * agents / median,
+            )
+        )
+    return rows
+
+
+def section_protocol(repeats: int) -> list[dict]:
+    import tempfile
+
+    from sb3_robosoccer.protocol import reproduce
+    from sb3_robosoccer.training import builtin_train_config, load_train_config, train
+
+    rows = []
+    with tempfile.TemporaryDirectory() as tmp:
+        start = time.perf_counter()
+        train(load_train_config(builtin_train_config("paper")), Path(tmp) / "paper", force=True)
+        rows.append(dict(what="train paper protocol (4000 updates)", wall_s=time.perf_counter() - start))
+        start = time.perf_counter()
+        reproduce(Path(tmp) / "reproduce", problems=100, force=True)
+        rows.append(dict(what="robosoccer reproduce (3 seeds, 3 domains, 100 problems per seed)",
+                         wall_s=time.perf_counter() - start))  # fmt: skip
+    return rows
+
+
+SECTIONS: dict[str, Callable[..., list[dict]]] = {
+    "env": section_env,
+    "scaling": section_scaling,
+    "protocol": section_protocol,
+}
+
+
+def _child(name: str, kwargs: dict[str, Any]) -> tuple[list[dict], int]:
+    _one_core()
+    rows = SECTIONS[name](**kwargs)
+    peak_kib = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss  # KiB on Linux
+    return rows, peak_kib
+
+
+def machine_info() -> dict[str, Any]:
+    import gymnasium
+    import stable_baselines3
+    import torch
+
+    from sb3_robosoccer import __version__
+
+    return dict(
+        sb3_robosoccer=__version__,
+        python=platform.python_version(),
+        numpy=np.__version__,
+        torch=torch.__version__,
+        stable_baselines3=stable_baselines3.__version__,
+        gymnasium=gymnasium.__version__,
+        machine=platform.machine(),
+        processor=platform.processor() or "",
+        cpus=os.cpu_count(),
+        platform=platform.platform(),
+    )
+
+
+def run_bench(
+    out: str | Path,
+    sections: Sequence[str] = ("env", "scaling"),
+    batch_sizes: Sequence[int] = (1, 8, 64, 1024, 4096),
+    domains: Sequence[str] = ("simple", "dynamic", "large"),
+    repeats: int = 5,
+    command: str = "",
+    progress: Callable[[str], None] | None = None,
+) -> dict[str, Path]:
+    """Run the sections, each in a child process; write CSVs, plots and ``bench_meta.json``."""
+    from sb3_robosoccer.results import write_csv
+
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    files: dict[str, Path] = {}
+    memory = []
+    ctx = multiprocessing.get_context("spawn")
+    for name in sections:
+        kwargs: dict[str, Any] = {"repeats": repeats}
+        if name == "env":
+            kwargs |= {"batch_sizes": list(batch_sizes), "domains": list(domains)}
+        start = time.perf_counter()
+        with ctx.Pool(1) as pool:
+            rows, peak_kib = pool.apply(_child, (name, kwargs))
+        memory.append(dict(section=name, peak_rss_mib=peak_kib / 1024, wall_s=time.perf_counter() - start))
+        files[name] = write_csv(pd.DataFrame(rows), out / f"bench_{name}.csv")
+        if progress is not None:
+            progress(f"{name}: {time.perf_counter() - start:.0f} s, peak {peak_kib / 1024:.0f} MiB")
+    files["memory"] = write_csv(pd.DataFrame(memory), out / "bench_memory.csv")
+    files.update(_plots(out, files))
+    meta = dict(command=command, date=time.strftime("%Y-%m-%d"), repeats=repeats, **machine_info())
+    from sb3_robosoccer.fileio import atomic_path
+
+    with atomic_path(out / "bench_meta.json") as tmp:
+        tmp.write_text(json.dumps(meta, indent=2) + "\n", encoding="utf-8")
+    files["meta"] = out / "bench_meta.json"
+    return files
+
+
+def _plots(out: Path, files: dict[str, Path]) -> dict[str, Path]:
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    from sb3_robosoccer.fileio import atomic_path
+
+    written = {}
+    if "env" in files:
+        env = pd.read_csv(files["env"])
+        fig = Figure(figsize=(7, 4.2), dpi=110, layout="constrained")
+        FigureCanvasAgg(fig)
+        ax = fig.subplots()
+        for i, (domain, group) in enumerate(env.groupby("domain", sort=False)):
+            color = f"C{i}"
+            ax.loglog(
+                group.n_envs, group.native_env_steps_per_s, "o-", color=color, label=f"{domain}: make_vec_env"
+            )
+            ax.loglog(group.n_envs, group.dummy_env_steps_per_s, "s--", color=color, alpha=0.6,
+                      label=f"{domain}: DummyVecEnv")  # fmt: skip
+        ax.set_xlabel("envs (worlds) per vector")
+        ax.set_ylabel("env-steps / s (one core)")
+        ax.grid(alpha=0.3, which="both")
+        ax.legend(fontsize=7)
+        with atomic_path(out / "bench_env.png") as tmp:
+            fig.savefig(tmp, format="png")
+        written["env_png"] = out / "bench_env.png"
+    if "scaling" in files:
+        scaling = pd.read_csv(files["scaling"])
+        fig = Figure(figsize=(9, 3.6), dpi=110, layout="constrained")
+        FigureCanvasAgg(fig)
+        axes = fig.subplots(1, 2)
+        for ax, (vary, column) in zip(
+            axes, [("agents", "n_agents"), ("obstacles", "n_obstacles")], strict=True
+        ):
+            part = scaling[scaling.vary == vary]
+            ax.plot(part[column], part.ms_per_step, "o-")
+            ax.set_xlabel(column.replace("n_", "") + " per world")
+            ax.set_ylabel(f"ms per step of {int(part.n_worlds.iloc[0])} worlds")
+            ax.grid(alpha=0.3)
+        with atomic_path(out / "bench_scaling.png") as tmp:
+            fig.savefig(tmp, format="png")
+        written["scaling_png"] = out / "bench_scaling.png"
+    return written
