@@ -66,7 +66,10 @@ def _vec_rate(venv: Any, steps: int, repeats: int) -> float:
     return median
 
 
-def section_env(batch_sizes: Sequence[int], domains: Sequence[str], repeats: int) -> list[dict]:
+def section_env(
+    batch_sizes: Sequence[int], domains: Sequence[str], repeats: int, work: int = 20000
+) -> list[dict]:
+    """:param work: env-steps per timed run of the native vector (a tenth of it for DummyVecEnv)."""
     from stable_baselines3.common.vec_env import DummyVecEnv
 
     from sb3_robosoccer import RoboSoccerEnv, make_vec_env
@@ -77,11 +80,11 @@ def section_env(batch_sizes: Sequence[int], domains: Sequence[str], repeats: int
         for n in batch_sizes:
             # Fewer steps where one step is slow, so every cell takes about the same time.
             native = _vec_rate(
-                make_vec_env(domain, n_envs=n, seed=0, monitor=False), max(5, 20000 // n), repeats
+                make_vec_env(domain, n_envs=n, seed=0, monitor=False), max(5, work // n), repeats
             )
             dummy_envs = DummyVecEnv([lambda d=domain: RoboSoccerEnv(d) for _ in range(n)])
             dummy_envs.seed(0)
-            dummy = _vec_rate(dummy_envs, max(2, 2000 // n), max(3, repeats // 2))
+            dummy = _vec_rate(dummy_envs, max(2, work // 10 // n), max(3, repeats // 2))
             rows.append(
                 dict(
                     domain=domain,
@@ -195,6 +198,7 @@ def run_bench(
     batch_sizes: Sequence[int] = (1, 8, 64, 1024, 4096),
     domains: Sequence[str] = ("simple", "dynamic", "large"),
     repeats: int = 5,
+    work: int = 20000,
     command: str = "",
     progress: Callable[[str], None] | None = None,
 ) -> dict[str, Path]:
@@ -209,7 +213,7 @@ def run_bench(
     for name in sections:
         kwargs: dict[str, Any] = {"repeats": repeats}
         if name == "env":
-            kwargs |= {"batch_sizes": list(batch_sizes), "domains": list(domains)}
+            kwargs |= {"batch_sizes": list(batch_sizes), "domains": list(domains), "work": work}
         start = time.perf_counter()
         with ctx.Pool(1) as pool:
             rows, peak_kib = pool.apply(_child, (name, kwargs))
@@ -219,7 +223,7 @@ def run_bench(
             progress(f"{name}: {time.perf_counter() - start:.0f} s, peak {peak_kib / 1024:.0f} MiB")
     files["memory"] = write_csv(pd.DataFrame(memory), out / "bench_memory.csv")
     files.update(_plots(out, files))
-    meta = dict(command=command, date=time.strftime("%Y-%m-%d"), repeats=repeats, **machine_info())
+    meta = dict(command=command, date=time.strftime("%Y-%m-%d"), repeats=repeats, work=work, **machine_info())
     from sb3_robosoccer.fileio import atomic_path
 
     with atomic_path(out / "bench_meta.json") as tmp:

@@ -542,6 +542,7 @@ def bench(
     ] = "1,8,64,1024,4096",
     domains: Annotated[str, typer.Option(help="Domains for the env section.")] = "simple,dynamic,large",
     repeats: Annotated[int, typer.Option(min=1, help="Timed runs per cell (the median is reported).")] = 5,
+    work: Annotated[int, typer.Option(min=1, help="Env-steps per timed run of the env section.")] = 20000,
 ) -> None:
     """Measure throughput (native VecEnv against DummyVecEnv), scaling and memory, on one core."""
     import shlex
@@ -565,6 +566,7 @@ def bench(
         sizes,
         names,
         repeats,
+        work,
         command="robosoccer bench " + shlex.join(sys.argv[2:]) if len(sys.argv) > 1 else "robosoccer bench",
         progress=lambda msg: typer.echo(msg, err=True),
     )
