@@ -394,6 +394,7 @@ def compare_baseline(
     progress: Annotated[bool, typer.Option(help="Show a progress bar.")] = True,
 ) -> None:
     """Run a model and the baseline on identical problems; write both and their paired differences."""
+    import pandas as pd
     from rich.console import Console
     from rich.table import Table
 
@@ -419,7 +420,7 @@ def compare_baseline(
     out.mkdir(parents=True, exist_ok=True)
     write_csv(episodes, out / "episodes.csv")
     write_csv(paired, out / "paired.csv")
-    write_csv(pd_concat([summary, diff_summary]), out / "summary.csv")
+    write_csv(pd.concat([summary, diff_summary], ignore_index=True), out / "summary.csv")
     table = Table(
         title=f"{name} vs baseline on {domain.name}: {len(seeds)} seeds x {problems} problems, paired"
     )
@@ -440,12 +441,6 @@ def compare_baseline(
         )
     Console().print(table)
     typer.echo(f"wrote {', '.join(str(out / n) for n in names)}")
-
-
-def pd_concat(frames: list) -> Any:
-    import pandas as pd
-
-    return pd.concat(frames, ignore_index=True)
 
 
 def _domain_list(value: str) -> list[str]:
