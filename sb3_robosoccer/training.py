@@ -467,6 +467,10 @@ def train(
         assert config is not None
         if (run_dir / "model.zip").exists() and not force:
             raise ConfigError(f"{run_dir}: holds a finished run (model.zip); pass --force to overwrite it")
+        if list_checkpoints(run_dir) and not force:
+            raise ConfigError(
+                f"{run_dir}: holds an unfinished run; continue it with --resume {run_dir}, or pass --force"
+            )
         if run_dir.exists() and force:
             for old in [*run_dir.glob("checkpoints/step_*"), *run_dir.glob("events.out.tfevents.*")]:
                 old.unlink()

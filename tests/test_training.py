@@ -286,3 +286,11 @@ def test_same_weights_whatever_the_callers_thread_count(tmp_path):
     finally:
         th.set_num_threads(before)
     assert same(weights(a.model_path), weights(b.model_path))
+
+
+def test_an_unfinished_run_is_not_overwritten(tmp_path):
+    config = parse_train_config({**TINY, "training_steps": 4}, "tiny")
+    train(config, tmp_path)
+    (tmp_path / "model.zip").unlink()
+    with pytest.raises(ConfigError, match="unfinished run.*--resume"):
+        train(config, tmp_path)
