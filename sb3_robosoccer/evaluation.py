@@ -71,15 +71,41 @@ class BaselinePolicy:
 class ModelPolicy:
     """An SB3 model (BatchMeanREINFORCE, PPO, ...) applied to every agent's observation.
 
+    Deterministic actions of a model the fast path reproduces (an MLP policy on a flat
+    ``Box``: :class:`~sb3_robosoccer.inference.FastPolicy`) are computed in numpy, the same
+    actions as ``predict`` to float32 rounding, much faster; the fast copy of the weights
+    is rebuilt when the model's parameters change (an optimizer step, ``set_parameters``).
+    Other models, and stochastic actions, go through ``model.predict``.
+
     :param model: anything with SB3's ``predict(obs, deterministic=...)``
     :param deterministic: the mean action (default) or a sample
     """
 
     def __init__(self, model: Any, name: str = "model", deterministic: bool = True) -> None:
+        from sb3_robosoccer.inference import FastPolicy, parameters_version
+
         self.model, self.name, self.deterministic = model, name, deterministic
+        self._from_model, self._version_of = FastPolicy.from_model, parameters_version
+        self.fast: Any = None  # the FastPolicy, or None: predict
+        self._fast_version: tuple[Any, ...] | None = None
+        if deterministic:
+            self._refresh()
+
+    def _refresh(self) -> None:
+        """Rebuild the fast path from the model's current weights (None: predict instead)."""
+        try:
+            self.fast = self._from_model(self.model)
+        except ValueError:
+            self.fast = None
+        self._fast_version = self._version_of(self.model)
 
     def __call__(self, obs: np.ndarray, state: WorldState) -> np.ndarray:
         B, A, D = obs.shape
+        if self.deterministic and self._fast_version is not None:
+            if self._version_of(self.model) != self._fast_version:
+                self._refresh()
+            if self.fast is not None:
+                return self.fast(obs.reshape(B * A, D)).astype(np.float64).reshape(B, A, 2)
         with th.no_grad():
             actions, _ = self.model.predict(obs.reshape(B * A, D), deterministic=self.deterministic)
         return np.asarray(actions, dtype=np.float64).reshape(B, A, 2)
