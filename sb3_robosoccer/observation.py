@@ -70,12 +70,19 @@ def observation_bounds(config: DomainConfig) -> tuple[np.ndarray, np.ndarray]:
     return low, high
 
 
-def observe(config: DomainConfig, state: WorldState, entities: Entities) -> np.ndarray:
-    """(B, A, D) float32 observations of every agent from ``entities`` of ``state``."""
+def observe(
+    config: DomainConfig, state: WorldState, entities: Entities, agents: slice = slice(None)
+) -> np.ndarray:
+    """(B, A, D) float32 observations of every agent from ``entities`` of ``state``.
+
+    :param agents: only these agents (``slice(0, 1)``: the one a single-agent env
+        controls), at the cost of only them
+    """
     s, centre, diag = _scale(config)
     N = config.observation.n_closest
+    entities = entities._replace(dist=entities.dist[:, agents], valid=entities.valid[:, agents])
     idx, filled = closest(entities, N, ordered=True)
-    B, A = state.agent_radius.shape
+    B, A = entities.dist.shape[:2]
     E = entities.pos.shape[1]
     if E < N:  # fewer entities than slots: pad the index, the slots stay empty
         idx = np.concatenate([idx, np.zeros((B, A, N - E), dtype=idx.dtype)], axis=-1)
@@ -83,8 +90,9 @@ def observe(config: DomainConfig, state: WorldState, entities: Entities) -> np.n
     pos = gather(entities.pos, idx)  # (B, A, N, 2)
     radius = gather(entities.radius, idx)
     dist = gather(entities.dist.reshape(B * A, E), idx.reshape(B * A, N)).reshape(B, A, N)
-    agent = state.agent_pos
-    target = state.current_target_pos
+    agent = state.agent_pos[:, agents]
+    target = state.current_target_pos[:, agents]
+    agent_radius, agent_speed = state.agent_radius[:, agents], state.agent_speed[:, agents]
     if config.observation.mode == "paper":
         own = np.concatenate([(agent - centre) * s, (target - centre) * s], axis=-1)
         slots = np.stack(
@@ -98,13 +106,13 @@ def observe(config: DomainConfig, state: WorldState, entities: Entities) -> np.n
                 (agent - centre) * s,
                 rel * s,
                 np.hypot(rel[..., 0], rel[..., 1])[..., None] * s,
-                state.agent_radius[..., None] * s,
-                state.agent_speed[..., None] * s,
+                agent_radius[..., None] * s,
+                agent_speed[..., None] * s,
             ],
             axis=-1,
         )
         d = (pos - agent[:, :, None, :]) * s
-        gap = (dist - radius - state.agent_radius[..., None]) * s
+        gap = (dist - radius - agent_radius[..., None]) * s
         slots = np.stack([d[..., 0], d[..., 1], radius * s, gap, np.ones_like(gap)], axis=-1)
         empty = np.array([0.0, 0.0, 0.0, diag, 0.0])
     slots = np.where(filled[..., None], slots, empty)

@@ -115,3 +115,16 @@ def test_observations_stay_inside_the_bounds(name, mode):
         obs = obs_of(world)
         assert (obs >= low).all() and (obs <= high).all()
         world.step(rng.uniform(-2, 2, size=(8, world.config.n_agents, 2)))
+
+
+@pytest.mark.parametrize("mode", ["paper", "relative"])
+def test_observing_some_agents_equals_slicing_all(mode):
+    world = World("large")
+    world.config = world.config.replace(observation={"mode": mode})
+    world.reset(11, np.arange(5))
+    for _ in range(30):
+        world.step(np.random.default_rng(3).uniform(-1, 1, (5, 3, 2)))
+    full = obs_of(world)
+    for agents in (slice(0, 1), slice(1, 3)):
+        part = observe(world.config, world.state, world.entities(), agents=agents)
+        np.testing.assert_array_equal(part, full[:, agents])

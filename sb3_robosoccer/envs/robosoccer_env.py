@@ -264,7 +264,7 @@ class RoboSoccerEnv(gym.Env[np.ndarray, np.ndarray]):
     def _observation(self) -> np.ndarray:
         state = self.world.state
         assert state is not None
-        return observe(self.config, state, self.world.entities())[0, 0]
+        return observe(self.config, state, self.world.entities(), agents=slice(0, 1))[0, 0]
 
 
 def register_envs() -> None:

@@ -97,7 +97,7 @@ class RoboSoccerVecEnv(VecEnv):
         return seeds, problems
 
     def _observe(self) -> np.ndarray:
-        return observe(self.config, self.world.state, self.world.entities())[:, 0]
+        return observe(self.config, self.world.state, self.world.entities(), agents=slice(0, 1))[:, 0]
 
     # -- VecEnv API -------------------------------------------------------------------------
     def reset(self) -> np.ndarray:
