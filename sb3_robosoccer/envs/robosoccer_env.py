@@ -51,17 +51,6 @@ def score_controlled(world: World, actions: np.ndarray) -> np.ndarray:
     return world.score_actions(joint)[..., 0]
 
 
-_INFO_KEYS = (
-    "targets_reached",
-    "collisions",
-    "team_targets_reached",
-    "team_collisions",
-    "clearance",
-    "seed",
-    "problem",
-)
-
-
 def step_infos(events: StepEvents, state: WorldState) -> list[dict[str, Any]]:
     """The ``info`` of every world after a step: agent 0's and the team's events.
 
@@ -77,7 +66,21 @@ def step_infos(events: StepEvents, state: WorldState) -> list[dict[str, Any]]:
         state.seed.tolist(),
         state.problem.tolist(),
     )
-    return [dict(zip(_INFO_KEYS, values, strict=True)) for values in zip(*columns, strict=True)]
+    # A dict display per world: about twice as fast as dict(zip(keys, values)).
+    return [
+        {
+            "targets_reached": reached,
+            "collisions": collided,
+            "team_targets_reached": team_reached,
+            "team_collisions": team_collided,
+            "clearance": clearance,
+            "seed": seed,
+            "problem": problem,
+        }
+        for reached, collided, team_reached, team_collided, clearance, seed, problem in zip(
+            *columns, strict=True
+        )
+    ]
 
 
 def choose_problem(
