@@ -82,14 +82,21 @@ class ModelPolicy:
     """
 
     def __init__(self, model: Any, name: str = "model", deterministic: bool = True) -> None:
-        from sb3_robosoccer.inference import FastPolicy, parameters_version
+        from sb3_robosoccer.inference import FastPolicy
 
         self.model, self.name, self.deterministic = model, name, deterministic
-        self._from_model, self._version_of = FastPolicy.from_model, parameters_version
+        self._from_model = FastPolicy.from_model
         self.fast: Any = None  # the FastPolicy, or None: predict
         self._fast_version: tuple[Any, ...] | None = None
+        self._params: list[Any] = []
         if deterministic:
             self._refresh()
+
+    def _version(self) -> tuple[Any, ...]:
+        """Changes when the weights change (torch's in-place version counters) or the policy
+        object is replaced; reads the cached parameter list, so it costs about a microsecond."""
+        policy = getattr(self.model, "policy", self.model)
+        return (id(policy), getattr(self.model, "action_clipping", None), *(p._version for p in self._params))
 
     def _refresh(self) -> None:
         """Rebuild the fast path from the model's current weights (None: predict instead)."""
@@ -97,12 +104,15 @@ class ModelPolicy:
             self.fast = self._from_model(self.model)
         except ValueError:
             self.fast = None
-        self._fast_version = self._version_of(self.model)
+        policy = getattr(self.model, "policy", self.model)
+        params = getattr(policy, "parameters", None)
+        self._params = list(params()) if callable(params) else []
+        self._fast_version = self._version()
 
     def __call__(self, obs: np.ndarray, state: WorldState) -> np.ndarray:
         B, A, D = obs.shape
         if self.deterministic and self._fast_version is not None:
-            if self._version_of(self.model) != self._fast_version:
+            if self._version() != self._fast_version:
                 self._refresh()
             if self.fast is not None:
                 return self.fast(obs.reshape(B * A, D)).astype(np.float64).reshape(B, A, 2)
