@@ -12,6 +12,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 from pathlib import Path
+from typing import Any
 
 import pandas as pd
 
@@ -64,39 +65,32 @@ def checkpoint_curves(
                 frame = evaluate(
                     ModelPolicy(model, "trained"), domain_for_model(domain, model), seeds, problems
                 )
-                for metric in CURVE_METRICS:
-                    rows.append(
-                        dict(
-                            run=str(run_dir),
-                            training_seed=config.seed,
-                            training_step=step,
-                            domain=domain,
-                            policy="trained",
-                            metric=metric,
-                            mean=float(frame[metric].mean()),
-                            n=len(frame),
-                        )
-                    )
+                rows += _metric_rows(frame, str(run_dir), config.seed, step, domain, "trained")
             if progress is not None:
                 progress(f"{run_dir.name} step {step}")
             steps_seen.append(step)
     for domain in domains:
         frame = evaluate(BaselinePolicy(), domain, seeds, problems)
         for step in sorted(set(steps_seen)):
-            for metric in CURVE_METRICS:
-                rows.append(
-                    dict(
-                        run="",
-                        training_seed=pd.NA,
-                        training_step=step,
-                        domain=domain,
-                        policy="baseline",
-                        metric=metric,
-                        mean=float(frame[metric].mean()),
-                        n=len(frame),
-                    )
-                )
+            rows += _metric_rows(frame, "", pd.NA, step, domain, "baseline")
     return pd.DataFrame(rows)
+
+
+def _metric_rows(frame: pd.DataFrame, run: str, seed: Any, step: int, domain: str, policy: str) -> list[dict]:
+    """One curve point per metric: the mean over the problems of ``frame``."""
+    return [
+        dict(
+            run=run,
+            training_seed=seed,
+            training_step=step,
+            domain=domain,
+            policy=policy,
+            metric=metric,
+            mean=float(frame[metric].mean()),
+            n=len(frame),
+        )
+        for metric in CURVE_METRICS
+    ]
 
 
 def reproduce(
