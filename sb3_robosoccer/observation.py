@@ -27,8 +27,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from sb3_robosoccer import kernels
 from sb3_robosoccer.domains import DomainConfig
-from sb3_robosoccer.world import Entities, WorldState, closest, gather
+from sb3_robosoccer.world import Entities, WorldState
 
 __all__ = ["observation_bounds", "observation_size", "observe", "target_offset"]
 
@@ -75,48 +76,42 @@ def observe(
 ) -> np.ndarray:
     """(B, A, D) float32 observations of every agent from ``entities`` of ``state``.
 
+    Slots go closest first; equal distances keep the entity order (obstacles, agents,
+    targets). Computed in float64 and rounded to float32 once, in one compiled pass
+    (:func:`sb3_robosoccer.kernels.observe_worlds`).
+
     :param agents: only these agents (``slice(0, 1)``: the one a single-agent env
         controls), at the cost of only them
     """
     s, centre, diag = _scale(config)
+    B, A_all = state.agent_radius.shape
+    rows = np.arange(A_all)[agents]
     N = config.observation.n_closest
-    entities = entities._replace(dist=entities.dist[:, agents], valid=entities.valid[:, agents])
-    idx, filled = closest(entities, N, ordered=True)
-    B, A = entities.dist.shape[:2]
-    E = entities.pos.shape[1]
-    if E < N:  # fewer entities than slots: pad the index, the slots stay empty
-        idx = np.concatenate([idx, np.zeros((B, A, N - E), dtype=idx.dtype)], axis=-1)
-        filled = np.concatenate([filled, np.zeros((B, A, N - E), dtype=bool)], axis=-1)
-    pos = gather(entities.pos, idx)  # (B, A, N, 2)
-    radius = gather(entities.radius, idx)
-    dist = gather(entities.dist.reshape(B * A, E), idx.reshape(B * A, N)).reshape(B, A, N)
-    agent = state.agent_pos[:, agents]
-    target = state.current_target_pos[:, agents]
-    agent_radius, agent_speed = state.agent_radius[:, agents], state.agent_speed[:, agents]
-    if config.observation.mode == "paper":
-        own = np.concatenate([(agent - centre) * s, (target - centre) * s], axis=-1)
-        slots = np.stack(
-            [(pos[..., 0] - centre[0]) * s, (pos[..., 1] - centre[1]) * s, radius * s, dist * s], axis=-1
-        )
-        empty = np.array([0.0, 0.0, 0.0, diag])
-    else:
-        rel = target - agent
-        own = np.concatenate(
-            [
-                (agent - centre) * s,
-                rel * s,
-                np.hypot(rel[..., 0], rel[..., 1])[..., None] * s,
-                agent_radius[..., None] * s,
-                agent_speed[..., None] * s,
-            ],
-            axis=-1,
-        )
-        d = (pos - agent[:, :, None, :]) * s
-        gap = (dist - radius - agent_radius[..., None]) * s
-        slots = np.stack([d[..., 0], d[..., 1], radius * s, gap, np.ones_like(gap)], axis=-1)
-        empty = np.array([0.0, 0.0, 0.0, diag, 0.0])
-    slots = np.where(filled[..., None], slots, empty)
-    return np.concatenate([own, slots.reshape(B, A, -1)], axis=-1).astype(np.float32)
+    nearest = entities.nearest
+    if nearest is None or nearest.shape[-1] != N:
+        nearest = np.full((B, A_all, 1), -2, dtype=np.int64)
+    out = np.empty((B, rows.size, observation_size(config)), dtype=np.float32)
+    c = np.ascontiguousarray
+    kernels.observe_worlds(
+        c(entities.pos),
+        c(entities.radius),
+        c(entities.dist),
+        c(entities.valid),
+        c(nearest),
+        rows,
+        c(state.agent_pos),
+        c(state.agent_radius),
+        c(state.agent_speed),
+        c(state.current_target_pos),
+        kernels.OBS_PAPER if config.observation.mode == "paper" else kernels.OBS_RELATIVE,
+        int(config.observation.n_closest),
+        float(s),
+        float(centre[0]),
+        float(centre[1]),
+        float(diag),
+        out,
+    )
+    return out
 
 
 def target_offset(config: DomainConfig, obs: np.ndarray) -> np.ndarray:

@@ -15,7 +15,12 @@ longer moves, collides, counts as an obstacle for its teammates, or is chased.
 
 Obstacle entities (what an agent observes and its reward sums over) are, in this
 order: the obstacles, the other agents still in play, and the targets other than the
-agent's current one (:func:`entity_distances`).
+agent's current one (:func:`entity_distances`). The N closest are those of smallest
+centre distance, equal distances in that entity order (chasers that pile onto their
+agent share a point), and the paper reward sums over them closest first.
+
+The per-world work runs in compiled kernels (:mod:`sb3_robosoccer.kernels`); this
+module holds the state, the rules in words, and the handle the adapters use.
 """
 
 from __future__ import annotations
@@ -26,6 +31,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from sb3_robosoccer import kernels
 from sb3_robosoccer.domains import DomainConfig, load_domain
 from sb3_robosoccer.problems import generate_problems
 
@@ -133,12 +139,17 @@ class Entities(NamedTuple):
     :param radius: (B, E) their radii
     :param dist: (B, A, E) centre distance from each agent
     :param valid: (B, A, E) whether the entity is an obstacle entity for that agent
+    :param nearest: (B, A, N) where known, the indices of the N closest valid entities,
+        closest first (equal distances in entity order), -1 padded; -2 in the first slot
+        of the rows not computed (:func:`sb3_robosoccer.observation.observe` selects
+        those itself); None: no row computed
     """
 
     pos: np.ndarray
     radius: np.ndarray
     dist: np.ndarray
     valid: np.ndarray
+    nearest: np.ndarray | None = None
 
 
 class StepEvents(NamedTuple):
@@ -165,6 +176,13 @@ class StepEvents(NamedTuple):
     truncated: np.ndarray
 
 
+def _entity_arrays(state: WorldState) -> tuple[np.ndarray, ...]:
+    """Empty (pos, radius, dist, valid) arrays for the entities of ``state``'s worlds."""
+    B, A = state.agent_radius.shape
+    E = state.obstacle_radius.shape[1] + A + state.target_pos.shape[1]
+    return np.empty((B, E, 2)), np.empty((B, E)), np.empty((B, A, E)), np.empty((B, A, E), dtype=bool)
+
+
 def entity_distances(
     config: DomainConfig, state: WorldState, agent_pos: np.ndarray | None = None
 ) -> Entities:
@@ -173,152 +191,104 @@ def entity_distances(
     Valid entities for agent ``a``: every obstacle; every other agent in play; every
     target other than ``a``'s current one.
 
-    :param agent_pos: (B, A, 2) positions to measure from (default ``state.agent_pos``)
+    :param agent_pos: (B, A, 2) positions to measure from (default ``state.agent_pos``);
+        the agents' own entities sit there too
     """
-    if agent_pos is None:
-        agent_pos = state.agent_pos
-    B, A = state.agent_radius.shape
-    O = state.obstacle_radius.shape[1]
-    M = state.target_pos.shape[1]
-    pos = np.concatenate([state.obstacle_pos, agent_pos, state.target_pos], axis=1)
-    radius = np.concatenate(
-        [state.obstacle_radius, state.agent_radius, np.full((B, M), config.target_radius)], axis=1
+    if agent_pos is not None:
+        state = dataclasses.replace(state, agent_pos=np.asarray(agent_pos, dtype=np.float64))
+    pos, radius, dist, valid = _entity_arrays(state)
+    kernels.entities_worlds(
+        *_c(state.agent_pos, state.agent_radius, state.agent_targets, state.agent_progress),
+        *_c(state.obstacle_pos, state.obstacle_radius, state.target_pos),
+        float(config.target_radius),
+        pos,
+        radius,
+        dist,
+        valid,
     )
-    dx = agent_pos[:, :, None, 0] - pos[:, None, :, 0]
-    dy = agent_pos[:, :, None, 1] - pos[:, None, :, 1]
-    dist = np.sqrt(dx * dx + dy * dy)
-    in_play = ~state.done
-    valid = np.ones((B, A, O + A + M), dtype=bool)
-    valid[:, :, O : O + A] = in_play[:, None, :] & ~np.eye(A, dtype=bool)
-    valid[:, :, O + A :] = np.arange(M) != state.current_target[..., None]
     return Entities(pos, radius, dist, valid)
 
 
-def closest(entities: Entities, n: int, ordered: bool) -> tuple[np.ndarray, np.ndarray]:
-    """Indices (B, A, n) of the ``n`` closest valid entities and whether each slot holds one.
-
-    With ``ordered`` the slots go closest first; otherwise they are the ``n`` closest in
-    no particular order (cheaper, enough for sums). Exact ties in distance (of measure
-    zero between real entities) are broken deterministically but not by entity order.
-    """
-    masked = np.where(entities.valid, entities.dist, np.inf)
-    E = masked.shape[-1]
-    if E > n:
-        idx = np.argpartition(masked, n - 1, axis=-1)[..., :n]
-        d = _gather_per_agent(masked, idx)
-    else:
-        idx, d = np.broadcast_to(np.arange(E), masked.shape), masked
-    if ordered:
-        order = np.argsort(d, axis=-1, kind="stable")
-        idx, d = _gather_per_agent(idx, order), _gather_per_agent(d, order)
-    return idx, np.isfinite(d)
-
-
-def _reward(
-    config: DomainConfig,
-    state: WorldState,
-    entities: Entities,
-    new_pos: np.ndarray,
-    target_pos: np.ndarray,
-    reached: np.ndarray,
-    collided: np.ndarray,
-    in_play: np.ndarray,
-) -> np.ndarray:
-    rc = config.reward
-    to_target = new_pos - target_pos
-    d_target = np.sqrt(to_target[..., 0] ** 2 + to_target[..., 1] ** 2)
-    if rc.mode == "paper":
-        idx, filled = closest(entities, config.observation.n_closest, ordered=False)
-        d = _gather_per_agent(entities.dist, idx)
-        r_e = gather(entities.radius, idx)
-        gap = d - (r_e + state.agent_radius[..., None])
-        g = np.where(gap >= 0, rc.beta1 * gap, rc.beta2 * gap)
-        reward = -rc.alpha * d_target + np.sum(np.where(filled, g, 0.0), axis=-1)
-    else:
-        before = state.agent_pos - target_pos
-        d_before = np.sqrt(before[..., 0] ** 2 + before[..., 1] ** 2)
-        progress = (d_before - d_target) / state.agent_speed
-        reward = rc.target_bonus * reached - rc.collision_penalty * collided + rc.progress_weight * progress
-    return np.where(in_play, reward, 0.0)
+def _c(*arrays: np.ndarray) -> tuple[np.ndarray, ...]:
+    """C-contiguous views (copies only where needed) for the kernels."""
+    return tuple(np.ascontiguousarray(x) for x in arrays)
 
 
 def transition(
-    config: DomainConfig, state: WorldState, actions: np.ndarray
+    config: DomainConfig, state: WorldState, actions: np.ndarray, observed: slice = slice(None)
 ) -> tuple[WorldState, StepEvents, Entities]:
     """One step of every world; returns the next state, the events and the entities.
 
     The returned :class:`Entities` hold the distances from the new positions with the
-    validity of the *next* state, ready for the next observation. ``state`` is not
-    modified.
+    validity of the *next* state, ready for the next observation, and the N closest
+    entities of the ``observed`` agents. ``state`` is not modified. The work is one
+    compiled pass over the worlds (:func:`sb3_robosoccer.kernels.step_worlds`).
 
     :param actions: (B, A, 2) finite actions; each is clipped radially to length 1
+    :param observed: the agents whose rewards and next observations the caller reads
+        (a Gymnasium env or VecEnv: its controlled agent; team evaluation: all). Their
+        N closest entities are selected once, for the paper reward and the observation;
+        the other agents' rewards are NaN. Selection is the most expensive part of a
+        step, so naming fewer agents makes it cheaper; nothing else depends on it.
     :raises ValueError: an action is NaN or infinite, or the shape is wrong
     """
-    actions = np.asarray(actions, dtype=np.float64)
+    actions = np.ascontiguousarray(actions, dtype=np.float64)
     B, A = state.agent_radius.shape
     if actions.shape != (B, A, 2):
         raise ValueError(f"actions must have shape {(B, A, 2)}, got {actions.shape}")
     if not np.isfinite(actions).all():
         raise ValueError("actions must be finite: got NaN or infinite values")
-    f = config.field
-    in_play = ~state.done
-
-    # Agents: radial clip, own step length, frozen once done, clipped to the field.
-    norm = np.sqrt(actions[..., 0] ** 2 + actions[..., 1] ** 2)
-    scale = np.where(in_play, state.agent_speed / np.maximum(1.0, norm), 0.0)
-    new_pos = state.agent_pos + actions * scale[..., None]
-    np.clip(new_pos[..., 0], 0.0, f.length, out=new_pos[..., 0])
-    np.clip(new_pos[..., 1], 0.0, f.width, out=new_pos[..., 1])
-    moved = new_pos - state.agent_pos
-    step_length = np.sqrt(moved[..., 0] ** 2 + moved[..., 1] ** 2)
-
-    # Obstacles: chase the chased agent's position before the move, by its step length.
-    obstacle_pos = state.obstacle_pos
-    if state.obstacle_chases.size and (state.obstacle_chases >= 0).any():
-        chased = np.maximum(state.obstacle_chases, 0)
-        goal = gather(state.agent_pos, chased)
-        speed = gather(state.agent_speed, chased)
-        active = (state.obstacle_chases >= 0) & gather(in_play, chased)
-        delta = goal - obstacle_pos
-        dist = np.sqrt(delta[..., 0] ** 2 + delta[..., 1] ** 2)
-        frac = np.where(active & (dist > 0), np.minimum(speed, dist) / np.maximum(dist, 1e-300), 0.0)
-        obstacle_pos = obstacle_pos + delta * frac[..., None]
-
-    moved_state = dataclasses.replace(state, agent_pos=new_pos, obstacle_pos=obstacle_pos)
-    entities = entity_distances(config, moved_state)
-
-    # Collisions with obstacles and teammates in play (validity as before the step).
-    O = state.obstacle_radius.shape[1]
-    body = slice(0, O + A)
-    gap = entities.dist[..., body] - (entities.radius[:, None, body] + state.agent_radius[..., None])
-    gap = np.where(entities.valid[..., body], gap, np.inf)
-    clearance = gap.min(axis=-1) if O + A else np.full((B, A), np.inf)
-    collided = in_play & (clearance < 0)
-
-    # Reaching the current target (the pre-switch target also scores the reward).
-    target_pos = state.current_target_pos
-    to_target = new_pos - target_pos
-    reached = in_play & (
-        to_target[..., 0] ** 2 + to_target[..., 1] ** 2 <= (config.target_radius + state.agent_radius) ** 2
+    f, rc = config.field, config.reward
+    new_pos = np.empty_like(state.agent_pos)
+    chasing = bool(state.obstacle_chases.size) and bool((state.obstacle_chases >= 0).any())
+    obstacle_pos = np.empty_like(state.obstacle_pos) if chasing else state.obstacle_pos
+    progress = np.empty_like(state.agent_progress)
+    pos, radius, dist, valid = _entity_arrays(state)
+    mask = np.zeros(A, dtype=bool)
+    mask[observed] = True
+    nearest = np.empty((B, A, config.observation.n_closest), dtype=np.int64)
+    reward, clearance, step_length = np.empty((B, A)), np.empty((B, A)), np.empty((B, A))
+    reached, collided, in_play = (np.empty((B, A), dtype=bool) for _ in range(3))
+    kernels.step_worlds(
+        *_c(state.agent_pos, state.agent_radius, state.agent_speed, state.agent_targets),
+        *_c(state.agent_progress, state.obstacle_pos, state.obstacle_radius, state.obstacle_chases),
+        np.ascontiguousarray(state.target_pos),
+        actions,
+        mask,
+        float(f.length),
+        float(f.width),
+        float(config.target_radius),
+        kernels.REWARD_PAPER if rc.mode == "paper" else kernels.REWARD_SCORE,
+        int(config.observation.n_closest),
+        float(rc.alpha),
+        float(rc.beta1),
+        float(rc.beta2),
+        float(rc.target_bonus),
+        float(rc.collision_penalty),
+        float(rc.progress_weight),
+        new_pos,
+        obstacle_pos if chasing else np.empty_like(state.obstacle_pos),
+        progress,
+        pos,
+        radius,
+        dist,
+        valid,
+        nearest,
+        reward,
+        reached,
+        collided,
+        clearance,
+        step_length,
+        in_play,
     )
-    reward = _reward(config, state, entities, new_pos, target_pos, reached, collided, in_play)
-
-    progress = state.agent_progress + reached
     t = state.t + 1
-    next_state = dataclasses.replace(moved_state, agent_progress=progress, t=t)
-    done = next_state.done
-    terminated = done.all(axis=-1)
+    next_state = dataclasses.replace(
+        state, agent_pos=new_pos, obstacle_pos=obstacle_pos, agent_progress=progress, t=t
+    )
+    terminated = next_state.done.all(axis=-1)
     truncated = (t >= config.horizon) & ~terminated
     events = StepEvents(reward, reached, collided, clearance, step_length, in_play, terminated, truncated)
-
-    # Validity for the next state: the new current targets, and who is still in play.
-    M = state.target_pos.shape[1]
-    if reached.any():
-        valid = entities.valid.copy()
-        valid[:, :, O : O + A] &= ~done[:, None, :]
-        valid[:, :, O + A :] = np.arange(M) != next_state.current_target[..., None]
-        entities = entities._replace(valid=valid)
-    return next_state, events, entities
+    return next_state, events, Entities(pos, radius, dist, valid, nearest)
 
 
 class World:
@@ -384,10 +354,14 @@ class World:
         assert self.state is not None, "call reset() first"
         return self.state.copy()
 
-    def step(self, actions: np.ndarray) -> StepEvents:
-        """Advance every world by one step with actions of shape (B, A, 2)."""
+    def step(self, actions: np.ndarray, observed: slice = slice(None)) -> StepEvents:
+        """Advance every world by one step with actions of shape (B, A, 2).
+
+        :param observed: the agents whose rewards and next observations will be read
+            (:func:`transition`); the others' rewards are NaN
+        """
         assert self.state is not None, "call reset() first"
-        self.state, events, self._entities = transition(self.config, self.state, actions)
+        self.state, events, self._entities = transition(self.config, self.state, actions, observed)
         return events
 
     def entities(self) -> Entities:
@@ -397,10 +371,11 @@ class World:
             self._entities = entity_distances(self.config, self.state)
         return self._entities
 
-    def score_actions(self, actions: np.ndarray) -> np.ndarray:
+    def score_actions(self, actions: np.ndarray, observed: slice = slice(None)) -> np.ndarray:
         """Rewards of K candidate joint actions from the current state, not committed.
 
         :param actions: (B, K, A, 2): for every world, K joint actions
+        :param observed: the agents whose rewards are wanted (NaN for the others)
         :return: (B, K, A) the reward every agent would get
         """
         assert self.state is not None, "call reset() first"
@@ -409,5 +384,5 @@ class World:
         if actions.ndim != 4 or actions.shape[0] != B or actions.shape[2:] != (A, 2):
             raise ValueError(f"actions must have shape ({B}, K, {A}, 2), got {actions.shape}")
         K = actions.shape[1]
-        _, events, _ = transition(self.config, self.state.repeat(K), actions.reshape(B * K, A, 2))
+        _, events, _ = transition(self.config, self.state.repeat(K), actions.reshape(B * K, A, 2), observed)
         return events.reward.reshape(B, K, A)

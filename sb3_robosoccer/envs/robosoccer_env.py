@@ -48,7 +48,7 @@ def score_controlled(world: World, actions: np.ndarray) -> np.ndarray:
     """(B, K) rewards of agent 0 for K candidate actions (B, K, 2), teammates on the baseline."""
     joint = np.repeat(baseline_actions(world.state)[:, None], actions.shape[1], axis=1)  # (B, K, A, 2)
     joint[:, :, 0] = actions
-    return world.score_actions(joint)[..., 0]
+    return world.score_actions(joint, observed=slice(0, 1))[..., 0]
 
 
 def step_infos(events: StepEvents, state: WorldState) -> list[dict[str, Any]]:
@@ -205,7 +205,7 @@ class RoboSoccerEnv(gym.Env[np.ndarray, np.ndarray]):
         if state is None:
             raise RuntimeError("call reset() before step()")
         actions = joint_action(state, np.asarray(action, dtype=np.float64).reshape(1, 2))
-        events = self.world.step(actions)
+        events = self.world.step(actions, observed=slice(0, 1))
         state = self.world.state
         self._agent_trail.append(state.agent_pos[0].copy())
         self._obstacle_trail.append(state.obstacle_pos[0].copy())

@@ -114,7 +114,7 @@ class RoboSoccerVecEnv(VecEnv):
             raise RuntimeError("call reset() before step()")
         actions = np.asarray(self._actions, dtype=np.float64).reshape(self.num_envs, 2)
         state = self.world.state
-        events = self.world.step(joint_action(state, actions))
+        events = self.world.step(joint_action(state, actions), observed=slice(0, 1))
         state = self.world.state
         obs = self._observe()
         rewards = events.reward[:, 0].astype(np.float32)

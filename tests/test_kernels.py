@@ -1,0 +1,95 @@
+"""The compiled world step and observations equal a plain numpy reference, bit for bit."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import reference_world as ref
+
+from sb3_robosoccer.domains import load_domain
+from sb3_robosoccer.observation import observe
+from sb3_robosoccer.world import World, entity_distances, transition
+
+# Domains that exercise every branch: static and chasing obstacles, several agents, both
+# rewards and observation modes, fewer entities than observation slots.
+CASES = {
+    "simple": load_domain("simple"),
+    "large": load_domain("large"),
+    "dynamic-relative-score": load_domain("dynamic").replace(
+        observation={"mode": "relative"}, reward={"mode": "score"}
+    ),
+    "few-entities": load_domain("large").replace(n_obstacles=1, n_targets=2, observation={"n_closest": 10}),
+    "crowded-teams": load_domain("large").replace(n_agents=6, n_targets=3, observation={"n_closest": 4}),
+}
+
+
+def _episode(config, seed: int, n_worlds: int = 24, steps: int = 120):
+    """States along an episode with random actions, some far outside the unit disc."""
+    world = World(config)
+    world.reset(seed, np.arange(n_worlds))
+    rng = np.random.default_rng(seed)
+    state = world.state
+    for _ in range(steps):
+        actions = rng.uniform(-1.5, 1.5, size=state.agent_pos.shape)
+        yield state, actions
+        state, _, _ = transition(config, state, actions)
+
+
+@pytest.mark.parametrize("name", sorted(CASES))
+def test_step_matches_the_numpy_reference(name):
+    config = CASES[name]
+    for state, actions in _episode(config, seed=3):
+        nxt, events, ent = transition(config, state, actions)
+        r_next, reward, reached, collided, clearance, step_length, dist, valid = ref.transition(
+            config, state, actions
+        )
+        for field in ("agent_pos", "obstacle_pos", "agent_progress", "t"):
+            np.testing.assert_array_equal(getattr(nxt, field), getattr(r_next, field), err_msg=field)
+        np.testing.assert_array_equal(events.reward, reward)
+        np.testing.assert_array_equal(events.reached, reached)
+        np.testing.assert_array_equal(events.collided, collided)
+        np.testing.assert_array_equal(events.clearance, clearance)
+        np.testing.assert_array_equal(events.step_length, step_length)
+        np.testing.assert_array_equal(ent.dist, dist)
+        np.testing.assert_array_equal(ent.valid, valid)
+        # The observation from the step's entities (selection reused) and from scratch.
+        expected = ref.observe(config, nxt)
+        np.testing.assert_array_equal(observe(config, nxt, ent), expected)
+        np.testing.assert_array_equal(observe(config, nxt, entity_distances(config, nxt)), expected)
+        np.testing.assert_array_equal(observe(config, nxt, ent, agents=slice(1, None)), expected[:, 1:])
+
+
+def test_ties_are_broken_by_entity_order():
+    """Chasers that pile onto their agent sit at one point: equal distances, different radii."""
+    config = load_domain("large")
+    world = World(config)
+    world.reset(0, [0])
+    state = world.state
+    state.obstacle_pos[0, 3] = state.obstacle_pos[0, 7] = [4.0, 3.0]
+    state.obstacle_radius[0, 3], state.obstacle_radius[0, 7] = 0.45, 0.21
+    state.agent_pos[0, 0] = [4.0, 3.05]  # both are the agent's two closest entities
+    ent = entity_distances(config, state)
+    assert ent.dist[0, 0, 3] == ent.dist[0, 0, 7]
+    obs = observe(config, state, ent)
+    np.testing.assert_array_equal(obs, ref.observe(config, state))
+    slots = obs[0, 0, 4:].reshape(-1, 4)
+    s = 2 / config.field.length
+    np.testing.assert_allclose(slots[:2, 2], [0.45 * s, 0.21 * s], rtol=1e-6)  # obstacle 3 first
+    # The paper reward sums over the same set whichever way the tie is listed.
+    _, events, _ = transition(config, state, np.zeros_like(state.agent_pos))
+    _, reward, *_ = ref.transition(config, state, np.zeros_like(state.agent_pos))
+    np.testing.assert_array_equal(events.reward, reward)
+
+
+def test_only_observed_agents_get_rewards():
+    config = load_domain("large")
+    world = World(config)
+    world.reset(1, np.arange(5))
+    state = world.state
+    actions = np.zeros_like(state.agent_pos)
+    _, full, _ = transition(config, state, actions)
+    _, part, ent = transition(config, state, actions, observed=slice(0, 1))
+    np.testing.assert_array_equal(part.reward[:, 0], full.reward[:, 0])
+    assert np.isnan(part.reward[:, 1:]).all()
+    assert (ent.nearest[:, 1:, 0] == -2).all()  # not selected: observe selects itself
+    np.testing.assert_array_equal(part.collided, full.collided)
