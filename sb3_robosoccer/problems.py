@@ -24,42 +24,49 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from sb3_robosoccer import kernels
 from sb3_robosoccer.domains import DomainConfig, DomainError
 
 __all__ = ["generate_problem", "generate_problems"]
 
 _BLOCK = 16
 _MAX_BLOCKS = 2000
+_POOL_PER_DISC = 2.0  # blocks drawn ahead per disc to place (see _place)
 
 
 def _place(
     rng: np.random.Generator,
     low: np.ndarray,
-    high: np.ndarray,
-    radius: float,
-    others: list[tuple[np.ndarray, np.ndarray, bool]],
-    what: str,
-) -> np.ndarray:
-    """Draw the first candidate clear of every (centres, radii, strict) group in ``others``.
+    span: np.ndarray,
+    centres: np.ndarray,
+    radii: np.ndarray,
+    n_fixed: int,
+    n_targets: int,
+) -> int:
+    """Place the targets and agents (:func:`~sb3_robosoccer.kernels.place_discs`).
 
-    A group is clear when ``|p - c| >= radius + r`` (``>`` when ``strict``).
+    The candidates are the blocks ``rng.uniform(low, low + span, size=(16, 2))`` would
+    give, one after the other. They are drawn ahead, a pool of two blocks per disc
+    (usually plenty), and the generator is then set to where it would be had only the
+    blocks used been drawn (its saved state, advanced by that many doubles), so the
+    draws that follow are the same as with one block drawn at a time. A pool that runs
+    out is doubled and the placement redone.
+
+    :return: -1, or the index of a disc that found no place
     """
-    for _ in range(_MAX_BLOCKS):
-        cand = rng.uniform(low, high, size=(_BLOCK, 2))
-        ok = np.ones(_BLOCK, dtype=bool)
-        for centres, radii, strict in others:
-            if len(centres) == 0:
-                continue
-            dist = np.linalg.norm(cand[:, None, :] - centres[None, :, :], axis=-1)
-            need = radius + radii[None, :]
-            ok &= np.all(dist > need if strict else dist >= need, axis=1)
-        hits = np.flatnonzero(ok)
-        if hits.size:
-            return cand[hits[0]]
-    raise DomainError(
-        f"could not place {what} clear of the others after {_BLOCK * _MAX_BLOCKS} draws: "
-        "the domain is too crowded for its field"
-    )
+    bits = rng.bit_generator
+    saved = bits.state
+    blocks = max(1, int(_POOL_PER_DISC * (centres.shape[0] - n_fixed)))
+    while True:
+        pool = rng.random((blocks, _BLOCK, 2))
+        status, used = kernels.place_discs(pool, low, span, centres, radii, n_fixed, n_targets, _MAX_BLOCKS)
+        if status != -2:
+            break
+        bits.state = saved
+        blocks *= 2
+    bits.state = saved
+    bits.advance(used * _BLOCK * 2)  # one 64-bit draw per double
+    return status
 
 
 def generate_problem(config: DomainConfig, seed: int, problem: int) -> dict[str, np.ndarray]:
@@ -71,38 +78,25 @@ def generate_problem(config: DomainConfig, seed: int, problem: int) -> dict[str,
     A, M, O = config.n_agents, config.n_targets, config.n_obstacles
     f = config.field
     low = np.array([f.spawn_margin, f.spawn_margin])
-    high = np.array([f.length - f.spawn_margin, f.width - f.spawn_margin])
-    r_t = config.target_radius
+    span = np.array([f.length - f.spawn_margin, f.width - f.spawn_margin]) - low
 
-    agent_radius = rng.uniform(*config.agent_radius, size=A)
-    agent_speed = rng.uniform(*config.agent_speed, size=A)
-    obstacle_radius = rng.uniform(*config.obstacle_radius, size=O)
-    obstacle_pos = rng.uniform(low, high, size=(O, 2))
-
-    target_pos = np.empty((M, 2))
-    for m in range(M):
-        target_pos[m] = _place(
-            rng,
-            low,
-            high,
-            r_t,
-            [(obstacle_pos, obstacle_radius, False), (target_pos[:m], np.full(m, r_t), False)],
-            f"target {m}",
+    # U[lo, hi] as lo + (hi - lo) U[0, 1): the values of rng.uniform(lo, hi), cheaper.
+    (r_lo, r_hi), (v_lo, v_hi) = config.agent_radius, config.agent_speed
+    agent_radius = r_lo + (r_hi - r_lo) * rng.random(A)
+    agent_speed = v_lo + (v_hi - v_lo) * rng.random(A)
+    o_lo, o_hi = config.obstacle_radius
+    obstacle_radius = o_lo + (o_hi - o_lo) * rng.random(O)
+    centres = np.empty((O + M + A, 2))  # obstacles, targets, agents
+    centres[:O] = low + span * rng.random((O, 2))
+    radii = np.concatenate([obstacle_radius, np.full(M, config.target_radius), agent_radius])
+    failed = _place(rng, low, span, centres, radii, O, M)
+    if failed >= 0:
+        what = f"target {failed - O}" if failed < O + M else f"agent {failed - O - M}"
+        raise DomainError(
+            f"could not place {what} clear of the others after {_BLOCK * _MAX_BLOCKS} draws: "
+            "the domain is too crowded for its field"
         )
-    agent_pos = np.empty((A, 2))
-    for a in range(A):
-        agent_pos[a] = _place(
-            rng,
-            low,
-            high,
-            agent_radius[a],
-            [
-                (obstacle_pos, obstacle_radius, False),
-                (agent_pos[:a], agent_radius[:a], False),
-                (target_pos, np.full(M, r_t), True),
-            ],
-            f"agent {a}",
-        )
+    obstacle_pos, target_pos, agent_pos = centres[:O], centres[O : O + M], centres[O + M :]
     agent_targets = np.stack([rng.permutation(M) for _ in range(A)]) if M else np.empty((A, 0), int)
     if config.obstacle_motion == "chase":
         chases = rng.integers(A, size=O)

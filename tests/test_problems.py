@@ -10,6 +10,7 @@ import sys
 import numpy as np
 import pytest
 
+from sb3_robosoccer import problems
 from sb3_robosoccer.domains import DomainError, load_domain
 from sb3_robosoccer.problems import generate_problem, generate_problems
 
@@ -104,3 +105,68 @@ def test_too_crowded_a_domain_is_a_clear_error():
 def test_negative_seed_is_rejected():
     with pytest.raises(ValueError, match="non-negative"):
         generate_problem(load_domain("simple"), -1, 0)
+
+
+def _one_block_at_a_time(config, seed: int, problem: int) -> dict[str, np.ndarray]:
+    """SPEC's spawning procedure drawn literally: one rng.uniform block per try."""
+    rng = np.random.default_rng([seed, problem])
+    A, M, O = config.n_agents, config.n_targets, config.n_obstacles
+    f, r_t = config.field, config.target_radius
+    low = np.array([f.spawn_margin, f.spawn_margin])
+    high = np.array([f.length - f.spawn_margin, f.width - f.spawn_margin])
+    agent_radius = rng.uniform(*config.agent_radius, size=A)
+    agent_speed = rng.uniform(*config.agent_speed, size=A)
+    obstacle_radius = rng.uniform(*config.obstacle_radius, size=O)
+    obstacle_pos = rng.uniform(low, high, size=(O, 2))
+
+    def place(radius, groups):
+        while True:
+            cand = rng.uniform(low, high, size=(16, 2))
+            ok = np.ones(16, dtype=bool)
+            for centres, radii, strict in groups:
+                d = np.linalg.norm(cand[:, None] - centres[None], axis=-1)
+                need = radius + radii[None]
+                ok &= np.all(d > need if strict else d >= need, axis=1)
+            if ok.any():
+                return cand[np.flatnonzero(ok)[0]]
+
+    target_pos = np.empty((M, 2))
+    for m in range(M):
+        target_pos[m] = place(
+            r_t, [(obstacle_pos, obstacle_radius, False), (target_pos[:m], np.full(m, r_t), False)]
+        )
+    agent_pos = np.empty((A, 2))
+    for a in range(A):
+        agent_pos[a] = place(
+            agent_radius[a],
+            [
+                (obstacle_pos, obstacle_radius, False),
+                (agent_pos[:a], agent_radius[:a], False),
+                (target_pos, np.full(M, r_t), True),
+            ],
+        )
+    orders = np.stack([rng.permutation(M) for _ in range(A)])
+    chases = rng.integers(A, size=O) if config.obstacle_motion == "chase" else np.full(O, -1)
+    return dict(agent_pos=agent_pos, agent_radius=agent_radius, agent_speed=agent_speed,
+                agent_targets=orders, obstacle_pos=obstacle_pos, obstacle_radius=obstacle_radius,
+                obstacle_chases=chases, target_pos=target_pos)  # fmt: skip
+
+
+@pytest.mark.parametrize(
+    "config",
+    [
+        load_domain("simple"),
+        load_domain("large"),
+        load_domain("large").replace(n_obstacles=45, obstacle_radius=[0.3, 0.45], n_targets=12),
+    ],
+    ids=["simple", "large", "crowded"],
+)
+@pytest.mark.parametrize("pool", [2.0, 0.01], ids=["pool", "pool-runs-out"])
+def test_generation_draws_as_one_block_at_a_time(config, pool, monkeypatch):
+    """The blocks drawn ahead and the generator rewound give SPEC's draws exactly, also
+    when the pool runs out (a tiny pool) and is redrawn bigger."""
+    monkeypatch.setattr(problems, "_POOL_PER_DISC", pool)
+    for problem in range(6):
+        fast, slow = generate_problem(config, 4, problem), _one_block_at_a_time(config, 4, problem)
+        for key, value in slow.items():
+            np.testing.assert_array_equal(fast[key], value, err_msg=key)
