@@ -18,6 +18,7 @@ from typing import Annotated, Any, TypeVar
 import typer
 
 from sb3_robosoccer.domains import BUILTIN_DOMAINS, DomainConfig, DomainError, load_domain
+from sb3_robosoccer.planners import MissingExtraError
 from sb3_robosoccer.version import __version__
 
 __all__ = ["app"]
@@ -53,7 +54,14 @@ def reports_errors(func: F) -> F:
     def wrapper(*args: Any, **kwargs: Any) -> Any:
         try:
             return func(*args, **kwargs)
-        except (CliError, DomainError, ValueError, FileNotFoundError, PermissionError) as exc:
+        except (
+            CliError,
+            DomainError,
+            MissingExtraError,
+            ValueError,
+            FileNotFoundError,
+            PermissionError,
+        ) as exc:
             if os.environ.get("ROBOSOCCER_DEBUG"):
                 raise
             fail(str(exc))
@@ -104,10 +112,64 @@ def run() -> None:  # pragma: no cover - console entry point alternative
     sys.exit(app())
 
 
-class PolicyName(str, Enum):
-    """Policies the ``render`` command can run (trained models come later)."""
+class PolicyKind(str, Enum):
+    """What drives the agents: a model (``--model`` or the embedded one), the straight-line
+    baseline, an untrained net, or a classical planner (``orca``; ``rrtstar`` and
+    ``rrtconnect`` need the ``classical`` extra)."""
 
+    model = "model"
     baseline = "baseline"
+    untrained = "untrained"
+    orca = "orca"
+    rrtstar = "rrtstar"
+    rrtconnect = "rrtconnect"
+
+
+PolicyOpt = Annotated[
+    PolicyKind, typer.Option(help="What drives the agents (rrtstar, rrtconnect: the classical extra).")
+]
+PlanningMsOpt = Annotated[
+    float | None,
+    typer.Option(
+        "--planning-ms",
+        min=0.001,
+        help="rrtstar/rrtconnect: planning time per decision, ms (default: stop at the first solution).",
+    ),
+]
+PlannerSeedOpt = Annotated[
+    int, typer.Option("--planner-seed", min=0, help="rrtstar/rrtconnect: seed mixed into every plan.")
+]
+ModelOpt = Annotated[
+    Path | None, typer.Option(help="A model file from robosoccer train (default: the embedded model).")
+]
+
+
+def _choose_policy(
+    policy: PolicyKind,
+    model: Path | None,
+    domain: DomainConfig,
+    planning_ms: float | None,
+    planner_seed: int,
+    deterministic: bool = True,
+) -> tuple:
+    """make_policy, after the checks of the flags that go with one policy only."""
+    from sb3_robosoccer.evaluation import make_policy
+
+    if model is not None and policy is not PolicyKind.model:
+        raise CliError("--model goes with --policy model (the default); drop one of them")
+    planning = policy in (PolicyKind.rrtstar, PolicyKind.rrtconnect)
+    if planning_ms is not None and not planning:
+        raise CliError("--planning-ms goes with --policy rrtstar or rrtconnect")
+    if planner_seed and not planning:
+        raise CliError("--planner-seed goes with --policy rrtstar or rrtconnect")
+    return make_policy(
+        policy.value,
+        model,
+        domain,
+        deterministic=deterministic,
+        planning_ms=planning_ms,
+        planner_seed=planner_seed,
+    )
 
 
 RENDER_SUFFIXES = {".png": "plot", ".gif": "animation"}
@@ -127,9 +189,10 @@ def render(
     domain: DomainOpt = "simple",  # type: ignore[assignment]  # parsed into a DomainConfig
     seed: Annotated[int, typer.Option(min=0, help="The problem's seed.")] = 10,
     problem: Annotated[int, typer.Option(min=0, help="The problem's index within the seed.")] = 0,
-    policy: Annotated[
-        PolicyName, typer.Option(help="The policy that drives the agents.")
-    ] = PolicyName.baseline,
+    policy: PolicyOpt = PolicyKind.baseline,
+    model: ModelOpt = None,
+    planning_ms: PlanningMsOpt = None,
+    planner_seed: PlannerSeedOpt = 0,
     fps: Annotated[int, typer.Option(min=1, help="GIF only: frames per second (10 is real time).")] = 10,
     max_frames: Annotated[
         int | None,
@@ -147,12 +210,11 @@ def render(
     if out.is_dir():
         raise CliError(f"--out: {out} is a directory")
     from sb3_robosoccer import rendering
-    from sb3_robosoccer.baselines import TargetToTargetPolicy
     from sb3_robosoccer.episode import record_episode
+    from sb3_robosoccer.evaluation import StatePolicy
 
-    config = load_domain(domain)
-    agent = TargetToTargetPolicy(config)  # PolicyName.baseline, the only choice so far
-    episode = record_episode(config, seed, problem, agent)
+    team, config, _ = _choose_policy(policy, model, load_domain(domain), planning_ms, planner_seed)
+    episode = record_episode(config, seed, problem, StatePolicy(team, config))
     try:
         if kind == "plot":
             rendering.plot_episode(episode, out)
@@ -164,7 +226,7 @@ def render(
         raise CliError(f"cannot write {out}: {exc.strerror or exc}") from None
     total = episode.n_agents * episode.n_targets
     typer.echo(
-        f"wrote {out} ({kind}{frames}): {config.name} seed {seed} problem {problem}, {policy.value}, "
+        f"wrote {out} ({kind}{frames}): {config.name} seed {seed} problem {problem}, {team.name}, "
         f"{episode.n_steps} steps, {episode.targets_reached}/{total} targets reached, "
         f"{episode.collisions} collisions"
     )
@@ -276,22 +338,11 @@ def _seeds(value: str | SeedList) -> SeedList:
     return SeedList(seeds)
 
 
-class EvalPolicy(str, Enum):
-    """What ``eval`` runs: a model (``--model`` or the embedded one), the baseline, or an untrained net."""
-
-    model = "model"
-    baseline = "baseline"
-    untrained = "untrained"
-
-
 SeedsOpt = Annotated[
     SeedList,
     typer.Option("--seeds", parser=_seeds, metavar="S1,S2,...", help="Problem seeds (the paper: 10,11,12)."),
 ]
 ProblemsOpt = Annotated[int, typer.Option(min=1, help="Problems per seed.")]
-ModelOpt = Annotated[
-    Path | None, typer.Option(help="A model file from robosoccer train (default: the embedded model).")
-]
 ForceOpt = Annotated[bool, typer.Option(help="Overwrite results already in --out.")]
 
 
@@ -335,7 +386,9 @@ def _fmt(value: float) -> str:
 def eval_(
     domain: DomainOpt = "large",  # type: ignore[assignment]
     model: ModelOpt = None,
-    policy: Annotated[EvalPolicy, typer.Option(help="What to evaluate.")] = EvalPolicy.model,
+    policy: PolicyOpt = PolicyKind.model,
+    planning_ms: PlanningMsOpt = None,
+    planner_seed: PlannerSeedOpt = 0,
     seeds: SeedsOpt = "10,11,12",  # type: ignore[assignment]
     problems: ProblemsOpt = 100,
     out: Annotated[
@@ -352,15 +405,14 @@ def eval_(
     from rich.console import Console
     from rich.table import Table
 
-    from sb3_robosoccer.evaluation import make_policy
     from sb3_robosoccer.results import check_out_dir, summarize, write_csv
 
-    if model is not None and policy is not EvalPolicy.model:
-        raise CliError("--model goes with --policy model (the default); drop one of them")
+    if stochastic and policy is not PolicyKind.model and policy is not PolicyKind.untrained:
+        raise CliError("--stochastic goes with --policy model or untrained")
     out = out or Path("results") / "eval" / domain.name
     names = ["episodes.csv", "summary.csv"] + (["trajectories.csv"] if trajectories else [])
     check_out_dir(out, names, force)
-    chosen = make_policy(policy.value, model, domain, deterministic=not stochastic)
+    chosen = _choose_policy(policy, model, domain, planning_ms, planner_seed, deterministic=not stochastic)
     episodes, paths = _run_with_progress([chosen], seeds, problems, trajectories, progress)
     summary = summarize(episodes)
     out.mkdir(parents=True, exist_ok=True)
@@ -385,6 +437,9 @@ def eval_(
 def compare_baseline(
     domain: DomainOpt = "large",  # type: ignore[assignment]
     model: ModelOpt = None,
+    policy: PolicyOpt = PolicyKind.model,
+    planning_ms: PlanningMsOpt = None,
+    planner_seed: PlannerSeedOpt = 0,
     seeds: SeedsOpt = "10,11,12",  # type: ignore[assignment]
     problems: ProblemsOpt = 100,
     out: Annotated[
@@ -393,7 +448,7 @@ def compare_baseline(
     force: ForceOpt = False,
     progress: Annotated[bool, typer.Option(help="Show a progress bar.")] = True,
 ) -> None:
-    """Run a model and the baseline on identical problems; write both and their paired differences."""
+    """Run a policy (by default a model) and the baseline on the same problems; write both, paired."""
     import pandas as pd
     from rich.console import Console
     from rich.table import Table
@@ -407,10 +462,12 @@ def compare_baseline(
         write_csv,
     )
 
+    if policy is PolicyKind.baseline:
+        raise CliError("--policy baseline: the baseline is what the policy is compared with; choose another")
     out = out or Path("results") / "compare" / domain.name
     names = ["episodes.csv", "paired.csv", "summary.csv"]
     check_out_dir(out, names, force)
-    trained = make_policy("model", model, domain)
+    trained = _choose_policy(policy, model, domain, planning_ms, planner_seed)
     baseline = make_policy("baseline", None, domain)
     episodes, _ = _run_with_progress([trained, baseline], seeds, problems, False, progress)
     name = trained[0].name
@@ -530,16 +587,21 @@ def bench(
         "results/bench"
     ),
     sections: Annotated[
-        str, typer.Option(help="Comma-separated: env, scaling, protocol (minutes).")
+        str, typer.Option(help="Comma-separated: env, scaling, planners (minutes), protocol (minutes).")
     ] = "env,scaling",
     batch_sizes: Annotated[
         str, typer.Option(help="Envs per vector for the env section.")
     ] = "1,8,64,1024,4096",
-    domains: Annotated[str, typer.Option(help="Domains for the env section.")] = "simple,dynamic,large",
+    domains: Annotated[
+        str, typer.Option(help="Domains for the env and planners sections.")
+    ] = "simple,dynamic,large",
     repeats: Annotated[int, typer.Option(min=1, help="Timed runs per cell (the median is reported).")] = 5,
     work: Annotated[int, typer.Option(min=1, help="Env-steps per timed run of the env section.")] = 20000,
+    planner_problems: Annotated[
+        int, typer.Option(min=1, help="Problems (of seed 10) per domain in the planners section.")
+    ] = 10,
 ) -> None:
-    """Measure throughput (native VecEnv against DummyVecEnv), scaling and memory, on one core."""
+    """Measure throughput (native VecEnv against DummyVecEnv), scaling, planners and memory, on one core."""
     import shlex
 
     from sb3_robosoccer.bench import SECTIONS, run_bench
@@ -562,6 +624,7 @@ def bench(
         names,
         repeats,
         work,
+        planner_problems,
         command="robosoccer bench " + shlex.join(sys.argv[2:]) if len(sys.argv) > 1 else "robosoccer bench",
         progress=lambda msg: typer.echo(msg, err=True),
     )

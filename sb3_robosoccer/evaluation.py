@@ -38,6 +38,7 @@ from sb3_robosoccer.observation import observation_size, observe
 from sb3_robosoccer.world import World, WorldState, entity_distances
 
 __all__ = [
+    "POLICY_KINDS",
     "BaselinePolicy",
     "ModelPolicy",
     "StatePolicy",
@@ -321,23 +322,43 @@ class _Recorder:
         return out.sort_values(["seed", "problem", "step"], kind="stable", ignore_index=True)
 
 
+POLICY_KINDS = ("model", "baseline", "untrained", "orca", "rrtstar", "rrtconnect")
+
+
 def make_policy(
-    kind: str, model_path: str | Path | None, domain: str | DomainConfig, deterministic: bool = True
+    kind: str,
+    model_path: str | Path | None,
+    domain: str | DomainConfig,
+    deterministic: bool = True,
+    planning_ms: float | None = None,
+    planner_seed: int = 0,
 ) -> tuple[TeamPolicy, DomainConfig, dict[str, str]]:
     """The policy to evaluate, the domain with its observation settings, and its model file.
 
-    :param kind: ``"model"`` (``model_path``, or the embedded default model when it is
-        ``None``), ``"baseline"``, or ``"untrained"`` (the default config's network,
-        freshly initialized with the config's seed)
+    :param kind: one of :data:`POLICY_KINDS`: ``"model"`` (``model_path``, or the
+        embedded default model when it is ``None``), ``"baseline"``, ``"untrained"`` (the
+        default config's network, freshly initialized with the config's seed), or a
+        classical planner (:func:`sb3_robosoccer.planners.make_planner`: ``"orca"``,
+        ``"rrtstar"``, ``"rrtconnect"``)
+    :param planning_ms: RRT* / RRTConnect: planning time per decision (``None``: the
+        first solution)
+    :param planner_seed: RRT* / RRTConnect: the seed mixed into every plan
     :return: (policy, domain config, ``{"model_file": ..., "model_sha256": ...}``)
     :raises ModelFileError: the model file is missing or corrupt
+    :raises MissingExtraError: the planner's optional dependency is not installed
     :raises ValueError: the model's observations do not fit the domain
     """
     from sb3_robosoccer import models
+    from sb3_robosoccer.planners import PLANNERS, make_planner
 
     config = load_domain(domain)
+    no_file = {"model_file": "", "model_sha256": ""}
+    if kind in PLANNERS:
+        return make_planner(kind, config, planning_ms=planning_ms, seed=planner_seed), config, no_file
+    if planning_ms is not None:
+        raise ValueError("a planning time goes with rrtstar or rrtconnect")
     if kind == "baseline":
-        return BaselinePolicy(), config, {"model_file": "", "model_sha256": ""}
+        return BaselinePolicy(), config, no_file
     if kind == "untrained":
         from sb3_robosoccer.training import build_env, build_model, builtin_train_config, load_train_config
 
@@ -347,7 +368,7 @@ def make_policy(
         policy = ModelPolicy(model, "untrained", deterministic)
         return policy, domain_for_model(config, model), {"model_file": "", "model_sha256": ""}
     if kind != "model":
-        raise ValueError(f"unknown policy {kind!r}: expected model, baseline or untrained")
+        raise ValueError(f"unknown policy {kind!r}: expected one of {', '.join(POLICY_KINDS)}")
     path = Path(model_path) if model_path is not None else models.default_model_path()
     model = models.load_model(path)
     name = "default_model" if model_path is None else type(model).__name__
