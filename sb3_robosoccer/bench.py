@@ -7,8 +7,14 @@ medians over repeated timed runs after a warm-up:
 - ``env``: env-steps/s of the native batched VecEnv (``make_vec_env``) against SB3's
   ``DummyVecEnv`` of ``RoboSoccerEnv`` for the same domain and number of envs, per
   domain and batch size; the ratio native / dummy.
+  The native vector is timed twice: over a few steps right after a reset (the step
+  alone), and over runs of one horizon each, which include one automatic reset of every
+  sub-environment (problem generation included: the steady state of training).
 - ``scaling``: the cost of one batched world step (observations included) as agents
   (1 to 22) and obstacles (10 to 100) grow.
+- ``planners`` (optional, minutes): quality and decision time per agent-step of the
+  straight-line baseline, the embedded trained MLP, ORCA, RRT* (first solution and
+  fixed budgets) and RRTConnect on the same problems of every domain.
 - ``protocol`` (optional, minutes): wall time of training the paper protocol and of
   ``robosoccer reproduce`` with fewer problems.
 """
@@ -58,6 +64,7 @@ def _median_rate(step: Callable[[], None], steps: int, repeats: int) -> tuple[fl
 
 
 def _vec_rate(venv: Any, steps: int, repeats: int) -> float:
+    """Median seconds per ``venv.step`` of random actions, from a fresh reset."""
     venv.reset()
     n = venv.num_envs
     rng = np.random.default_rng(0)
@@ -82,6 +89,10 @@ def section_env(
             native = _vec_rate(
                 make_vec_env(domain, n_envs=n, seed=0, monitor=False), max(5, work // n), repeats
             )
+            horizon = RoboSoccerEnv(domain).config.horizon
+            with_resets = _vec_rate(
+                make_vec_env(domain, n_envs=n, seed=0, monitor=False), horizon, max(3, repeats // 2)
+            )
             dummy_envs = DummyVecEnv([lambda d=domain: RoboSoccerEnv(d) for _ in range(n)])
             dummy_envs.seed(0)
             dummy = _vec_rate(dummy_envs, max(2, work // 10 // n), max(3, repeats // 2))
@@ -93,6 +104,8 @@ def section_env(
                     native_ms_per_step=native * 1e3,
                     native_env_steps_per_s=n / native,
                     native_agent_steps_per_s=n * agents / native,
+                    native_ms_per_step_with_resets=with_resets * 1e3,
+                    native_agent_steps_per_s_with_resets=n * agents / with_resets,
                     dummy_ms_per_step=dummy * 1e3,
                     dummy_env_steps_per_s=n / dummy,
                     speedup=dummy / native,
@@ -139,6 +152,68 @@ def section_scaling(repeats: int, n_worlds: int = 256) -> list[dict]:
     return rows
 
 
+PLANNER_POLICIES = (
+    ("baseline", None),
+    ("model", None),
+    ("orca", None),
+    ("rrtstar", None),
+    ("rrtstar", 5.0),
+    ("rrtstar", 50.0),
+    ("rrtconnect", None),
+)
+
+
+def section_planners(
+    repeats: int,
+    domains: Sequence[str] = ("simple", "dynamic", "large"),
+    problems: int = 10,
+    seed: int = 10,
+    policies: Sequence[tuple[str, float | None]] = PLANNER_POLICIES,
+) -> list[dict]:
+    """Every policy on the same ``problems`` problems of ``seed`` in every domain.
+
+    Rows: means per problem of the quality metrics, and the policy's wall time per
+    agent-step in play (``decision_ms``, the eval column). The vectorized policies
+    (baseline, MLP, ORCA) act for all problems' agents in one call, so their time per
+    agent falls with the batch; RRT plans per agent. ``repeats`` is not used: one run.
+    """
+    from sb3_robosoccer.evaluation import evaluate, make_policy
+
+    rows = []
+    for domain in domains:
+        for kind, planning_ms in policies:
+            try:
+                policy, config, _ = make_policy(kind, None, domain, planning_ms=planning_ms)
+            except Exception as exc:  # the classical extra missing: say so in the table
+                rows.append(dict(domain=domain, policy=kind, planning_ms=planning_ms, note=str(exc)))
+                continue
+            start = time.perf_counter()
+            episodes = evaluate(policy, config, seeds=(seed,), problems=problems)
+            wall = time.perf_counter() - start
+            row = dict(
+                domain=domain,
+                policy=policy.name,
+                planning_ms=planning_ms,
+                problems=problems,
+                targets_reached=episodes.targets_reached.mean(),
+                targets_assigned=int(episodes.targets_assigned.iloc[0]),
+                collisions=episodes.collisions.mean(),
+                score=episodes.score.mean(),
+                success=episodes.success.mean(),
+                decision_ms=float(episodes.decision_ms.iloc[0]),
+                wall_s=wall,
+            )
+            if hasattr(policy, "plans"):
+                decisions = max(policy.decisions, 1)
+                row |= dict(
+                    planned_share=policy.plans / decisions,
+                    failed_share_of_plans=policy.failures / max(policy.plans, 1),
+                    ms_per_plan=1e3 * policy.plan_seconds / max(policy.plans, 1),
+                )
+            rows.append(row)
+    return rows
+
+
 def section_protocol(repeats: int) -> list[dict]:
     import tempfile
 
@@ -160,6 +235,7 @@ def section_protocol(repeats: int) -> list[dict]:
 SECTIONS: dict[str, Callable[..., list[dict]]] = {
     "env": section_env,
     "scaling": section_scaling,
+    "planners": section_planners,
     "protocol": section_protocol,
 }
 
@@ -199,6 +275,7 @@ def run_bench(
     domains: Sequence[str] = ("simple", "dynamic", "large"),
     repeats: int = 5,
     work: int = 20000,
+    planner_problems: int = 10,
     command: str = "",
     progress: Callable[[str], None] | None = None,
 ) -> dict[str, Path]:
@@ -214,6 +291,8 @@ def run_bench(
         kwargs: dict[str, Any] = {"repeats": repeats}
         if name == "env":
             kwargs |= {"batch_sizes": list(batch_sizes), "domains": list(domains), "work": work}
+        if name == "planners":
+            kwargs |= {"domains": list(domains), "problems": planner_problems}
         start = time.perf_counter()
         with ctx.Pool(1) as pool:
             rows, peak_kib = pool.apply(_child, (name, kwargs))

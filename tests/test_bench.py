@@ -41,3 +41,24 @@ def test_bad_bench_flags(tmp_path):
     result = runner.invoke(app, ["bench", "--out", str(tmp_path), "--batch-sizes", "0,x"])
     assert result.exit_code == 2 and "positive integers" in result.output
     assert not (tmp_path / "bench_env.csv").exists()
+
+
+def test_env_section_times_the_steady_state_with_resets(tmp_path):
+    from sb3_robosoccer.bench import section_env
+
+    (row,) = section_env([4], ["simple"], repeats=1, work=8)
+    assert row["native_ms_per_step_with_resets"] > 0 and row["native_agent_steps_per_s_with_resets"] > 0
+
+
+def test_planners_section_rows():
+    from sb3_robosoccer.bench import section_planners
+
+    policies = [("baseline", None), ("orca", None), ("rrtconnect", None)]
+    rows = section_planners(1, domains=["simple"], problems=1, policies=policies)
+    by = {r["policy"]: r for r in rows}
+    assert set(by) == {"baseline", "orca", "rrtconnect"} or "note" in by.get("rrtconnect", {})
+    for row in rows:
+        if "note" not in row:
+            assert row["decision_ms"] > 0 and 0 <= row["targets_reached"] <= row["targets_assigned"]
+    if "planned_share" in by["rrtconnect"]:
+        assert 0 <= by["rrtconnect"]["failed_share_of_plans"] <= 1
