@@ -248,16 +248,25 @@ def _child(name: str, kwargs: dict[str, Any]) -> tuple[list[dict], int]:
 
 
 def machine_info() -> dict[str, Any]:
+    from importlib.metadata import PackageNotFoundError, version
+
     import gymnasium
+    import numba
     import stable_baselines3
     import torch
 
     from sb3_robosoccer import __version__
 
+    try:
+        ompl = version("ompl")
+    except PackageNotFoundError:  # the classical extra is not installed
+        ompl = ""
     return dict(
         sb3_robosoccer=__version__,
         python=platform.python_version(),
         numpy=np.__version__,
+        numba=numba.__version__,
+        ompl=ompl,
         torch=torch.__version__,
         stable_baselines3=stable_baselines3.__version__,
         gymnasium=gymnasium.__version__,
