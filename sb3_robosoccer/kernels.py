@@ -3,8 +3,11 @@
 :func:`sb3_robosoccer.world.transition` and :func:`sb3_robosoccer.observation.observe`
 hand their arrays to these kernels. A kernel walks the worlds and, inside each world,
 the agents and their obstacle entities, once: move, chase, entity distances, collisions,
-reaching, reward and the next state's entity validity in :func:`step_worlds`; selection
-of the N closest entities and the observation features in :func:`observe_worlds`. The
+reaching, reward, the next state's entity validity and, for the observed agents, the N
+closest entities in :func:`step_worlds`; the observation features (and the selection
+where the step did not make it) in :func:`observe_worlds`; the entities of a fresh state
+in :func:`entities_worlds`; problem generation's rejection sampling in
+:func:`place_discs`. The
 numpy version of the same step spent most of its time in temporaries of shape
 (B, A, E), two argpartitions and a dozen gathers; here every number is computed once,
 in float64, in the order written (no fast-math), and the results are independent of the
@@ -16,7 +19,8 @@ paper reward sums its per-entity terms in that order. Both rules are tested agai
 plain numpy reference (``tests/reference_world.py``).
 
 Compiled functions are cached on disk (numba's ``cache=True``, next to this file, or in
-``NUMBA_CACHE_DIR``): the first import after an install compiles for a few seconds.
+``NUMBA_CACHE_DIR``): the first call after an install compiles them (about 10 s here,
+once).
 """
 
 from __future__ import annotations
