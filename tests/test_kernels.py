@@ -5,6 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import reference_world as ref
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from hypothesis.extra.numpy import arrays
 
 from sb3_robosoccer.domains import load_domain
 from sb3_robosoccer.observation import observe
@@ -93,3 +96,44 @@ def test_only_observed_agents_get_rewards():
     assert np.isnan(part.reward[:, 1:]).all()
     assert (ent.nearest[:, 1:, 0] == -2).all()  # not selected: observe selects itself
     np.testing.assert_array_equal(part.collided, full.collided)
+
+
+@st.composite
+def tied_states(draw):
+    """A problem with entities snapped onto each other: exact distance ties, overlaps,
+    agents on targets and done agents, then a random step."""
+    config = draw(st.sampled_from([CASES["large"], CASES["crowded-teams"], CASES["dynamic-relative-score"]]))
+    world = World(config)
+    world.reset(draw(st.integers(0, 2**31)), [draw(st.integers(0, 2**20))])
+    state = world.state
+    O, A, M = state.obstacle_radius.shape[1], state.agent_radius.shape[1], state.target_pos.shape[1]
+    points = [state.agent_pos[0, 0].copy(), state.target_pos[0, 0].copy(), np.array([4.5, 3.0])]
+    for o in draw(st.lists(st.integers(0, O - 1), max_size=O)):
+        state.obstacle_pos[0, o] = points[draw(st.integers(0, 2))]
+    for a in draw(st.lists(st.integers(0, A - 1), max_size=A)):
+        state.agent_pos[0, a] = state.target_pos[0, draw(st.integers(0, M - 1))]
+    for a in draw(st.lists(st.integers(0, A - 1), max_size=A - 1)):
+        state.agent_progress[0, a] = draw(st.integers(0, M))
+    actions = draw(arrays(np.float64, (1, A, 2), elements=st.floats(-2, 2, allow_nan=False)))
+    return config, state, actions
+
+
+@settings(max_examples=60, deadline=None, derandomize=True, database=None)
+@given(tied_states())
+def test_ties_overlaps_and_done_agents_match_the_reference(case):
+    config, state, actions = case
+    nxt, events, ent = transition(config, state, actions)
+    r_next, reward, reached, collided, clearance, step_length, dist, valid = ref.transition(
+        config, state, actions
+    )
+    np.testing.assert_array_equal(nxt.agent_pos, r_next.agent_pos)
+    np.testing.assert_array_equal(nxt.obstacle_pos, r_next.obstacle_pos)
+    np.testing.assert_array_equal(nxt.agent_progress, r_next.agent_progress)
+    np.testing.assert_array_equal(events.reward, reward)
+    np.testing.assert_array_equal(events.collided, collided)
+    np.testing.assert_array_equal(events.clearance, clearance)
+    np.testing.assert_array_equal(ent.valid, valid)
+    np.testing.assert_array_equal(observe(config, nxt, ent), ref.observe(config, nxt))
+    np.testing.assert_array_equal(
+        observe(config, state, entity_distances(config, state)), ref.observe(config, state)
+    )
