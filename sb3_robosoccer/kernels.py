@@ -97,6 +97,49 @@ def _select(
     return count
 
 
+@njit(cache=True, inline="always")
+def _write_entities(
+    b: int,
+    obstacle_pos: np.ndarray,
+    obstacle_radius: np.ndarray,
+    agent_pos: np.ndarray,
+    agent_radius: np.ndarray,
+    target_pos: np.ndarray,
+    target_radius: float,
+    ent_pos: np.ndarray,
+    ent_radius: np.ndarray,
+) -> None:
+    """World ``b``'s entities, obstacles then agents then targets, into ``ent_pos`` and
+    ``ent_radius``."""
+    O, A, M = obstacle_radius.shape[1], agent_radius.shape[1], target_pos.shape[1]
+    for o in range(O):
+        ent_pos[b, o, 0] = obstacle_pos[b, o, 0]
+        ent_pos[b, o, 1] = obstacle_pos[b, o, 1]
+        ent_radius[b, o] = obstacle_radius[b, o]
+    for j in range(A):
+        ent_pos[b, O + j, 0] = agent_pos[b, j, 0]
+        ent_pos[b, O + j, 1] = agent_pos[b, j, 1]
+        ent_radius[b, O + j] = agent_radius[b, j]
+    for m in range(M):
+        ent_pos[b, O + A + m, 0] = target_pos[b, m, 0]
+        ent_pos[b, O + A + m, 1] = target_pos[b, m, 1]
+        ent_radius[b, O + A + m] = target_radius
+
+
+@njit(cache=True, inline="always")
+def _write_valid(
+    b: int, a: int, O: int, A: int, M: int, in_play: np.ndarray, current: int, valid: np.ndarray
+) -> None:
+    """Agent ``a``'s obstacle entities: every obstacle, the other agents in play, and the
+    targets but its ``current`` one (:func:`sb3_robosoccer.world.entity_distances`)."""
+    for o in range(O):
+        valid[b, a, o] = True
+    for j in range(A):
+        valid[b, a, O + j] = in_play[j] and j != a
+    for m in range(M):
+        valid[b, a, O + A + m] = m != current
+
+
 @njit(cache=True)
 def step_worlds(
     agent_pos: np.ndarray,
@@ -186,17 +229,10 @@ def step_worlds(
                     ox, oy = ox + dx * frac, oy + dy * frac
             new_obstacle_pos[b, o, 0] = ox
             new_obstacle_pos[b, o, 1] = oy
-            ent_pos[b, o, 0] = ox
-            ent_pos[b, o, 1] = oy
-            ent_radius[b, o] = obstacle_radius[b, o]
-        for j in range(A):
-            ent_pos[b, O + j, 0] = new_agent_pos[b, j, 0]
-            ent_pos[b, O + j, 1] = new_agent_pos[b, j, 1]
-            ent_radius[b, O + j] = agent_radius[b, j]
-        for m in range(M):
-            ent_pos[b, O + A + m, 0] = target_pos[b, m, 0]
-            ent_pos[b, O + A + m, 1] = target_pos[b, m, 1]
-            ent_radius[b, O + A + m] = target_radius
+        _write_entities(
+            b, new_obstacle_pos, obstacle_radius, new_agent_pos, agent_radius, target_pos, target_radius,
+            ent_pos, ent_radius,
+        )  # fmt: skip
         any_reached = False
         for a in range(A):
             x, y, ra = new_agent_pos[b, a, 0], new_agent_pos[b, a, 1], agent_radius[b, a]
@@ -255,12 +291,7 @@ def step_worlds(
                 in_play[a] = p < M
                 current[a] = agent_targets[b, a, min(p, M - 1)]
         for a in range(A):
-            for o in range(O):
-                valid[b, a, o] = True
-            for j in range(A):
-                valid[b, a, O + j] = in_play[j] and j != a
-            for m in range(M):
-                valid[b, a, O + A + m] = m != current[a]
+            _write_valid(b, a, O, A, M, in_play, current[a], valid)
             if any_reached and observed[a]:
                 count = _select(dist, b, a, O, A, M, current[a], in_play, best_d, best_i, n)
                 for k in range(N):
@@ -376,30 +407,16 @@ def entities_worlds(
     for b in range(B):
         for a in range(A):
             in_play[a] = agent_progress[b, a] < M
-        for o in range(O):
-            ent_pos[b, o, 0] = obstacle_pos[b, o, 0]
-            ent_pos[b, o, 1] = obstacle_pos[b, o, 1]
-            ent_radius[b, o] = obstacle_radius[b, o]
-        for j in range(A):
-            ent_pos[b, O + j, 0] = agent_pos[b, j, 0]
-            ent_pos[b, O + j, 1] = agent_pos[b, j, 1]
-            ent_radius[b, O + j] = agent_radius[b, j]
-        for m in range(M):
-            ent_pos[b, O + A + m, 0] = target_pos[b, m, 0]
-            ent_pos[b, O + A + m, 1] = target_pos[b, m, 1]
-            ent_radius[b, O + A + m] = target_radius
+        _write_entities(
+            b, obstacle_pos, obstacle_radius, agent_pos, agent_radius, target_pos, target_radius,
+            ent_pos, ent_radius,
+        )  # fmt: skip
         for a in range(A):
             x, y = agent_pos[b, a, 0], agent_pos[b, a, 1]
-            current = agent_targets[b, a, min(agent_progress[b, a], M - 1)]
             for e in range(E):
                 dx, dy = x - ent_pos[b, e, 0], y - ent_pos[b, e, 1]
                 dist[b, a, e] = math.sqrt(dx * dx + dy * dy)
-                if e < O:
-                    valid[b, a, e] = True
-                elif e < O + A:
-                    valid[b, a, e] = in_play[e - O] and e - O != a
-                else:
-                    valid[b, a, e] = e - O - A != current
+            _write_valid(b, a, O, A, M, in_play, agent_targets[b, a, min(agent_progress[b, a], M - 1)], valid)
 
 
 @njit(cache=True)
