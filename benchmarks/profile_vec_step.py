@@ -17,27 +17,14 @@ for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_var, "1")
 
 import argparse  # noqa: E402
-import statistics  # noqa: E402
-import time  # noqa: E402
-from collections.abc import Callable  # noqa: E402
 
 import numpy as np  # noqa: E402
 
 from sb3_robosoccer import make_vec_env  # noqa: E402
+from sb3_robosoccer.bench import median_time  # noqa: E402
 from sb3_robosoccer.envs.robosoccer_env import joint_action, step_infos  # noqa: E402
 from sb3_robosoccer.observation import observe  # noqa: E402
 from sb3_robosoccer.world import transition  # noqa: E402
-
-
-def median_ms(call: Callable[[], object], steps: int, repeats: int) -> float:
-    call()
-    runs = []
-    for _ in range(repeats):
-        start = time.perf_counter()
-        for _ in range(steps):
-            call()
-        runs.append((time.perf_counter() - start) / steps)
-    return statistics.median(runs) * 1e3
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -73,7 +60,7 @@ def main(argv: list[str] | None = None) -> int:
     }
     print(f"{args.domain}, {n} envs, median ms of {args.repeats} runs of {args.steps} calls")
     for name, call in parts.items():
-        print(f"{median_ms(call, args.steps, args.repeats):8.3f}  {name}")
+        print(f"{1e3 * median_time(call, args.steps, args.repeats)[0]:8.3f}  {name}")
     return 0
 
 

@@ -35,7 +35,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-__all__ = ["SECTIONS", "run_bench"]
+__all__ = ["SECTIONS", "median_time", "run_bench"]
 
 
 def _one_core() -> None:
@@ -51,7 +51,7 @@ def _one_core() -> None:
     torch.set_num_threads(1)
 
 
-def _median_rate(step: Callable[[], None], steps: int, repeats: int) -> tuple[float, float]:
+def median_time(step: Callable[[], object], steps: int, repeats: int) -> tuple[float, float]:
     """Median seconds per call of ``step`` over ``repeats`` runs of ``steps`` calls, and the min."""
     step()  # warm-up
     runs = []
@@ -69,7 +69,7 @@ def _vec_rate(venv: Any, steps: int, repeats: int) -> float:
     n = venv.num_envs
     rng = np.random.default_rng(0)
     actions = rng.uniform(-1, 1, size=(n, 2)).astype(np.float32)
-    median, _ = _median_rate(lambda: venv.step(actions), steps, repeats)
+    median, _ = median_time(lambda: venv.step(actions), steps, repeats)
     return median
 
 
@@ -135,7 +135,7 @@ def section_scaling(repeats: int, n_worlds: int = 256) -> list[dict]:
             world.step(actions)
             observe(world.config, world.state, world.entities())
 
-        median, _ = _median_rate(step, 20, repeats)
+        median, _ = median_time(step, 20, repeats)
         entities = obstacles + agents + domain.n_targets
         rows.append(
             dict(
