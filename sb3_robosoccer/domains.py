@@ -24,6 +24,8 @@ __all__ = [
     "DomainConfig",
     "DomainError",
     "FieldConfig",
+    "OBSTACLE_MOTIONS",
+    "PAPER_DOMAINS",
     "ObservationConfig",
     "RewardConfig",
     "domain_to_dict",
@@ -31,8 +33,13 @@ __all__ = [
     "parse_domain",
 ]
 
-#: Domains shipped with the package (``configs/domains/NAME.yaml``).
-BUILTIN_DOMAINS: tuple[str, ...] = ("simple", "dynamic", "large")
+#: Domains shipped with the package (``configs/domains/NAME.yaml``): the paper's three,
+#: then the ones beyond the paper.
+BUILTIN_DOMAINS: tuple[str, ...] = ("simple", "dynamic", "large", "agile", "crowd", "agile_partial")
+#: The paper's domains (the reproduction).
+PAPER_DOMAINS: tuple[str, ...] = ("simple", "dynamic", "large")
+#: Opponent motions (:mod:`sb3_robosoccer.world`), in the order of their kernel codes.
+OBSTACLE_MOTIONS: tuple[str, ...] = ("static", "chase", "intercept", "patrol")
 
 
 class DomainError(ConfigError):
@@ -64,10 +71,39 @@ class ObservationConfig:
         r_o, d_o]`` (4 + 4N numbers); ``"relative"``: egocentric features (see
         :mod:`sb3_robosoccer.observation`)
     :param n_closest: N, the number of closest obstacle entities observed
+    :param sensing_radius: metres; an entity whose centre is farther than this from the
+        agent is not seen: its slot is padding, as when fewer than N entities exist
+        (``None``: the whole field is seen)
+    :param noise_std: metres; the standard deviation of Gaussian noise added to each
+        coordinate of every observed entity's position (its distance feature is taken
+        from the noisy position); the agent's own position and its current target are
+        exact. Seeded: the noise of a step is fixed by the episode's seed and problem,
+        the step, the agent and the entity
+    :param dropout: the probability that an entity goes unseen in a step (independent
+        per step, agent and entity, seeded like the noise)
+
+    Partial observability changes what the observation shows, never the world or the
+    reward (the paper reward sums over the true N closest entities). Which entities fill
+    the N slots is decided on true distances among the seen ones; the noise then moves
+    their reported positions (:mod:`sb3_robosoccer.observation`).
     """
 
     mode: Literal["paper", "relative"] = "paper"
     n_closest: int = 10
+    sensing_radius: float | None = None
+    noise_std: float = 0.0
+    dropout: float = 0.0
+
+    def layout(self) -> dict[str, Any]:
+        """The settings that fix the observation vector's layout and meaning (what a model
+        records of its training domain); partial observability is the domain's, not the
+        model's."""
+        return {"mode": self.mode, "n_closest": self.n_closest}
+
+    @property
+    def partial(self) -> bool:
+        """Whether the agent sees less than the truth (a sensing radius, noise or dropout)."""
+        return self.sensing_radius is not None or self.noise_std > 0 or self.dropout > 0
 
 
 @dataclass(frozen=True)
@@ -103,8 +139,24 @@ class DomainConfig:
     :param n_agents: A, teammates controlled by the planner
     :param n_targets: M, targets; every agent visits all M in its own random order
     :param n_obstacles: O, opponents (circular keep-out discs)
-    :param obstacle_motion: ``"static"`` or ``"chase"`` (each obstacle moves straight at
-        one agent, drawn at reset, by that agent's step length)
+    :param obstacle_motion: how the opponents move: ``"static"``, ``"chase"`` (straight at
+        one agent, drawn at reset), ``"intercept"`` (at one agent's predicted position, a
+        constant-velocity lead) or ``"patrol"`` (a loop through fixed points drawn with
+        the problem); or a mapping of fractions that mixes them, e.g. ``{chase: 0.5,
+        intercept: 0.3, patrol: 0.2}`` (counts by largest remainder, assigned to the
+        obstacles in a random order drawn with the problem). The rules are in
+        :mod:`sb3_robosoccer.world`
+    :param obstacle_speed: ``[lo, hi]``, a moving opponent's step as a fraction of its
+        agent's step length (a patrol's: of the middle of ``agent_speed``), drawn per
+        obstacle (the paper: ``[1, 1]``)
+    :param obstacle_delay: k, a chaser or interceptor aims where its agent was k steps
+        before the current step (the paper: 0)
+    :param obstacle_turn_rate: degrees, the largest change of a moving opponent's heading
+        per step (``None``, the paper: unlimited)
+    :param obstacle_noise: radians, the standard deviation of a seeded random perturbation
+        of a moving opponent's heading, every step (the paper: 0)
+    :param obstacle_lead_steps: an interceptor's largest lead, in steps
+    :param obstacle_patrol_points: the number of points of a patrol's loop
     :param horizon: T, steps before the episode is truncated (one step is 0.1 s)
     :param field: the playing field
     :param agent_radius: ``[lo, hi]``, each agent's collision radius drawn uniformly
@@ -119,7 +171,13 @@ class DomainConfig:
     n_agents: int = 1
     n_targets: int = 3
     n_obstacles: int = 10
-    obstacle_motion: Literal["static", "chase"] = "static"
+    obstacle_motion: str | dict[str, Any] = "static"
+    obstacle_speed: Range = (1.0, 1.0)
+    obstacle_delay: int = 0
+    obstacle_turn_rate: float | None = None
+    obstacle_noise: float = 0.0
+    obstacle_lead_steps: float = 20.0
+    obstacle_patrol_points: int = 4
     horizon: int = 200
     field: FieldConfig = dataclasses.field(default_factory=FieldConfig)
     agent_radius: Range = (0.09, 0.15)
@@ -128,6 +186,19 @@ class DomainConfig:
     target_radius: float = 0.25
     observation: ObservationConfig = dataclasses.field(default_factory=ObservationConfig)
     reward: RewardConfig = dataclasses.field(default_factory=RewardConfig)
+
+    @property
+    def motion_mix(self) -> dict[str, float]:
+        """The obstacle motions and their fractions, in :data:`OBSTACLE_MOTIONS` order."""
+        mix = {self.obstacle_motion: 1.0} if isinstance(self.obstacle_motion, str) else self.obstacle_motion
+        return {m: float(mix[m]) for m in OBSTACLE_MOTIONS if mix.get(m, 0) > 0}
+
+    @property
+    def motion_label(self) -> str:
+        """``obstacle_motion`` as one CSV-friendly string: ``chase``, or ``chase:0.5,patrol:0.5``."""
+        if isinstance(self.obstacle_motion, str):
+            return self.obstacle_motion
+        return ",".join(f"{m}:{f:g}" for m, f in self.motion_mix.items())
 
     def replace(self, **changes: Any) -> DomainConfig:
         """A copy with fields changed, validated like a loaded file.
@@ -158,6 +229,15 @@ _MINIMA: dict[str, tuple[float, bool]] = {
     "obstacle_radius": (0, False),
     "target_radius": (0, False),
     "observation.n_closest": (1, True),
+    "observation.sensing_radius": (0, False),
+    "observation.noise_std": (0, True),
+    "observation.dropout": (0, True),
+    "obstacle_speed": (0, False),
+    "obstacle_delay": (0, True),
+    "obstacle_turn_rate": (0, False),
+    "obstacle_noise": (0, True),
+    "obstacle_lead_steps": (0, True),
+    "obstacle_patrol_points": (1, True),
     "reward.alpha": (0, True),
     "reward.beta1": (0, True),
     "reward.beta2": (0, True),
@@ -181,7 +261,34 @@ def parse_domain(data: Mapping[str, Any], source: str = "<domain>") -> DomainCon
     f = config.field
     if 2 * f.spawn_margin >= min(f.length, f.width):
         raise DomainError(f"{source}: field.spawn_margin: leaves no room to spawn inside the field")
+    _check_motion(config.obstacle_motion, source)
+    if config.observation.dropout >= 1:
+        raise DomainError(f"{source}: observation.dropout: must be < 1, got {config.observation.dropout}")
+    if config.obstacle_turn_rate is not None and config.obstacle_turn_rate > 180:
+        turn = config.obstacle_turn_rate
+        raise DomainError(f"{source}: obstacle_turn_rate: must be <= 180 degrees, got {turn}")
     return config
+
+
+def _check_motion(motion: str | dict[str, Any], source: str) -> None:
+    """A motion name, or a mapping of motion names to fractions that sum to 1."""
+    expected = ", ".join(OBSTACLE_MOTIONS)
+    if isinstance(motion, str):
+        if motion not in OBSTACLE_MOTIONS:
+            raise DomainError(f"{source}: obstacle_motion: must be one of {expected}, got {motion!r}")
+        return
+    if not motion:
+        raise DomainError(f"{source}: obstacle_motion: an empty mapping; name at least one of {expected}")
+    for name, fraction in motion.items():
+        if name not in OBSTACLE_MOTIONS:
+            raise DomainError(f"{source}: obstacle_motion.{name}: unknown motion (expected {expected})")
+        if isinstance(fraction, bool) or not isinstance(fraction, (int, float)) or not 0 <= fraction <= 1:
+            raise DomainError(
+                f"{source}: obstacle_motion.{name}: must be a fraction in [0, 1], got {fraction}"
+            )
+    total = sum(motion.values())
+    if abs(total - 1) > 1e-6:
+        raise DomainError(f"{source}: obstacle_motion: the fractions must sum to 1, got {total:g}")
 
 
 def domain_to_dict(config: DomainConfig) -> dict[str, Any]:

@@ -22,7 +22,6 @@ Step 0 is the start; targets appear at step 0 only, as they never move.
 
 from __future__ import annotations
 
-import dataclasses
 import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
@@ -240,7 +239,7 @@ def evaluate_state(
             "n_agents": A,
             "n_targets": config.n_targets,
             "n_obstacles": config.n_obstacles,
-            "obstacle_motion": config.obstacle_motion,
+            "obstacle_motion": config.motion_label,
             "collisions": collisions,
             "targets_reached": reached,
             "targets_assigned": assigned,
@@ -364,7 +363,7 @@ def make_policy(
 
         train_config = load_train_config(builtin_train_config("default"))
         model = build_model(train_config, build_env(train_config))
-        model.robosoccer_observation = dataclasses.asdict(train_config.domain_config().observation)
+        model.robosoccer_observation = train_config.domain_config().observation.layout()
         policy = ModelPolicy(model, "untrained", deterministic)
         return policy, domain_for_model(config, model), {"model_file": "", "model_sha256": ""}
     if kind != "model":

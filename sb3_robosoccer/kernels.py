@@ -45,6 +45,53 @@ REWARD_PAPER = 0
 REWARD_SCORE = 1
 OBS_PAPER = 0
 OBS_RELATIVE = 1
+# Opponent motions (the order of ``domains.OBSTACLE_MOTIONS``).
+MOTION_STATIC = 0
+MOTION_CHASE = 1
+MOTION_INTERCEPT = 2
+MOTION_PATROL = 3
+# Streams of the counter-based random numbers (:func:`_uniform`), one per use.
+STREAM_OBSTACLE_HEADING = 1
+STREAM_OBS_NOISE = 2
+STREAM_OBS_DROPOUT = 3
+
+_U53 = 1.0 / 9007199254740992.0  # 2 ** -53
+
+
+@njit(cache=True, inline="always")
+def _mix(h: np.uint64) -> np.uint64:
+    """SplitMix64's finalizer: a bijection of 64-bit words that scrambles every bit."""
+    h = (h ^ (h >> np.uint64(30))) * np.uint64(0xBF58476D1CE4E5B9)
+    h = (h ^ (h >> np.uint64(27))) * np.uint64(0x94D049BB133111EB)
+    return h ^ (h >> np.uint64(31))
+
+
+@njit(cache=True, inline="always")
+def _uniform(seed: int, problem: int, t: int, stream: int, i: int, j: int) -> float:
+    """A U[0, 1) number that is a pure function of its six integer arguments.
+
+    The world's random events (opponents' heading noise, observation noise and dropout)
+    are counter-based: keyed by the episode's ``(seed, problem)``, the step ``t``, a
+    stream per use and the entity indices, hashed with SplitMix64. So a step's noise is
+    fixed by the episode's seed, whatever the batch, the order of calls or the number of
+    threads, and copying a state copies its future noise too (what lets the MPC
+    reference roll the true model forward).
+    """
+    h = _mix(np.uint64(seed) + np.uint64(0x9E3779B97F4A7C15))
+    h = _mix(h ^ np.uint64(problem))
+    h = _mix(h ^ np.uint64(t))
+    h = _mix(h ^ np.uint64(stream))
+    h = _mix(h ^ np.uint64(i))
+    h = _mix(h ^ np.uint64(j))
+    return float(h >> np.uint64(11)) * _U53
+
+
+@njit(cache=True, inline="always")
+def _normal(seed: int, problem: int, t: int, stream: int, i: int, j: int) -> float:
+    """A standard normal number keyed like :func:`_uniform` (Box-Muller on two of them)."""
+    u1 = 1.0 - _uniform(seed, problem, t, stream, i, 2 * j)
+    u2 = _uniform(seed, problem, t, stream, i, 2 * j + 1)
+    return math.sqrt(-2.0 * math.log(u1)) * math.cos(2.0 * math.pi * u2)
 
 
 @njit(cache=True, inline="always")
@@ -140,6 +187,98 @@ def _write_valid(
         valid[b, a, O + A + m] = m != current
 
 
+@njit(cache=True, inline="always")
+def _move_obstacles(
+    b: int,
+    agent_pos: np.ndarray,
+    agent_history: np.ndarray,
+    in_play: np.ndarray,
+    obstacle_pos: np.ndarray,
+    obstacle_kind: np.ndarray,
+    obstacle_chases: np.ndarray,
+    obstacle_step: np.ndarray,
+    obstacle_vel: np.ndarray,
+    waypoints: np.ndarray,
+    waypoint: np.ndarray,
+    delay: int,
+    turn: float,
+    noise: float,
+    lead: float,
+    length: float,
+    width: float,
+    seed: int,
+    problem: int,
+    t: int,
+    new_obstacle_pos: np.ndarray,
+    new_obstacle_vel: np.ndarray,
+    new_waypoint: np.ndarray,
+) -> None:
+    """World ``b``'s opponents, each by its motion (the rules: :mod:`sb3_robosoccer.world`).
+
+    ``turn`` is the largest heading change per step in radians (negative: unlimited),
+    ``noise`` the heading noise's standard deviation in radians. Without either, a
+    mover steps ``min(step, d) / d`` of the way to its aim point: the paper's chase,
+    bit for bit.
+    """
+    O = obstacle_kind.shape[1]
+    P = waypoints.shape[2]
+    for o in range(O):
+        ox, oy = obstacle_pos[b, o, 0], obstacle_pos[b, o, 1]
+        kind = obstacle_kind[b, o]
+        step = obstacle_step[b, o]
+        new_waypoint[b, o] = waypoint[b, o]
+        moving = kind != MOTION_STATIC
+        ax, ay = ox, oy
+        if kind == MOTION_CHASE or kind == MOTION_INTERCEPT:
+            c = obstacle_chases[b, o]
+            moving = in_play[c]
+            if delay == 0:
+                ax, ay = agent_pos[b, c, 0], agent_pos[b, c, 1]
+            else:
+                ax, ay = agent_history[b, delay - 1, c, 0], agent_history[b, delay - 1, c, 1]
+            if kind == MOTION_INTERCEPT:
+                # Constant-velocity lead: the aim point's last displacement, for the
+                # time the interceptor needs to get there (at most ``lead`` steps).
+                vx = ax - agent_history[b, delay, c, 0]
+                vy = ay - agent_history[b, delay, c, 1]
+                d0 = math.sqrt((ax - ox) ** 2 + (ay - oy) ** 2)
+                tau = min(d0 / step, lead) if step > 0 else 0.0
+                ax, ay = ax + vx * tau, ay + vy * tau
+        elif kind == MOTION_PATROL:
+            # Toward the current point; one within reach (a step, or with a turn rate the
+            # radius of the tightest turn) is reached this step: the next one is next.
+            w = waypoint[b, o]
+            ax, ay = waypoints[b, o, w, 0], waypoints[b, o, w, 1]
+            reach = step if turn < 0 else max(step, step / (2.0 * math.sin(0.5 * turn)))
+            if math.sqrt((ax - ox) ** 2 + (ay - oy) ** 2) <= reach:
+                new_waypoint[b, o] = (w + 1) % P
+        nx, ny = ox, oy
+        if moving:
+            dx, dy = ax - ox, ay - oy
+            d = math.sqrt(dx * dx + dy * dy)
+            if d > 0:
+                if turn < 0 and noise == 0:
+                    frac = min(step, d) / d
+                    nx, ny = ox + dx * frac, oy + dy * frac
+                else:
+                    heading = math.atan2(dy, dx)
+                    if noise > 0:
+                        heading += noise * _normal(seed, problem, t, STREAM_OBSTACLE_HEADING, o, 0)
+                    px, py = obstacle_vel[b, o, 0], obstacle_vel[b, o, 1]
+                    if turn >= 0 and (px != 0 or py != 0):
+                        before = math.atan2(py, px)
+                        diff = (heading - before + math.pi) % (2.0 * math.pi) - math.pi
+                        heading = before + min(max(diff, -turn), turn)
+                    L = min(step, d)
+                    nx, ny = ox + L * math.cos(heading), oy + L * math.sin(heading)
+                nx = min(max(nx, 0.0), length)
+                ny = min(max(ny, 0.0), width)
+        new_obstacle_pos[b, o, 0] = nx
+        new_obstacle_pos[b, o, 1] = ny
+        new_obstacle_vel[b, o, 0] = nx - ox
+        new_obstacle_vel[b, o, 1] = ny - oy
+
+
 @njit(cache=True)
 def step_worlds(
     agent_pos: np.ndarray,
@@ -151,6 +290,19 @@ def step_worlds(
     obstacle_radius: np.ndarray,
     obstacle_chases: np.ndarray,
     target_pos: np.ndarray,
+    agent_history: np.ndarray,
+    obstacle_kind: np.ndarray,
+    obstacle_step: np.ndarray,
+    obstacle_vel: np.ndarray,
+    waypoints: np.ndarray,
+    waypoint: np.ndarray,
+    seeds: np.ndarray,
+    problems: np.ndarray,
+    steps: np.ndarray,
+    delay: int,
+    turn: float,
+    noise: float,
+    lead: float,
     actions: np.ndarray,
     observed: np.ndarray,
     length: float,
@@ -167,6 +319,9 @@ def step_worlds(
     new_agent_pos: np.ndarray,
     new_obstacle_pos: np.ndarray,
     new_progress: np.ndarray,
+    new_history: np.ndarray,
+    new_obstacle_vel: np.ndarray,
+    new_waypoint: np.ndarray,
     ent_pos: np.ndarray,
     ent_radius: np.ndarray,
     dist: np.ndarray,
@@ -181,9 +336,11 @@ def step_worlds(
 ) -> None:
     """One step of every world (``SPEC.md``; :func:`sb3_robosoccer.world.transition`).
 
-    Inputs are the state's arrays, the (B, A, 2) actions and ``observed`` (A,), the
+    Inputs are the state's arrays, the opponents' rules (``delay`` .. ``lead``, see
+    :func:`_move_obstacles`), the (B, A, 2) actions and ``observed`` (A,), the
     agents whose rewards and next observations are wanted; outputs are written into the
-    arrays after ``progress_weight``: the next positions and progress, the entities of
+    arrays after ``progress_weight``: the next positions, progress, agent position
+    history, opponent velocities and patrol points, the entities of
     the next state (positions, radii, distances from the new agent positions, their
     validity for the next state, and for observed agents the N closest, -1 padded, -2
     for the rows of other agents) and the step's events (NaN rewards for agents not
@@ -217,18 +374,20 @@ def step_worlds(
             new_agent_pos[b, a, 1] = y
             mx, my = x - agent_pos[b, a, 0], y - agent_pos[b, a, 1]
             step_length[b, a] = math.sqrt(mx * mx + my * my)
-        # Obstacles: chase the chased agent's position before the move, by its step length.
-        for o in range(O):
-            ox, oy = obstacle_pos[b, o, 0], obstacle_pos[b, o, 1]
-            c = obstacle_chases[b, o]
-            if c >= 0 and in_play[c]:
-                dx, dy = agent_pos[b, c, 0] - ox, agent_pos[b, c, 1] - oy
-                d = math.sqrt(dx * dx + dy * dy)
-                if d > 0:
-                    frac = min(agent_speed[b, c], d) / d
-                    ox, oy = ox + dx * frac, oy + dy * frac
-            new_obstacle_pos[b, o, 0] = ox
-            new_obstacle_pos[b, o, 1] = oy
+        # The agents' position history: the position before this move goes first.
+        H = agent_history.shape[1]
+        for a in range(A):
+            for h in range(H - 1, 0, -1):
+                new_history[b, h, a, 0] = agent_history[b, h - 1, a, 0]
+                new_history[b, h, a, 1] = agent_history[b, h - 1, a, 1]
+            new_history[b, 0, a, 0] = agent_pos[b, a, 0]
+            new_history[b, 0, a, 1] = agent_pos[b, a, 1]
+        # Opponents: every one aims by its motion's rule at the state before the move.
+        _move_obstacles(
+            b, agent_pos, agent_history, in_play, obstacle_pos, obstacle_kind, obstacle_chases,
+            obstacle_step, obstacle_vel, waypoints, waypoint, delay, turn, noise, lead, length,
+            width, seeds[b], problems[b], steps[b], new_obstacle_pos, new_obstacle_vel, new_waypoint,
+        )  # fmt: skip
         _write_entities(
             b, new_obstacle_pos, obstacle_radius, new_agent_pos, agent_radius, target_pos, target_radius,
             ent_pos, ent_radius,
@@ -298,6 +457,16 @@ def step_worlds(
                     nearest[b, a, k] = best_i[k] if k < count else -1
 
 
+@njit(cache=True, inline="always")
+def _seen(d: float, sensing: float, dropout: float, seed: int, problem: int, t: int, a: int, e: int) -> bool:
+    """Whether agent ``a`` sees entity ``e`` at centre distance ``d`` in step ``t``: within
+    the sensing radius (``sensing`` < 0: everywhere) and not dropped (probability
+    ``dropout``, keyed by the episode, the step, the agent and the entity)."""
+    if sensing >= 0 and d > sensing:
+        return False
+    return dropout <= 0 or _uniform(seed, problem, t, STREAM_OBS_DROPOUT, a, e) >= dropout
+
+
 @njit(cache=True)
 def observe_worlds(
     ent_pos: np.ndarray,
@@ -316,9 +485,21 @@ def observe_worlds(
     cx: float,
     cy: float,
     diag: float,
+    sensing: float,
+    noise_std: float,
+    dropout: float,
+    seeds: np.ndarray,
+    problems: np.ndarray,
+    steps: np.ndarray,
     out: np.ndarray,
 ) -> None:
     """Observations (``sb3_robosoccer.observation``) of the agents ``rows`` of every world.
+
+    Partial observability (``sensing`` >= 0 metres, ``noise_std`` > 0 or ``dropout`` > 0):
+    the N slots are selected here among the entities seen (within ``sensing`` and not
+    dropped this step, :func:`_seen`), and each one's position is reported with seeded
+    Gaussian noise (:func:`_uniform`'s keys: the world's seed, problem and step, the
+    agent, the entity).
 
     :param nearest: (B, A, N) the N closest valid entities where known (-1 padded), -2
         in the first slot of rows to select here from ``dist`` and ``valid`` (B, A, E)
@@ -333,10 +514,17 @@ def observe_worlds(
     best_d = np.empty(N)
     own = 4 if mode == OBS_PAPER else 7
     width = 4 if mode == OBS_PAPER else 5
+    partial = sensing >= 0 or noise_std > 0 or dropout > 0
     for b in range(B):
         for r in range(rows.shape[0]):
             a = rows[r]
-            if nearest[b, a, 0] == -2:
+            if partial:
+                count = 0
+                for e in range(E):
+                    seen = _seen(dist[b, a, e], sensing, dropout, seeds[b], problems[b], steps[b], a, e)
+                    if valid[b, a, e] and seen:
+                        count = _insert(best_d, best_i, count, n, dist[b, a, e], e)
+            elif nearest[b, a, 0] == -2:
                 count = 0
                 for e in range(E):
                     if valid[b, a, e]:
@@ -366,6 +554,11 @@ def observe_worlds(
                 if k < count:
                     e = best_i[k]
                     px, py, re, d = ent_pos[b, e, 0], ent_pos[b, e, 1], ent_radius[b, e], dist[b, a, e]
+                    if noise_std > 0:
+                        key = a * E + e
+                        px += noise_std * _normal(seeds[b], problems[b], steps[b], STREAM_OBS_NOISE, key, 0)
+                        py += noise_std * _normal(seeds[b], problems[b], steps[b], STREAM_OBS_NOISE, key, 1)
+                        d = math.sqrt((px - x) ** 2 + (py - y) ** 2)
                     if mode == OBS_PAPER:
                         o[base] = (px - cx) * s
                         o[base + 1] = (py - cy) * s

@@ -21,6 +21,17 @@ centre, radius 0 (every real entity has a positive radius, so ``r_o == 0`` marks
 
 with ``(dx, dy) = (p - p_a) s``, ``gap_o = (d_o - r_o - r_a) s`` (negative in collision)
 and ``filled_o`` 1 for a real entity; an empty slot is ``[0, 0, 0, D, 0]``.
+
+**Partial observability** (``observation.sensing_radius``, ``noise_std``, ``dropout``;
+:class:`~sb3_robosoccer.domains.ObservationConfig`), the same in every mode: an entity
+farther than the sensing radius, or dropped this step, is not seen, and the slots are
+filled with the N closest *seen* entities (by true distance), then padding; each seen
+entity's position is reported with Gaussian noise of ``noise_std`` metres per
+coordinate, and its distance (``d_o``, ``gap_o``) is measured to the noisy position.
+The agent's own features and its current target are exact. The noise and the dropout of
+a step are fixed by the episode's seed and problem, the step, the agent and the entity
+(counter-based, :func:`sb3_robosoccer.kernels._uniform`): the same episode observes the
+same, whatever else runs in the batch.
 """
 
 from __future__ import annotations
@@ -86,7 +97,8 @@ def observe(
     s, centre, diag = _scale(config)
     B, A_all = state.agent_radius.shape
     rows = np.arange(A_all)[agents]
-    N = config.observation.n_closest
+    obs = config.observation
+    N = obs.n_closest
     nearest = entities.nearest
     if nearest is None or nearest.shape[-1] != N:
         nearest = np.full((B, A_all, 1), -2, dtype=np.int64)
@@ -109,6 +121,12 @@ def observe(
         float(centre[0]),
         float(centre[1]),
         float(diag),
+        -1.0 if obs.sensing_radius is None else float(obs.sensing_radius),
+        float(obs.noise_std),
+        float(obs.dropout),
+        c(state.seed),
+        c(state.problem),
+        c(state.t),
         out,
     )
     return out

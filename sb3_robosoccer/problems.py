@@ -15,7 +15,17 @@ The order of draws (``SPEC.md``, "Spawning"):
    (``>= r_a + r_o``), every earlier agent (``>= r_a + r_b``) and outside every target
    (``> r_t + r_a``, so nothing is reached at reset);
 5. every agent's visiting order, a permutation of all M targets;
-6. with ``obstacle_motion: chase``, the agent each obstacle chases (uniform).
+6. when some obstacles chase or intercept, the agent each obstacle aims at (uniform;
+   drawn for every obstacle, kept by those that need one);
+7. with a mix of motions, which obstacle moves how: the counts of each motion by largest
+   remainder (``OBSTACLE_MOTIONS`` order breaks ties), laid out in that order and then
+   shuffled by one permutation of the obstacles;
+8. when ``obstacle_speed`` is a proper range, each obstacle's speed fraction;
+9. with patrols, ``obstacle_patrol_points`` loop points per obstacle, uniform in the
+   field less the spawn margin.
+
+Draws 7-9 happen only when the domain uses them, so the paper's domains draw exactly
+what they did before these options existed.
 """
 
 from __future__ import annotations
@@ -25,7 +35,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from sb3_robosoccer import kernels
-from sb3_robosoccer.domains import DomainConfig, DomainError
+from sb3_robosoccer.domains import OBSTACLE_MOTIONS, DomainConfig, DomainError
 
 __all__ = ["generate_problem", "generate_problems"]
 
@@ -98,10 +108,21 @@ def generate_problem(config: DomainConfig, seed: int, problem: int) -> dict[str,
         )
     obstacle_pos, target_pos, agent_pos = centres[:O], centres[O : O + M], centres[O + M :]
     agent_targets = np.stack([rng.permutation(M) for _ in range(A)]) if M else np.empty((A, 0), int)
-    if config.obstacle_motion == "chase":
-        chases = rng.integers(A, size=O)
+    mix = config.motion_mix
+    chases = rng.integers(A, size=O) if ("chase" in mix or "intercept" in mix) else np.full(O, -1)
+    kind = np.repeat(np.arange(len(OBSTACLE_MOTIONS)), motion_counts(mix, O))
+    if len(mix) > 1:
+        kind = kind[rng.permutation(O)]
+    aims = (kind == kernels.MOTION_CHASE) | (kind == kernels.MOTION_INTERCEPT)
+    chases = np.where(aims, chases, -1)
+    s_lo, s_hi = config.obstacle_speed
+    fraction = s_lo + (s_hi - s_lo) * rng.random(O) if s_hi > s_lo else np.full(O, s_lo)
+    reference = np.where(aims, agent_speed[np.maximum(chases, 0)], 0.5 * (v_lo + v_hi))
+    step = np.where(kind == kernels.MOTION_STATIC, 0.0, fraction * reference)
+    if "patrol" in mix:
+        waypoints = low + span * rng.random((O, config.obstacle_patrol_points, 2))
     else:
-        chases = np.full(O, -1)
+        waypoints = obstacle_pos[:, None].copy()
     return dict(
         agent_pos=agent_pos,
         agent_radius=agent_radius,
@@ -111,7 +132,24 @@ def generate_problem(config: DomainConfig, seed: int, problem: int) -> dict[str,
         obstacle_radius=obstacle_radius,
         obstacle_chases=chases.astype(np.int64),
         target_pos=target_pos,
+        obstacle_kind=kind.astype(np.int64),
+        obstacle_step=step,
+        obstacle_vel=np.zeros((O, 2)),
+        obstacle_waypoints=waypoints,
+        obstacle_waypoint=np.zeros(O, dtype=np.int64),
+        agent_history=np.repeat(agent_pos[None], config.obstacle_delay + 1, axis=0),
     )
+
+
+def motion_counts(mix: dict[str, float], n: int) -> np.ndarray:
+    """How many of ``n`` obstacles move by each motion of ``OBSTACLE_MOTIONS``, by largest
+    remainder (ties in that order): ``{chase: 0.5, patrol: 0.5}`` of 5 gives 3 and 2."""
+    share = np.array([mix.get(m, 0.0) for m in OBSTACLE_MOTIONS]) * n
+    counts = np.floor(share + 1e-9).astype(np.int64)
+    rest = share - counts
+    for k in np.argsort(-rest, kind="stable")[: n - counts.sum()]:
+        counts[k] += 1
+    return counts
 
 
 def generate_problems(

@@ -480,7 +480,7 @@ def train(
         _write_yaml(run_dir / "config.yaml", config.resolved())
         model = build_model(config, build_env(config))
         # Recorded in the saved model, so evaluation can rebuild the observations.
-        model.robosoccer_observation = plain(config.domain_config().observation)
+        model.robosoccer_observation = config.domain_config().observation.layout()
         start = 0
         _save_checkpoint(model, run_dir, 0)  # the untrained policy: learning curves start here
     th.set_num_threads(config.torch_threads)  # (again: a resumed run reads its config above)

@@ -19,6 +19,41 @@ agent's current one (:func:`entity_distances`). The N closest are those of small
 centre distance, equal distances in that entity order (chasers that pile onto their
 agent share a point), and the paper reward sums over them closest first.
 
+**Opponents** (``obstacle_motion`` and the ``obstacle_*`` keys of
+:class:`~sb3_robosoccer.domains.DomainConfig`; the paper's domains use only the first
+two motions with the defaults, and step exactly as before these options existed). Every
+opponent aims at a point by its motion, from the state before the move, and steps toward
+it by its own step length, never past it:
+
+- ``static``: never moves.
+- ``chase``: aims at its agent (drawn at reset). With ``obstacle_delay: k`` it aims where
+  the agent was k steps before its pre-move position; before the first step an agent
+  "was" at its start.
+- ``intercept``: a constant-velocity lead. With ``q`` the (delayed) position a chaser
+  would aim at and ``v`` the agent's displacement in the step that ended at ``q``, it
+  aims at ``q + v * tau`` with ``tau = min(|q - p_o| / s_o, obstacle_lead_steps)``
+  steps, the time it needs to get to ``q`` at its step length ``s_o``.
+- ``patrol``: loops through ``obstacle_patrol_points`` points drawn with the problem,
+  in order. A point within reach at the start of a step (one step length, or with a
+  turn rate the radius ``s_o / (2 sin(turn / 2))`` of the tightest circle it can turn)
+  is reached in this step, and the next point is aimed at from the next step on.
+- Step length: ``obstacle_speed`` (a fraction drawn per obstacle) times the chased
+  agent's step length; a patrol's fraction multiplies the middle of ``agent_speed``.
+- A chaser or interceptor whose agent is done stands still; a patrol keeps patrolling.
+- ``obstacle_noise`` (radians): the heading to the aim point is perturbed by seeded
+  Gaussian noise every step, keyed by the episode's seed and problem, the step and the
+  obstacle (:func:`sb3_robosoccer.kernels._uniform`), so a state and its copies have the
+  same future.
+- ``obstacle_turn_rate`` (degrees): the heading may change by at most this much from
+  the last step's displacement (an opponent at rest turns freely), so a sharp dodge
+  gains distance. Without noise and turn limit the step is the paper's arithmetic:
+  ``p_o + (aim - p_o) * min(s_o, d) / d``.
+- Opponents are clipped to the field (a no-op for the paper's chase, which moves toward
+  a point inside it).
+
+``obstacle_vel`` holds each opponent's last displacement (what a planner or an
+observation may read as its velocity), ``agent_history`` the agents' earlier positions.
+
 The per-world work runs in compiled kernels (:mod:`sb3_robosoccer.kernels`); this
 module holds the state, the rules in words, and the handle the adapters use.
 """
@@ -26,6 +61,7 @@ module holds the state, the rules in words, and the handle the adapters use.
 from __future__ import annotations
 
 import dataclasses
+import math
 from dataclasses import dataclass
 from typing import NamedTuple
 
@@ -76,6 +112,18 @@ class WorldState:
     :param t: (B,) steps taken
     :param seed: (B,) the seed of each world's problem
     :param problem: (B,) the index of each world's problem
+    :param obstacle_kind: (B, O) each obstacle's motion, an index into
+        :data:`~sb3_robosoccer.domains.OBSTACLE_MOTIONS` (static 0, chase 1, intercept 2,
+        patrol 3); default: chase where ``obstacle_chases >= 0``, else static
+    :param obstacle_step: (B, O) each obstacle's step length, metres per step; default:
+        its chased agent's step length (0 for a static one)
+    :param obstacle_vel: (B, O, 2) each obstacle's last displacement; default 0
+    :param obstacle_waypoints: (B, O, P, 2) each patrol's loop (unused by other motions);
+        default: one point per obstacle, its own centre
+    :param obstacle_waypoint: (B, O) the index of the point a patrol heads for; default 0
+    :param agent_history: (B, H, A, 2) the agents' earlier positions, the last step's
+        first (``H = obstacle_delay + 1``); before the first step an agent "was" where it
+        starts. Default: the current positions, ``H = 1``
     """
 
     agent_pos: np.ndarray
@@ -90,6 +138,29 @@ class WorldState:
     t: np.ndarray
     seed: np.ndarray
     problem: np.ndarray
+    obstacle_kind: np.ndarray | None = None
+    obstacle_step: np.ndarray | None = None
+    obstacle_vel: np.ndarray | None = None
+    obstacle_waypoints: np.ndarray | None = None
+    obstacle_waypoint: np.ndarray | None = None
+    agent_history: np.ndarray | None = None
+
+    def __post_init__(self) -> None:
+        # The opponents' motion state defaults to the paper's: chase or stand still.
+        chases = np.asarray(self.obstacle_chases)
+        if self.obstacle_kind is None:
+            self.obstacle_kind = np.where(chases >= 0, kernels.MOTION_CHASE, kernels.MOTION_STATIC)
+        if self.obstacle_step is None:
+            speed = gather(np.asarray(self.agent_speed, dtype=np.float64), np.maximum(chases, 0))
+            self.obstacle_step = np.where(chases >= 0, speed, 0.0)
+        if self.obstacle_vel is None:
+            self.obstacle_vel = np.zeros(np.shape(self.obstacle_pos))
+        if self.obstacle_waypoints is None:
+            self.obstacle_waypoints = np.asarray(self.obstacle_pos, dtype=np.float64)[:, :, None].copy()
+        if self.obstacle_waypoint is None:
+            self.obstacle_waypoint = np.zeros(chases.shape, dtype=np.int64)
+        if self.agent_history is None:
+            self.agent_history = np.asarray(self.agent_pos, dtype=np.float64)[:, None].copy()
 
     @property
     def n_worlds(self) -> int:
@@ -214,6 +285,15 @@ def _c(*arrays: np.ndarray) -> tuple[np.ndarray, ...]:
     return tuple(np.ascontiguousarray(x) for x in arrays)
 
 
+def _history(history: np.ndarray, H: int) -> np.ndarray:
+    """``history`` with at least ``H`` entries: the oldest one repeated (before the first
+    step an agent was where it started)."""
+    if history.shape[1] >= H:
+        return history
+    pad = np.repeat(history[:, -1:], H - history.shape[1], axis=1)
+    return np.concatenate([history, pad], axis=1)
+
+
 def transition(
     config: DomainConfig, state: WorldState, actions: np.ndarray, observed: slice = slice(None)
 ) -> tuple[WorldState, StepEvents, Entities]:
@@ -240,8 +320,12 @@ def transition(
         raise ValueError("actions must be finite: got NaN or infinite values")
     f, rc = config.field, config.reward
     new_pos = np.empty_like(state.agent_pos)
-    chasing = bool(state.obstacle_chases.size) and bool((state.obstacle_chases >= 0).any())
-    obstacle_pos = np.empty_like(state.obstacle_pos) if chasing else state.obstacle_pos
+    history = _history(state.agent_history, config.obstacle_delay + 1)
+    new_history = np.empty_like(history)
+    moving = bool((state.obstacle_kind != kernels.MOTION_STATIC).any())
+    obstacle_pos = np.empty_like(state.obstacle_pos) if moving else state.obstacle_pos
+    obstacle_vel = np.empty_like(state.obstacle_vel) if moving else state.obstacle_vel
+    waypoint = np.empty_like(state.obstacle_waypoint) if moving else state.obstacle_waypoint
     progress = np.empty_like(state.agent_progress)
     pos, radius, dist, valid = _entity_arrays(state)
     mask = np.zeros(A, dtype=bool)
@@ -249,10 +333,16 @@ def transition(
     nearest = np.empty((B, A, config.observation.n_closest), dtype=np.int64)
     reward, clearance, step_length = np.empty((B, A)), np.empty((B, A)), np.empty((B, A))
     reached, collided, in_play = (np.empty((B, A), dtype=bool) for _ in range(3))
+    turn = -1.0 if config.obstacle_turn_rate is None else math.radians(config.obstacle_turn_rate)
     kernels.step_worlds(
         *_c(state.agent_pos, state.agent_radius, state.agent_speed, state.agent_targets),
         *_c(state.agent_progress, state.obstacle_pos, state.obstacle_radius, state.obstacle_chases),
-        np.ascontiguousarray(state.target_pos),
+        *_c(state.target_pos, history, state.obstacle_kind, state.obstacle_step, state.obstacle_vel),
+        *_c(state.obstacle_waypoints, state.obstacle_waypoint, state.seed, state.problem, state.t),
+        int(config.obstacle_delay),
+        turn,
+        float(config.obstacle_noise),
+        float(config.obstacle_lead_steps),
         actions,
         mask,
         float(f.length),
@@ -267,8 +357,11 @@ def transition(
         float(rc.collision_penalty),
         float(rc.progress_weight),
         new_pos,
-        obstacle_pos if chasing else np.empty_like(state.obstacle_pos),
+        obstacle_pos if moving else np.empty_like(state.obstacle_pos),
         progress,
+        new_history,
+        obstacle_vel if moving else np.empty_like(state.obstacle_vel),
+        waypoint if moving else np.empty_like(state.obstacle_waypoint),
         pos,
         radius,
         dist,
@@ -283,7 +376,14 @@ def transition(
     )
     t = state.t + 1
     next_state = dataclasses.replace(
-        state, agent_pos=new_pos, obstacle_pos=obstacle_pos, agent_progress=progress, t=t
+        state,
+        agent_pos=new_pos,
+        obstacle_pos=obstacle_pos,
+        agent_progress=progress,
+        t=t,
+        obstacle_vel=obstacle_vel,
+        obstacle_waypoint=waypoint,
+        agent_history=new_history,
     )
     terminated = next_state.done.all(axis=-1)
     truncated = (t >= config.horizon) & ~terminated

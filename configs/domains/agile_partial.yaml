@@ -1,0 +1,34 @@
+# Beyond the paper: the agile domain seen through limited sensors. Entities farther
+# than 2.5 m are not seen, positions carry 5 cm of noise, and one entity in ten goes
+# unseen in a step. The world and the reward are the agile domain's.
+name: agile_partial
+n_agents: 3
+n_targets: 5
+n_obstacles: 12
+obstacle_motion:          # fractions of the opponents (counts by largest remainder)
+  chase: 0.5
+  intercept: 0.25
+  patrol: 0.25
+obstacle_speed: [0.6, 0.85] # step as a fraction of the agent's (patrols: of 0.2 m)
+obstacle_delay: 3         # chasers and interceptors aim where their agent was 3 steps ago
+obstacle_turn_rate: 30.0  # degrees per step at most
+obstacle_noise: 0.1       # radians of heading noise per step
+obstacle_lead_steps: 10.0 # an interceptor's longest lead, in steps
+obstacle_patrol_points: 4
+horizon: 200
+field:
+  length: 9.0
+  width: 6.0
+  spawn_margin: 0.3
+agent_radius: [0.09, 0.15]
+agent_speed: [0.15, 0.25]
+obstacle_radius: [0.2, 0.5]
+target_radius: 0.25
+observation:
+  mode: paper
+  n_closest: 10
+  sensing_radius: 2.5     # metres
+  noise_std: 0.05         # metres, per coordinate
+  dropout: 0.1            # chance an entity is unseen in a step
+reward:
+  mode: paper
