@@ -12,6 +12,9 @@ medians over repeated timed runs after a warm-up:
   sub-environment (problem generation included: the steady state of training).
 - ``scaling``: the cost of one batched world step (observations included) as agents
   (1 to 22) and obstacles (10 to 100) grow.
+- ``motions``: env-steps/s of the native VecEnv at 1024 worlds of the large domain for
+  each opponent motion and observation option (the paper's chase first), and each
+  one's cost per step relative to the paper's.
 - ``planners`` (optional, minutes): quality and decision time per agent-step of the
   straight-line baseline, the embedded trained MLP, ORCA, RRT* (first solution and
   fixed budgets) and RRTConnect on the same problems of every domain.
@@ -152,6 +155,57 @@ def section_scaling(repeats: int, n_worlds: int = 256) -> list[dict]:
     return rows
 
 
+#: The variants of the ``motions`` section: changes to the large domain.
+MOTION_VARIANTS: tuple[tuple[str, dict[str, Any]], ...] = (
+    ("paper chase", {}),
+    ("static", {"obstacle_motion": "static"}),
+    ("slower chase [0.6, 0.85]", {"obstacle_speed": [0.6, 0.85]}),
+    ("delay 3", {"obstacle_delay": 3}),
+    ("turn rate 30", {"obstacle_turn_rate": 30.0}),
+    ("heading noise 0.1", {"obstacle_noise": 0.1}),
+    ("intercept", {"obstacle_motion": "intercept"}),
+    ("patrol", {"obstacle_motion": "patrol"}),
+    ("agile opponents", "agile"),
+    ("agile opponents, partial observation", "agile_partial"),
+)
+
+
+def section_motions(repeats: int, n_envs: int = 1024, work: int = 20000) -> list[dict]:
+    """The native VecEnv's step for every variant of :data:`MOTION_VARIANTS`: the large
+    domain's agents, targets and obstacle count, each variant's opponents (the agile
+    ones: the agile domain's rules on the large domain's counts)."""
+    from sb3_robosoccer import make_vec_env
+    from sb3_robosoccer.domains import domain_to_dict, load_domain
+
+    large = load_domain("large")
+    counts = dict(n_agents=large.n_agents, n_targets=large.n_targets, n_obstacles=large.n_obstacles)
+    rows = []
+    for label, change in MOTION_VARIANTS:
+        if isinstance(change, str):
+            data = domain_to_dict(load_domain(change))
+            config = load_domain("large").replace(
+                **{k: v for k, v in data.items() if k.startswith("obstacle_") or k == "observation"}, **counts
+            )
+        else:
+            config = large.replace(**change)
+        seconds = _vec_rate(
+            make_vec_env(config, n_envs=n_envs, seed=0, monitor=False), max(5, work // n_envs), repeats
+        )
+        rows.append(
+            dict(
+                variant=label,
+                n_envs=n_envs,
+                ms_per_step=seconds * 1e3,
+                env_steps_per_s=n_envs / seconds,
+                agent_steps_per_s=n_envs * config.n_agents / seconds,
+            )
+        )
+    paper = rows[0]["ms_per_step"]
+    for row in rows:
+        row["cost_vs_paper"] = row["ms_per_step"] / paper
+    return rows
+
+
 PLANNER_POLICIES = (
     ("baseline", None),
     ("model", None),
@@ -235,6 +289,7 @@ def section_protocol(repeats: int) -> list[dict]:
 SECTIONS: dict[str, Callable[..., list[dict]]] = {
     "env": section_env,
     "scaling": section_scaling,
+    "motions": section_motions,
     "planners": section_planners,
     "protocol": section_protocol,
 }
@@ -300,6 +355,8 @@ def run_bench(
         kwargs: dict[str, Any] = {"repeats": repeats}
         if name == "env":
             kwargs |= {"batch_sizes": list(batch_sizes), "domains": list(domains), "work": work}
+        if name == "motions":
+            kwargs |= {"work": work}
         if name == "planners":
             kwargs |= {"domains": list(domains), "problems": planner_problems}
         start = time.perf_counter()

@@ -86,12 +86,39 @@ def _uniform(seed: int, problem: int, t: int, stream: int, i: int, j: int) -> fl
     return float(h >> np.uint64(11)) * _U53
 
 
+# Acklam's rational approximation of the standard normal quantile (relative error
+# below 1.2e-9): no transcendental function in the central 95 %, cheaper than Box-Muller.
+_QA = (-3.969683028665376e01, 2.209460984245205e02, -2.759285104469687e02, 1.383577518672690e02,
+       -3.066479806614716e01, 2.506628277459239e00)  # fmt: skip
+_QB = (-5.447609879822406e01, 1.615858368580409e02, -1.556989798598866e02, 6.680131188771972e01,
+       -1.328068155288572e01)  # fmt: skip
+_QC = (-7.784894002430293e-03, -3.223964580411365e-01, -2.400758277161838e00, -2.549732539343734e00,
+       4.374664141464968e00, 2.938163982698783e00)  # fmt: skip
+_QD = (7.784695709041462e-03, 3.224671290700398e-01, 2.445134137142996e00, 3.754408661907416e00)
+_QLOW = 0.02425
+
+
+@njit(cache=True, inline="always")
+def _tail(q: float) -> float:
+    c, d = _QC, _QD
+    num = ((((c[0] * q + c[1]) * q + c[2]) * q + c[3]) * q + c[4]) * q + c[5]
+    return num / ((((d[0] * q + d[1]) * q + d[2]) * q + d[3]) * q + 1.0)
+
+
 @njit(cache=True, inline="always")
 def _normal(seed: int, problem: int, t: int, stream: int, i: int, j: int) -> float:
-    """A standard normal number keyed like :func:`_uniform` (Box-Muller on two of them)."""
-    u1 = 1.0 - _uniform(seed, problem, t, stream, i, 2 * j)
-    u2 = _uniform(seed, problem, t, stream, i, 2 * j + 1)
-    return math.sqrt(-2.0 * math.log(u1)) * math.cos(2.0 * math.pi * u2)
+    """A standard normal number keyed like :func:`_uniform`: the normal quantile (Acklam's
+    approximation) of a uniform in (0, 1)."""
+    p = _uniform(seed, problem, t, stream, i, j) + 0.5 * _U53
+    if p < _QLOW:
+        return _tail(math.sqrt(-2.0 * math.log(p)))
+    if p > 1.0 - _QLOW:
+        return -_tail(math.sqrt(-2.0 * math.log(1.0 - p)))
+    a, b = _QA, _QB
+    q = p - 0.5
+    r = q * q
+    num = (((((a[0] * r + a[1]) * r + a[2]) * r + a[3]) * r + a[4]) * r + a[5]) * q
+    return num / (((((b[0] * r + b[1]) * r + b[2]) * r + b[3]) * r + b[4]) * r + 1.0)
 
 
 @njit(cache=True, inline="always")
@@ -202,6 +229,9 @@ def _move_obstacles(
     waypoint: np.ndarray,
     delay: int,
     turn: float,
+    turn_cos: float,
+    turn_sin: float,
+    turn_reach: float,
     noise: float,
     lead: float,
     length: float,
@@ -215,8 +245,10 @@ def _move_obstacles(
 ) -> None:
     """World ``b``'s opponents, each by its motion (the rules: :mod:`sb3_robosoccer.world`).
 
-    ``turn`` is the largest heading change per step in radians (negative: unlimited),
-    ``noise`` the heading noise's standard deviation in radians. Without either, a
+    ``turn`` is the largest heading change per step in radians (negative: unlimited;
+    ``turn_cos``, ``turn_sin`` its cosine and sine, ``turn_reach`` the radius of the
+    tightest turn per unit step, 0 when unlimited), ``noise`` the heading noise's
+    standard deviation in radians. Without either, a
     mover steps ``min(step, d) / d`` of the way to its aim point: the paper's chase,
     bit for bit.
     """
@@ -249,7 +281,7 @@ def _move_obstacles(
             # radius of the tightest turn) is reached this step: the next one is next.
             w = waypoint[b, o]
             ax, ay = waypoints[b, o, w, 0], waypoints[b, o, w, 1]
-            reach = step if turn < 0 else max(step, step / (2.0 * math.sin(0.5 * turn)))
+            reach = max(step, step * turn_reach)
             if math.sqrt((ax - ox) ** 2 + (ay - oy) ** 2) <= reach:
                 new_waypoint[b, o] = (w + 1) % P
         nx, ny = ox, oy
@@ -261,16 +293,22 @@ def _move_obstacles(
                     frac = min(step, d) / d
                     nx, ny = ox + dx * frac, oy + dy * frac
                 else:
-                    heading = math.atan2(dy, dx)
-                    if noise > 0:
-                        heading += noise * _normal(seed, problem, t, STREAM_OBSTACLE_HEADING, o, 0)
+                    ux, uy = dx / d, dy / d
+                    if noise > 0:  # turn the heading by a normal angle
+                        eps = noise * _normal(seed, problem, t, STREAM_OBSTACLE_HEADING, o, 0)
+                        ce, se = math.cos(eps), math.sin(eps)
+                        ux, uy = ux * ce - uy * se, ux * se + uy * ce
                     px, py = obstacle_vel[b, o, 0], obstacle_vel[b, o, 1]
                     if turn >= 0 and (px != 0 or py != 0):
-                        before = math.atan2(py, px)
-                        diff = (heading - before + math.pi) % (2.0 * math.pi) - math.pi
-                        heading = before + min(max(diff, -turn), turn)
+                        # More than ``turn`` from the last heading: turn by ``turn``, toward it.
+                        pn = math.sqrt(px * px + py * py)
+                        qx, qy = px / pn, py / pn
+                        if qx * ux + qy * uy < turn_cos:
+                            sign = 1.0 if qx * uy - qy * ux >= 0 else -1.0
+                            ux = qx * turn_cos - sign * qy * turn_sin
+                            uy = sign * qx * turn_sin + qy * turn_cos
                     L = min(step, d)
-                    nx, ny = ox + L * math.cos(heading), oy + L * math.sin(heading)
+                    nx, ny = ox + L * ux, oy + L * uy
                 nx = min(max(nx, 0.0), length)
                 ny = min(max(ny, 0.0), width)
         new_obstacle_pos[b, o, 0] = nx
@@ -357,6 +395,8 @@ def step_worlds(
     best_d = np.empty(n)
     best_i = np.empty(n, dtype=np.int64)
     nan, inf = np.nan, np.inf
+    turn_cos, turn_sin = math.cos(turn), math.sin(turn)
+    turn_reach = 0.0 if turn <= 0 else 1.0 / (2.0 * math.sin(0.5 * turn))
     for b in range(B):
         for a in range(A):
             p = agent_progress[b, a]
@@ -385,8 +425,9 @@ def step_worlds(
         # Opponents: every one aims by its motion's rule at the state before the move.
         _move_obstacles(
             b, agent_pos, agent_history, in_play, obstacle_pos, obstacle_kind, obstacle_chases,
-            obstacle_step, obstacle_vel, waypoints, waypoint, delay, turn, noise, lead, length,
-            width, seeds[b], problems[b], steps[b], new_obstacle_pos, new_obstacle_vel, new_waypoint,
+            obstacle_step, obstacle_vel, waypoints, waypoint, delay, turn, turn_cos, turn_sin,
+            turn_reach, noise, lead, length, width, seeds[b], problems[b], steps[b],
+            new_obstacle_pos, new_obstacle_vel, new_waypoint,
         )  # fmt: skip
         _write_entities(
             b, new_obstacle_pos, obstacle_radius, new_agent_pos, agent_radius, target_pos, target_radius,
