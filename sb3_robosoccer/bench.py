@@ -18,6 +18,9 @@ medians over repeated timed runs after a warm-up:
 - ``planners`` (optional, minutes): quality and decision time per agent-step of the
   straight-line baseline, the embedded trained MLP, ORCA, RRT* (first solution and
   fixed budgets) and RRTConnect on the same problems of every domain.
+- ``headroom`` (optional, about half an hour on two cores): the straight line, ORCA,
+  RRT*, the true-model MPC and the embedded model on the 300 test problems of every
+  built-in domain (:mod:`sb3_robosoccer.headroom`); cells run on every core, one each.
 - ``protocol`` (optional, minutes): wall time of training the paper protocol and of
   ``robosoccer reproduce`` with fewer problems.
 """
@@ -268,6 +271,25 @@ def section_planners(
     return rows
 
 
+def section_headroom(
+    repeats: int, out: str, domains: Sequence[str] | None = None, problems: int = 100
+) -> list[dict]:
+    """:mod:`sb3_robosoccer.headroom` on the test seeds 10-12; also writes the episodes,
+    the PNG and the Markdown table into ``out``. ``repeats`` is not used: one run."""
+    from sb3_robosoccer.domains import BUILTIN_DOMAINS
+    from sb3_robosoccer.fileio import atomic_path
+    from sb3_robosoccer.headroom import headroom_markdown, headroom_table, plot_headroom, run_headroom
+    from sb3_robosoccer.results import write_csv
+
+    episodes = run_headroom(list(domains or BUILTIN_DOMAINS), problems=problems, progress=print)
+    table = headroom_table(episodes)
+    write_csv(episodes, Path(out) / "headroom_episodes.csv")
+    plot_headroom(table, Path(out) / "headroom.png")
+    with atomic_path(Path(out) / "headroom.md") as tmp:
+        tmp.write_text(headroom_markdown(table), encoding="utf-8")
+    return table.to_dict("records")
+
+
 def section_protocol(repeats: int) -> list[dict]:
     import tempfile
 
@@ -291,6 +313,7 @@ SECTIONS: dict[str, Callable[..., list[dict]]] = {
     "scaling": section_scaling,
     "motions": section_motions,
     "planners": section_planners,
+    "headroom": section_headroom,
     "protocol": section_protocol,
 }
 
@@ -340,6 +363,8 @@ def run_bench(
     repeats: int = 5,
     work: int = 20000,
     planner_problems: int = 10,
+    headroom_problems: int = 100,
+    headroom_domains: Sequence[str] | None = None,
     command: str = "",
     progress: Callable[[str], None] | None = None,
 ) -> dict[str, Path]:
@@ -357,6 +382,10 @@ def run_bench(
             kwargs |= {"batch_sizes": list(batch_sizes), "domains": list(domains), "work": work}
         if name == "motions":
             kwargs |= {"work": work}
+        if name == "headroom":
+            kwargs |= {"out": str(out), "problems": headroom_problems}
+            if headroom_domains is not None:
+                kwargs["domains"] = list(headroom_domains)
         if name == "planners":
             kwargs |= {"domains": list(domains), "problems": planner_problems}
         start = time.perf_counter()

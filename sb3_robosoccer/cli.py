@@ -587,7 +587,11 @@ def bench(
         "results/bench"
     ),
     sections: Annotated[
-        str, typer.Option(help="Comma-separated: env, scaling, planners (minutes), protocol (minutes).")
+        str,
+        typer.Option(
+            help="Comma-separated: env, scaling, motions, planners (minutes), headroom (half an hour), "
+            "protocol (minutes)."
+        ),
     ] = "env,scaling",
     batch_sizes: Annotated[
         str, typer.Option(help="Envs per vector for the env section.")
@@ -600,6 +604,12 @@ def bench(
     planner_problems: Annotated[
         int, typer.Option(min=1, help="Problems (of seed 10) per domain in the planners section.")
     ] = 10,
+    headroom_problems: Annotated[
+        int, typer.Option(min=1, help="Problems per test seed (10, 11, 12) in the headroom section.")
+    ] = 100,
+    headroom_domains: Annotated[
+        str, typer.Option(help="Domains of the headroom section: comma-separated, or all built-in ones.")
+    ] = "all",
 ) -> None:
     """Measure throughput (native VecEnv against DummyVecEnv), scaling, planners and memory, on one core."""
     import shlex
@@ -625,6 +635,8 @@ def bench(
         repeats,
         work,
         planner_problems,
+        headroom_problems,
+        None if headroom_domains == "all" else _domain_list(headroom_domains),
         command="robosoccer bench " + shlex.join(sys.argv[2:]) if len(sys.argv) > 1 else "robosoccer bench",
         progress=lambda msg: typer.echo(msg, err=True),
     )

@@ -86,6 +86,11 @@ def _stats(values: pd.Series) -> dict[str, float]:
     return {"n": n, "mean": mean, "std": std, "ci95_low": mean - half, "ci95_high": mean + half}
 
 
+def describe(values: pd.Series) -> dict[str, float]:
+    """``n``, ``mean``, ``std`` and the 95% t-interval ``ci95_low``, ``ci95_high`` of values."""
+    return _stats(values)
+
+
 def summarize(episodes: pd.DataFrame, metrics: Iterable[str] = METRICS) -> pd.DataFrame:
     """Mean, std and 95% t-interval of every metric, per domain x policy x seed and overall.
 
