@@ -9,8 +9,9 @@ from conftest import build_state
 
 from sb3_robosoccer.domains import load_domain
 from sb3_robosoccer.evaluation import BaselinePolicy, evaluate, evaluate_state
+from sb3_robosoccer.planners import _orca_numpy as orca_numpy
 from sb3_robosoccer.planners.orca import ORCAPolicy, linear_program2, linear_program3, orca_lines
-from sb3_robosoccer.world import World
+from sb3_robosoccer.world import World, WorldState
 
 # Half-planes: the permitted side is left of the direction. Direction (0, 1) through
 # (c, 0) permits x <= c; direction (0, -1) through (c, 0) permits x >= c.
@@ -238,3 +239,146 @@ def test_parameters_are_checked():
         ORCAPolicy("simple", time_horizon=0.0)
     with pytest.raises(ValueError, match="chasers"):
         ORCAPolicy("simple", chasers="run")  # type: ignore[arg-type]
+
+
+# --- the compiled kernels against the numpy implementation they replaced --------------
+# Both compute in float64 with the same operations in the same order (sqrt and division
+# are exactly rounded; the only transcendental functions, the symmetry break's cos and
+# sin, are numpy's in both), so the decisions are compared bit for bit.
+
+
+def random_lines(rng, R, K):
+    """R rows of K random half-planes, with parallel, antiparallel and nearly parallel pairs."""
+    angle = rng.uniform(0, 2 * np.pi, (R, K))
+    angle[:, 1:] += np.where(rng.random((R, max(K - 1, 0))) < 0.1, 1e-7 - angle[:, 1:] + angle[:, :-1], 0.0)
+    direction = np.stack([np.cos(angle), np.sin(angle)], -1)
+    for k in range(1, K):  # the previous line's direction, or its opposite
+        twin = rng.random(R) < 0.2
+        sign = np.where(rng.random(R) < 0.5, 1.0, -1.0)[twin, None]
+        direction[twin, k] = sign * direction[twin, k - 1]
+    point = rng.normal(0.0, 1.0, (R, K, 2))
+    active = rng.random((R, K)) < 0.9
+    hard = np.arange(K) < rng.integers(0, K + 1, (R, 1))  # a prefix of each row
+    radius = rng.uniform(0.0, 2.0, R)
+    radius[rng.random(R) < 0.05] = 0.0
+    preferred = rng.normal(0.0, 1.5, (R, 2))
+    return point, direction, active, hard, radius, preferred
+
+
+@pytest.mark.parametrize("K", [0, 1, 2, 5, 10])
+def test_compiled_linear_programs_match_numpy(K):
+    rng = np.random.default_rng(K)
+    point, direction, active, hard, radius, preferred = random_lines(rng, 3000, K)
+    v, fail = linear_program2(point, direction, active, radius, preferred)
+    v_ref, fail_ref = orca_numpy.linear_program2(point, direction, active, radius, preferred)
+    np.testing.assert_array_equal(fail, fail_ref)
+    np.testing.assert_array_equal(v, v_ref)
+    v = linear_program3(point, direction, active, hard, radius, preferred)
+    np.testing.assert_array_equal(
+        v, orca_numpy.linear_program3(point, direction, active, hard, radius, preferred)
+    )
+    if K >= 5:  # the cases are real: infeasible programs, hard lines that cannot be kept
+        assert (fail < K).mean() > 0.3
+        _, hard_fail = linear_program2(point, direction, active & hard, radius, preferred)
+        assert (hard_fail < K).sum() > 100
+
+
+def test_compiled_half_planes_match_numpy():
+    rng = np.random.default_rng(7)
+    n = 20000
+    rel_pos = rng.normal(0.0, 1.0, (n, 2))
+    rel_vel = rng.normal(0.0, 0.5, (n, 2))
+    radius = rng.uniform(0.1, 1.5, n)  # about half of the pairs overlap
+    inv_tau = rng.choice([0.1, 0.2, 1.0], n)
+    # Degenerate cases: relative velocity at the cut-off centre (w = 0), coincident centres.
+    rel_vel[:500] = inv_tau[:500, None] * rel_pos[:500]
+    rel_vel[500:1000] = rel_pos[500:1000]
+    rel_pos[1000:1100] = 0.0
+    rel_vel[1050:1100] = 0.0
+    args = (rel_pos, rel_vel, rng.normal(0.0, 0.3, (n, 2)), radius, inv_tau, rng.choice([0.5, 1.0], n))
+    for got, want in zip(orca_lines(*args), orca_numpy.orca_lines(*args), strict=True):
+        np.testing.assert_array_equal(got, want)
+    point, _ = orca_lines(rel_pos[:3], rel_vel[0], [0.0, 0.0], 1.0, inv_tau[:3], 1.0)
+    assert point.shape == (3, 2)  # arguments broadcast
+
+
+def random_scene(rng, B=150, A=6, O=8, M=4):
+    """Crowded worlds: overlapping discs, done agents, chasers, still and moving agents,
+    and estimated velocities (agents (B, A, 2), obstacles (B, O, 2))."""
+    side = 3.0
+    speed = rng.uniform(0.1, 0.3, (B, A))
+    speed[rng.random((B, A)) < 0.03] = 0.0
+    chases = np.where(rng.random((B, O)) < 0.5, rng.integers(0, A, (B, O)), -1)
+    state = WorldState(
+        agent_pos=rng.uniform(0, side, (B, A, 2)),
+        agent_radius=rng.uniform(0.05, 0.3, (B, A)),
+        agent_speed=speed,
+        agent_targets=np.argsort(rng.random((B, A, M)), axis=-1),
+        agent_progress=rng.integers(0, M + 1, (B, A)),
+        obstacle_pos=rng.uniform(0, side, (B, O, 2)),
+        obstacle_radius=rng.uniform(0.1, 0.6, (B, O)),
+        obstacle_chases=chases,
+        target_pos=rng.uniform(0, side, (B, M, 2)),
+        t=np.full(B, 5),
+        seed=np.zeros(B, dtype=np.int64),
+        problem=np.arange(B),
+    )
+    state.target_pos[:5, 0] = state.agent_pos[:5, 0]  # an agent on its target: no preference
+    agent_vel = rng.normal(0.0, 0.15, (B, A, 2)) * (rng.random((B, A, 1)) < 0.8)
+    obstacle_vel = rng.normal(0.0, 0.15, (B, O, 2)) * (chases >= 0)[..., None]
+    return state, agent_vel, obstacle_vel
+
+
+ORCA_OPTIONS = [
+    {},
+    {"avoid_targets": False},
+    {"chasers": "until_caught"},
+    {"chasers": "ignore"},
+    {"symmetry_break": 0.0, "radius_margin": 0.0},
+    {"max_neighbors": 3},
+    {"max_neighbors": 0},
+    {"max_neighbors": 100, "neighbor_dist": np.inf},
+    {"neighbor_dist": 0.2, "time_horizon": 2.0, "obstacle_time_horizon": 0.3},
+]
+
+
+@pytest.mark.parametrize("options", ORCA_OPTIONS, ids=lambda o: ",".join(f"{k}={v}" for k, v in o.items()))
+def test_compiled_policy_matches_numpy_on_random_scenes(options, monkeypatch):
+    rng = np.random.default_rng(len(str(options)))
+    state, agent_vel, obstacle_vel = random_scene(rng)
+    policy = ORCAPolicy("large", **options)
+    # Count the infeasible programs the reference meets, to know the scenes reach lp3.
+    infeasible = []
+
+    def counting_lp3(point, direction, active, hard, radius, preferred):
+        _, fail = orca_numpy.linear_program2(point, direction, active, radius, preferred)
+        infeasible.append(int((fail < active.shape[1]).sum()))
+        return lp3_ref(point, direction, active, hard, radius, preferred)
+
+    lp3_ref = orca_numpy.linear_program3
+    monkeypatch.setattr(orca_numpy, "linear_program3", counting_lp3)
+    want = orca_numpy.reference_actions(policy, state, agent_vel, obstacle_vel)
+    got = policy._actions(state, agent_vel, obstacle_vel)
+    np.testing.assert_array_equal(got, want)
+    assert (got[state.done] == 0).all() and state.done.any()
+    if options.get("max_neighbors") != 0:
+        assert sum(infeasible) > 30
+
+
+@pytest.mark.parametrize("domain", ["dynamic", "large"])
+def test_compiled_policy_matches_numpy_along_episodes(domain):
+    # Chasers and teammates with velocities estimated from the previous call.
+    world = World(domain)
+    world.reset(10, np.arange(6))
+    policy = ORCAPolicy(domain)
+    for _ in range(40):
+        state = world.state.copy()
+        actions = policy(None, state)
+        np.testing.assert_array_equal(
+            actions,
+            orca_numpy.reference_actions(
+                policy, state, policy._memory.agent_vel, policy._memory.obstacle_vel
+            ),
+        )
+        world.step(actions)
+    assert np.abs(policy._memory.obstacle_vel).sum() > 0

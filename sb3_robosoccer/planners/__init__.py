@@ -5,8 +5,8 @@ with the observations and the :class:`~sb3_robosoccer.world.WorldState` of every
 it returns (B, A, 2) actions. Like the learned policy, it plans for each agent on its
 own, treating obstacles, teammates in play and unassigned targets as discs.
 
-- :class:`~sb3_robosoccer.planners.orca.ORCAPolicy` (``orca``): ORCA, vectorized numpy,
-  no extra dependency.
+- :class:`~sb3_robosoccer.planners.orca.ORCAPolicy` (``orca``): ORCA, compiled with
+  numba (a core dependency), no extra dependency.
 - :class:`~sb3_robosoccer.planners.rrtstar.RRTStarPolicy` (``rrtstar``, ``rrtconnect``):
   replanning with OMPL at every step; needs the ``classical`` extra
   (``pip install "sb3-robosoccer[classical]"``).

@@ -1,12 +1,16 @@
-"""ORCA (optimal reciprocal collision avoidance) as a team policy, vectorized in numpy.
+"""ORCA (optimal reciprocal collision avoidance) as a team policy, compiled with numba.
 
 The algorithm is the one of van den Berg, Guy, Lin and Manocha, "Reciprocal n-body
 collision avoidance" (ISRR 2009 / STAR 2011), following the logic of RVO2's
 ``Agent::computeNewVelocity`` (the reference implementation, Apache 2.0; no code of it
-is copied). Every agent of every world is planned at once: the geometry is array
-arithmetic over (agents, neighbours), and the linear programs iterate over the
-neighbour slots (at most ``max_neighbors``) with masks over agents; there is no Python
-loop over agents or worlds.
+is copied). Every agent of every world is planned in one compiled pass
+(``_orca_worlds``): for each agent its neighbours, half-planes and linear programs, in
+float64 and in the order written (no fast-math), as in :mod:`sb3_robosoccer.kernels`
+(compiled on the first call after an install, then cached on disk).
+The numpy implementation it replaced (array arithmetic over (agents, neighbours), the
+linear programs masked over agents) is kept in ``sb3_robosoccer.planners._orca_numpy``
+as the tests' reference: the two make the same decisions, bit for bit on the tested
+scenes.
 
 Per agent and step:
 
@@ -19,8 +23,9 @@ Per agent and step:
 2. **Neighbours**: the agent's obstacle entities (:func:`~sb3_robosoccer.world.entity_distances`:
    every opponent, the teammates still in play, the targets other than its current one),
    each a disc, kept when its gap ``|p_a - p_o| - r_a - r_o`` is below ``neighbor_dist``;
-   the ``max_neighbors`` closest by gap. ``avoid_targets=False`` drops the targets,
-   ``chasers`` can drop chasing opponents (see :class:`ORCAPolicy`).
+   the ``max_neighbors`` closest by gap, ties broken by entity index.
+   ``avoid_targets=False`` drops the targets, ``chasers`` can drop chasing opponents (see
+   :class:`ORCAPolicy`).
 3. **One ORCA half-plane per neighbour**: the velocity obstacle of the disc of combined
    radius ``r_a + r_o + radius_margin`` truncated at the time horizon ``tau``; ``u`` is the
    smallest change of the relative velocity that leaves it (projection on the cut-off
@@ -69,23 +74,26 @@ once it overlaps the agent no velocity separates them; with ``chasers="avoid"`` 
 agent then flees for the rest of the episode (measured in ``docs/performance.md``,
 "Classical planners"). The field's edges are not constraints.
 
-Cost: per step, a sort of the (B, A, E) entity gaps (E = O + A + M), the half-planes of
-the R agents in play in K = min(max_neighbors, E) slots, then linearProgram2: K
-iterations of a few (R', K) array operations over the R' agents that violate the line;
-linearProgram3 (only for infeasible agents) costs up to K times that. The work is a
-fixed number of numpy calls per step plus a part linear in the agents, so the time per
-agent-step falls with the batch size.
+Cost: per step, a few numpy calls (the velocity memory, the preferred velocities, the
+entity distances), then one compiled pass: for each agent in play, the gaps to its E =
+O + A + M entities, an insertion selection of the K = min(max_neighbors, E) closest,
+their K half-planes, linearProgram2 in O(K^2) and, only where that is infeasible,
+linearProgram3 in O(K^3) at worst. The numpy calls are a fixed cost per step, so the
+time per agent-step falls with the batch size.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
+from numba import njit
 
 from sb3_robosoccer.domains import DomainConfig, load_domain
-from sb3_robosoccer.world import WorldState, entity_distances, gather
+from sb3_robosoccer.kernels import _insert
+from sb3_robosoccer.world import WorldState, entity_distances
 
 __all__ = ["STEP_SECONDS", "ORCAPolicy", "linear_program2", "linear_program3", "orca_lines"]
 
@@ -98,9 +106,394 @@ EPSILON = 1e-5
 #: A hard line violated by more than this (metres per step) counts as not kept.
 HARD_TOLERANCE = 1e-9
 
+# The ``chasers`` options, as the kernel takes them.
+_CHASERS = {"avoid": 0, "until_caught": 1, "ignore": 2}
+_CHASERS_UNTIL_CAUGHT = 1
+_CHASERS_IGNORE = 2
 
-def _det(ax: np.ndarray, ay: np.ndarray, bx: np.ndarray, by: np.ndarray) -> np.ndarray:
-    return ax * by - ay * bx
+
+# --- the compiled kernels ------------------------------------------------------------
+# One agent at a time, in float64 and in the order written (no fast-math): the same
+# arithmetic, operation for operation, as the numpy version in ``_orca_numpy``, so the
+# two agree to the last bit (tested).
+
+
+@njit(cache=True)
+def _orca_line(
+    rx: float,
+    ry: float,
+    vx: float,
+    vy: float,
+    velx: float,
+    vely: float,
+    R: float,
+    inv_tau: float,
+    rho: float,
+    inv_time_step: float,
+) -> tuple[float, float, float, float]:
+    """One half-plane of :func:`orca_lines`: (point x, point y, direction x, direction y)."""
+    dist_sq = rx * rx + ry * ry
+    r_sq = R * R
+    if dist_sq > r_sq:
+        # Not in collision: w from the cut-off centre rel_pos / tau to the relative velocity.
+        wx, wy = vx - inv_tau * rx, vy - inv_tau * ry
+        dot = wx * rx + wy * ry
+        circle = dot < 0.0 and dot * dot > r_sq * (wx * wx + wy * wy)
+        inv = inv_tau
+    else:
+        # In collision: the cut-off circle of one time step.
+        wx, wy = vx - inv_time_step * rx, vy - inv_time_step * ry
+        circle = True
+        inv = inv_time_step
+    if circle:
+        w_len = math.sqrt(wx * wx + wy * wy)
+        if w_len <= 0.0:
+            # Degenerate w = 0 (relative velocity at the cut-off centre): push straight apart.
+            d_len = math.sqrt(dist_sq)
+            ux, uy = (-rx / d_len, -ry / d_len) if d_len > 0.0 else (1.0, 0.0)
+        else:
+            ux, uy = wx / w_len, wy / w_len
+        dx, dy = uy, -ux
+        c_len = R * inv - w_len
+        ux, uy = c_len * ux, c_len * uy
+    else:
+        # Project on the nearer leg of the cone.
+        leg = math.sqrt(max(dist_sq - r_sq, 0.0))
+        inv_d = 1.0 / dist_sq
+        if rx * wy - ry * wx > 0.0:
+            dx, dy = (rx * leg - ry * R) * inv_d, (rx * R + ry * leg) * inv_d
+        else:
+            dx, dy = -(rx * leg + ry * R) * inv_d, -(-rx * R + ry * leg) * inv_d
+        proj = vx * dx + vy * dy
+        ux, uy = proj * dx - vx, proj * dy - vy
+    return velx + rho * ux, vely + rho * uy, dx, dy
+
+
+@njit(cache=True)
+def _lp1(
+    px: np.ndarray,
+    py: np.ndarray,
+    dx: np.ndarray,
+    dy: np.ndarray,
+    active: np.ndarray,
+    i: int,
+    radius: float,
+    optx: float,
+    opty: float,
+    direction_opt: bool,
+) -> tuple[bool, float, float]:
+    """RVO2's linearProgram1 on line ``i``: the best point on it inside the disc and the
+    half-planes of the active lines before it; (False, 0, 0) where there is none."""
+    pix, piy, dix, diy = px[i], py[i], dx[i], dy[i]
+    dot = pix * dix + piy * diy
+    disc = dot * dot + radius * radius - (pix * pix + piy * piy)
+    if not disc >= 0.0:
+        return False, 0.0, 0.0
+    s = math.sqrt(disc)
+    t_left, t_right = -dot - s, -dot + s
+    for j in range(i):
+        if not active[j]:
+            continue
+        denom = dix * dy[j] - diy * dx[j]
+        numer = dx[j] * (piy - py[j]) - dy[j] * (pix - px[j])
+        if abs(denom) <= EPSILON:
+            if numer < 0.0:  # parallel and on the forbidden side of line j
+                return False, 0.0, 0.0
+            continue
+        t = numer / denom
+        if denom >= 0.0:
+            t_right = min(t_right, t)
+        else:
+            t_left = max(t_left, t)
+    if not t_left <= t_right:
+        return False, 0.0, 0.0
+    if direction_opt:
+        t = t_right if optx * dix + opty * diy > 0.0 else t_left
+    else:
+        t = min(max(dix * (optx - pix) + diy * (opty - piy), t_left), t_right)
+    return True, pix + t * dix, piy + t * diy
+
+
+@njit(cache=True)
+def _lp2(
+    px: np.ndarray,
+    py: np.ndarray,
+    dx: np.ndarray,
+    dy: np.ndarray,
+    active: np.ndarray,
+    radius: float,
+    optx: float,
+    opty: float,
+    direction_opt: bool,
+) -> tuple[float, float, int]:
+    """RVO2's linearProgram2: (x, y, fail), ``fail`` the slot of the line it failed on
+    (the result is then the one before that line), the number of slots on success."""
+    K = px.shape[0]
+    if direction_opt:
+        x, y = optx * radius, opty * radius
+    else:
+        n_sq = optx * optx + opty * opty
+        if n_sq > radius * radius:
+            scale = radius / math.sqrt(n_sq)
+            x, y = optx * scale, opty * scale
+        else:
+            x, y = optx, opty
+    for i in range(K):
+        if active[i] and dx[i] * (py[i] - y) - dy[i] * (px[i] - x) > 0.0:
+            ok, nx, ny = _lp1(px, py, dx, dy, active, i, radius, optx, opty, direction_opt)
+            if not ok:
+                return x, y, i
+            x, y = nx, ny
+    return x, y, K
+
+
+@njit(cache=True)
+def _lp3(
+    px: np.ndarray,
+    py: np.ndarray,
+    dx: np.ndarray,
+    dy: np.ndarray,
+    active: np.ndarray,
+    hard: np.ndarray,
+    begin: int,
+    radius: float,
+    x: float,
+    y: float,
+    qpx: np.ndarray,
+    qpy: np.ndarray,
+    qdx: np.ndarray,
+    qdy: np.ndarray,
+    qactive: np.ndarray,
+) -> tuple[float, float]:
+    """RVO2's linearProgram3 from the failed slot ``begin`` on: minimize the largest
+    violation of the soft lines, keeping the ``hard`` ones (which come first). The
+    projected program is built in the scratch lines ``q*``."""
+    K = px.shape[0]
+    distance = 0.0
+    for i in range(begin, K):
+        if not (active[i] and dx[i] * (py[i] - y) - dy[i] * (px[i] - x) > distance):
+            continue
+        pix, piy, dix, diy = px[i], py[i], dx[i], dy[i]
+        for j in range(K):
+            if hard[j]:
+                qpx[j], qpy[j], qdx[j], qdy[j] = px[j], py[j], dx[j], dy[j]
+                qactive[j] = active[j]
+                continue
+            det_ij = dix * dy[j] - diy * dx[j]
+            parallel = abs(det_ij) <= EPSILON
+            same = parallel and dix * dx[j] + diy * dy[j] > 0.0
+            qactive[j] = active[j] and j < i and not same
+            if not qactive[j]:
+                continue
+            if parallel:
+                qpx[j], qpy[j] = 0.5 * (pix + px[j]), 0.5 * (piy + py[j])
+            else:
+                along = (dx[j] * (piy - py[j]) - dy[j] * (pix - px[j])) / det_ij
+                qpx[j], qpy[j] = pix + along * dix, piy + along * diy
+            ex, ey = dx[j] - dix, dy[j] - diy
+            e_len = math.sqrt(ex * ex + ey * ey)
+            if not e_len > 0.0:
+                e_len = 1.0
+            qdx[j], qdy[j] = ex / e_len, ey / e_len
+        nx, ny, fail = _lp2(qpx, qpy, qdx, qdy, qactive, radius, -diy, dix, True)
+        if fail == K:  # otherwise floating-point trouble: keep the result (as RVO2)
+            x, y = nx, ny
+        distance = dix * (piy - y) - diy * (pix - x)
+    return x, y
+
+
+@njit(cache=True)
+def _solve(
+    px: np.ndarray,
+    py: np.ndarray,
+    dx: np.ndarray,
+    dy: np.ndarray,
+    active: np.ndarray,
+    hard: np.ndarray,
+    radius: float,
+    prefx: float,
+    prefy: float,
+    soft: np.ndarray,
+    qpx: np.ndarray,
+    qpy: np.ndarray,
+    qdx: np.ndarray,
+    qdy: np.ndarray,
+    qactive: np.ndarray,
+) -> tuple[float, float, int]:
+    """One row of :func:`linear_program3`: (x, y, the fail slot of linearProgram2).
+    ``soft`` is a scratch of K False values (every line soft)."""
+    K = px.shape[0]
+    x0, y0, fail = _lp2(px, py, dx, dy, active, radius, prefx, prefy, False)
+    if fail == K:
+        return x0, y0, fail
+    x, y = _lp3(px, py, dx, dy, active, hard, fail, radius, x0, y0, qpx, qpy, qdx, qdy, qactive)
+    for j in range(K):
+        if active[j] and hard[j] and dx[j] * (py[j] - y) - dy[j] * (px[j] - x) > HARD_TOLERANCE:
+            # The hard lines cannot all be kept: relax them too.
+            x, y = _lp3(px, py, dx, dy, active, soft, fail, radius, x0, y0, qpx, qpy, qdx, qdy, qactive)
+            break
+    return x, y, fail
+
+
+@njit(cache=True)
+def _lp_rows(
+    px: np.ndarray,
+    py: np.ndarray,
+    dx: np.ndarray,
+    dy: np.ndarray,
+    active: np.ndarray,
+    hard: np.ndarray,
+    radius: np.ndarray,
+    preferred: np.ndarray,
+    lp3: bool,
+    out: np.ndarray,
+    fail: np.ndarray,
+) -> None:
+    """:func:`linear_program2` (``lp3`` False) or :func:`linear_program3` of R rows of K
+    lines (R, K) into ``out`` (R, 2) and ``fail`` (R,)."""
+    R, K = px.shape
+    soft = np.zeros(K, dtype=np.bool_)
+    qpx, qpy, qdx, qdy = np.empty(K), np.empty(K), np.empty(K), np.empty(K)
+    qactive = np.empty(K, dtype=np.bool_)
+    for r in range(R):
+        if lp3:
+            x, y, f = _solve(
+                px[r], py[r], dx[r], dy[r], active[r], hard[r], radius[r], preferred[r, 0], preferred[r, 1],
+                soft, qpx, qpy, qdx, qdy, qactive,
+            )  # fmt: skip
+        else:
+            x, y, f = _lp2(
+                px[r], py[r], dx[r], dy[r], active[r], radius[r], preferred[r, 0], preferred[r, 1], False
+            )
+        out[r, 0], out[r, 1] = x, y
+        fail[r] = f
+
+
+@njit(cache=True)
+def _lines_rows(
+    rel_pos: np.ndarray,
+    rel_vel: np.ndarray,
+    velocity: np.ndarray,
+    combined_radius: np.ndarray,
+    inv_tau: np.ndarray,
+    responsibility: np.ndarray,
+    inv_time_step: float,
+    point: np.ndarray,
+    direction: np.ndarray,
+) -> None:
+    """:func:`orca_lines` of S flat rows ((S, 2) vectors, (S,) scalars) into ``point``
+    and ``direction``."""
+    for s in range(rel_pos.shape[0]):
+        point[s, 0], point[s, 1], direction[s, 0], direction[s, 1] = _orca_line(
+            rel_pos[s, 0], rel_pos[s, 1], rel_vel[s, 0], rel_vel[s, 1], velocity[s, 0], velocity[s, 1],
+            combined_radius[s], inv_tau[s], responsibility[s], inv_time_step,
+        )  # fmt: skip
+
+
+@njit(cache=True)
+def _orca_worlds(
+    ent_pos: np.ndarray,
+    ent_radius: np.ndarray,
+    dist: np.ndarray,
+    valid: np.ndarray,
+    agent_pos: np.ndarray,
+    agent_radius: np.ndarray,
+    agent_speed: np.ndarray,
+    in_play: np.ndarray,
+    agent_vel: np.ndarray,
+    obstacle_vel: np.ndarray,
+    obstacle_chases: np.ndarray,
+    pref: np.ndarray,
+    inv_tau_moving: float,
+    inv_tau_static: float,
+    neighbor_dist: float,
+    max_neighbors: int,
+    avoid_targets: bool,
+    chasers: int,
+    radius_margin: float,
+    actions: np.ndarray,
+) -> None:
+    """The ORCA actions (B, A, 2) of every agent of every world into ``actions``.
+
+    :param ent_pos: (B, E, 2), ``ent_radius`` (B, E), ``dist`` and ``valid`` (B, A, E):
+        the obstacle entities (:func:`~sb3_robosoccer.world.entity_distances`)
+    :param in_play: (B, A) agents not done (the others get zero actions)
+    :param agent_vel: (B, A, 2) and ``obstacle_vel`` (B, O, 2): the estimated velocities
+    :param pref: (B, A, 2) the preferred velocities
+    :param chasers: 0 avoid, 1 until caught, 2 ignore (:data:`_CHASERS`)
+    """
+    B, A = agent_radius.shape
+    O = obstacle_chases.shape[1]
+    E = ent_radius.shape[1]
+    K = min(max_neighbors, E)
+    best_d = np.empty(max(K, 1))
+    best_i = np.empty(max(K, 1), dtype=np.int64)
+    px, py, dx, dy = np.empty(K), np.empty(K), np.empty(K), np.empty(K)
+    active = np.empty(K, dtype=np.bool_)
+    hard = np.empty(K, dtype=np.bool_)
+    soft = np.zeros(K, dtype=np.bool_)
+    qpx, qpy, qdx, qdy = np.empty(K), np.empty(K), np.empty(K), np.empty(K)
+    qactive = np.empty(K, dtype=np.bool_)
+    for b in range(B):
+        for a in range(A):
+            if not in_play[b, a]:
+                actions[b, a, 0] = 0.0
+                actions[b, a, 1] = 0.0
+                continue
+            ra = agent_radius[b, a]
+            # Neighbours: the K valid entities of smallest gap, ties by entity index.
+            count = 0
+            for e in range(E if K > 0 else 0):
+                if not valid[b, a, e] or (e >= O + A and not avoid_targets):
+                    continue
+                gap = dist[b, a, e] - ent_radius[b, e] - ra
+                if not gap < neighbor_dist:
+                    continue
+                if e < O and obstacle_chases[b, e] >= 0:
+                    if chasers == _CHASERS_IGNORE or (chasers == _CHASERS_UNTIL_CAUGHT and gap < 0.0):
+                        continue
+                count = _insert(best_d, best_i, count, K, gap, e)
+            # Half-planes, static discs first (hard), then the moving ones, each by gap.
+            k = 0
+            for moving_pass in (False, True):
+                for n in range(count):
+                    e = best_i[n]
+                    agent = O <= e < O + A
+                    moving = agent or (e < O and obstacle_chases[b, e] >= 0)
+                    if moving != moving_pass:
+                        continue
+                    if e < O:
+                        vox, voy = obstacle_vel[b, e, 0], obstacle_vel[b, e, 1]
+                    elif agent:
+                        vox, voy = agent_vel[b, e - O, 0], agent_vel[b, e - O, 1]
+                    else:
+                        vox, voy = 0.0, 0.0
+                    px[k], py[k], dx[k], dy[k] = _orca_line(
+                        ent_pos[b, e, 0] - agent_pos[b, a, 0],
+                        ent_pos[b, e, 1] - agent_pos[b, a, 1],
+                        agent_vel[b, a, 0] - vox,
+                        agent_vel[b, a, 1] - voy,
+                        agent_vel[b, a, 0],
+                        agent_vel[b, a, 1],
+                        ra + ent_radius[b, e] + radius_margin,
+                        inv_tau_moving if moving else inv_tau_static,
+                        0.5 if agent else 1.0,
+                        1.0,
+                    )
+                    active[k] = True
+                    hard[k] = not moving
+                    k += 1
+            for n in range(count, K):
+                active[n] = False
+                hard[n] = False
+            speed = agent_speed[b, a]
+            x, y, _ = _solve(
+                px, py, dx, dy, active, hard, speed, pref[b, a, 0], pref[b, a, 1],
+                soft, qpx, qpy, qdx, qdy, qactive,
+            )  # fmt: skip
+            scale = speed if speed > 0.0 else 1.0
+            actions[b, a, 0] = x / scale
+            actions[b, a, 1] = y / scale
 
 
 def orca_lines(
@@ -127,178 +520,38 @@ def orca_lines(
     :return: (point, direction), each (*S, 2): the permitted side is to the left of
         ``direction``, i.e. ``det(direction, point - v) <= 0``
     """
-    rx, ry = rel_pos[..., 0], rel_pos[..., 1]
-    vx, vy = rel_vel[..., 0], rel_vel[..., 1]
-    R = combined_radius
-    dist_sq = rx * rx + ry * ry
-    r_sq = R * R
-    apart = dist_sq > r_sq
-
-    # Not in collision: w from the cut-off centre rel_pos / tau to the relative velocity.
-    wx, wy = vx - inv_tau * rx, vy - inv_tau * ry
-    w_sq = wx * wx + wy * wy
-    dot = wx * rx + wy * ry
-    cutoff = apart & (dot < 0.0) & (dot * dot > r_sq * w_sq)
-    # In collision: the cut-off circle of one time step.
-    cwx, cwy = vx - inv_time_step * rx, vy - inv_time_step * ry
-    wx, wy = np.where(apart, wx, cwx), np.where(apart, wy, cwy)
-    w_len = np.sqrt(wx * wx + wy * wy)
-    # Degenerate w = 0 (relative velocity at the cut-off centre): push straight apart.
-    d_len = np.sqrt(dist_sq)
-    zero_w = w_len <= 0.0
-    fx = np.where(d_len > 0.0, -rx / np.where(d_len > 0.0, d_len, 1.0), 1.0)
-    fy = np.where(d_len > 0.0, -ry / np.where(d_len > 0.0, d_len, 1.0), 0.0)
-    safe = np.where(zero_w, 1.0, w_len)
-    ux_unit, uy_unit = np.where(zero_w, fx, wx / safe), np.where(zero_w, fy, wy / safe)
-    circle = cutoff | ~apart
-    inv = np.where(apart, inv_tau, inv_time_step)
-    c_dx, c_dy = uy_unit, -ux_unit
-    c_len = R * inv - w_len
-    c_ux, c_uy = c_len * ux_unit, c_len * uy_unit
-
-    # Legs of the cone (only meaningful where apart).
-    leg = np.sqrt(np.maximum(dist_sq - r_sq, 0.0))
-    inv_d = 1.0 / np.where(apart, dist_sq, 1.0)
-    left = _det(rx, ry, vx - inv_tau * rx, vy - inv_tau * ry) > 0.0
-    l_dx = np.where(left, rx * leg - ry * R, -(rx * leg + ry * R)) * inv_d
-    l_dy = np.where(left, rx * R + ry * leg, -(-rx * R + ry * leg)) * inv_d
-    proj = vx * l_dx + vy * l_dy
-    l_ux, l_uy = proj * l_dx - vx, proj * l_dy - vy
-
-    dx, dy = np.where(circle, c_dx, l_dx), np.where(circle, c_dy, l_dy)
-    ux, uy = np.where(circle, c_ux, l_ux), np.where(circle, c_uy, l_uy)
-    point = np.stack([velocity[..., 0] + responsibility * ux, velocity[..., 1] + responsibility * uy], -1)
-    return point, np.stack([dx, dy], -1)
+    vectors = [np.asarray(v, float) for v in (rel_pos, rel_vel, velocity)]
+    scalars = [np.asarray(s, float) for s in (combined_radius, inv_tau, responsibility)]
+    shape = np.broadcast_shapes(*(v.shape[:-1] for v in vectors), *(s.shape for s in scalars))
+    flat_v = [np.ascontiguousarray(np.broadcast_to(v, (*shape, 2)).reshape(-1, 2)) for v in vectors]
+    flat_s = [np.ascontiguousarray(np.broadcast_to(s, shape).reshape(-1)) for s in scalars]
+    point, direction = np.empty_like(flat_v[0]), np.empty_like(flat_v[0])
+    _lines_rows(*flat_v, *flat_s, float(inv_time_step), point, direction)
+    return point.reshape(*shape, 2), direction.reshape(*shape, 2)
 
 
-@dataclass
-class _Lines:
-    """Half-planes of R agents in K slots, as x/y component arrays (R, K)."""
-
-    px: np.ndarray
-    py: np.ndarray
-    dx: np.ndarray
-    dy: np.ndarray
-    active: np.ndarray
-
-    def take(self, rows: np.ndarray, upto: int | None = None) -> _Lines:
-        cols = slice(None) if upto is None else slice(0, upto)
-        return _Lines(
-            self.px[rows, cols], self.py[rows, cols], self.dx[rows, cols], self.dy[rows, cols],
-            self.active[rows, cols],
-        )  # fmt: skip
-
-
-def _lp1(
-    lines: _Lines,
-    i: int,
+def _lp(
+    point: np.ndarray,
+    direction: np.ndarray,
+    active: np.ndarray,
+    hard: np.ndarray | None,
     radius: np.ndarray,
-    optx: np.ndarray,
-    opty: np.ndarray,
-    direction_opt: bool,
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """RVO2's linearProgram1 on line ``i`` for every row: the best point on the line
-    inside the disc and the half-planes of the active lines before it.
-
-    :return: (ok, x, y): ``ok`` False where the line is infeasible
-    """
-    pix, piy, dix, diy = lines.px[:, i], lines.py[:, i], lines.dx[:, i], lines.dy[:, i]
-    dot = pix * dix + piy * diy
-    disc = dot * dot + radius * radius - (pix * pix + piy * piy)
-    ok = disc >= 0.0
-    s = np.sqrt(np.maximum(disc, 0.0))
-    t_left, t_right = -dot - s, -dot + s
-    if i > 0:
-        pjx, pjy, djx, djy = lines.px[:, :i], lines.py[:, :i], lines.dx[:, :i], lines.dy[:, :i]
-        act = lines.active[:, :i]
-        denom = _det(dix[:, None], diy[:, None], djx, djy)
-        numer = _det(djx, djy, pix[:, None] - pjx, piy[:, None] - pjy)
-        parallel = np.abs(denom) <= EPSILON
-        ok &= ~(act & parallel & (numer < 0.0)).any(axis=1)
-        t = numer / np.where(parallel, 1.0, denom)
-        bounding = act & ~parallel
-        t_right = np.minimum(t_right, np.where(bounding & (denom >= 0.0), t, np.inf).min(axis=1))
-        t_left = np.maximum(t_left, np.where(bounding & (denom < 0.0), t, -np.inf).max(axis=1))
-    ok &= t_left <= t_right
-    if direction_opt:
-        t = np.where(optx * dix + opty * diy > 0.0, t_right, t_left)
-    else:
-        t = np.minimum(np.maximum(dix * (optx - pix) + diy * (opty - piy), t_left), t_right)
-    return ok, pix + t * dix, piy + t * diy
-
-
-def _lp2(
-    lines: _Lines, radius: np.ndarray, optx: np.ndarray, opty: np.ndarray, direction_opt: bool
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """RVO2's linearProgram2 for every row; returns (x, y, fail), ``fail`` the slot of the
-    line it failed on (the result is then the one before that line), ``K`` on success."""
-    R, K = lines.active.shape
-    if direction_opt:
-        x, y = optx * radius, opty * radius
-    else:
-        n_sq = optx * optx + opty * opty
-        outside = n_sq > radius * radius
-        scale = np.where(outside, radius / np.sqrt(np.where(outside, n_sq, 1.0)), 1.0)
-        x, y = optx * scale, opty * scale
-    fail = np.full(R, K, dtype=np.int64)
-    alive = np.ones(R, dtype=bool)
-    used = np.flatnonzero(lines.active.any(axis=0))
-    for i in range(used[-1] + 1 if used.size else 0):
-        gap = _det(lines.dx[:, i], lines.dy[:, i], lines.px[:, i] - x, lines.py[:, i] - y)
-        violated = alive & lines.active[:, i] & (gap > 0.0)
-        if not violated.any():
-            continue
-        rows = np.flatnonzero(violated)
-        ok, nx, ny = _lp1(lines.take(rows, i + 1), i, radius[rows], optx[rows], opty[rows], direction_opt)
-        good, bad = rows[ok], rows[~ok]
-        x[good], y[good] = nx[ok], ny[ok]
-        alive[bad] = False
-        fail[bad] = i
-    return x, y, fail
-
-
-def _lp3(
-    lines: _Lines, hard: np.ndarray, begin: np.ndarray, radius: np.ndarray, x: np.ndarray, y: np.ndarray
+    preferred: np.ndarray,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """RVO2's linearProgram3: from the failed slot ``begin`` on, minimize the largest
-    violation of the soft lines, keeping the ``hard`` ones (which come first in each row)."""
-    R, K = lines.active.shape
-    x, y = x.copy(), y.copy()
-    distance = np.zeros(R)
-    slots = np.arange(K)
-    used = np.flatnonzero(lines.active.any(axis=0))
-    for i in range(used[-1] + 1 if used.size else 0):
-        gap = _det(lines.dx[:, i], lines.dy[:, i], lines.px[:, i] - x, lines.py[:, i] - y)
-        need = (begin <= i) & lines.active[:, i] & (gap > distance)
-        if not need.any():
-            continue
-        rows = np.flatnonzero(need)
-        sub = lines.take(rows)
-        h = hard[rows]
-        pix, piy = sub.px[:, i : i + 1], sub.py[:, i : i + 1]
-        dix, diy = sub.dx[:, i : i + 1], sub.dy[:, i : i + 1]
-        det_ij = _det(dix, diy, sub.dx, sub.dy)
-        parallel = np.abs(det_ij) <= EPSILON
-        same = parallel & (dix * sub.dx + diy * sub.dy > 0.0)
-        along = _det(sub.dx, sub.dy, pix - sub.px, piy - sub.py) / np.where(parallel, 1.0, det_ij)
-        qx = np.where(parallel, 0.5 * (pix + sub.px), pix + along * dix)
-        qy = np.where(parallel, 0.5 * (piy + sub.py), piy + along * diy)
-        ex, ey = sub.dx - dix, sub.dy - diy
-        e_len = np.sqrt(ex * ex + ey * ey)
-        e_len = np.where(e_len > 0.0, e_len, 1.0)
-        soft_in = sub.active & ~h & (slots < i) & ~same
-        proj = _Lines(
-            np.where(h, sub.px, qx),
-            np.where(h, sub.py, qy),
-            np.where(h, sub.dx, ex / e_len),
-            np.where(h, sub.dy, ey / e_len),
-            (sub.active & h) | soft_in,
-        )
-        nx, ny, fail = _lp2(proj, radius[rows], -diy[:, 0], dix[:, 0], True)
-        ok = fail == K  # otherwise floating-point trouble: keep the result (as RVO2)
-        x[rows[ok]], y[rows[ok]] = nx[ok], ny[ok]
-        distance[rows] = _det(dix[:, 0], diy[:, 0], pix[:, 0] - x[rows], piy[:, 0] - y[rows])
-    return x, y
+    point, direction = np.asarray(point, float), np.asarray(direction, float)
+    active = np.ascontiguousarray(active, dtype=bool)
+    R, K = active.shape
+    lp3 = hard is not None
+    hard = np.zeros((R, K), bool) if hard is None else np.ascontiguousarray(hard, dtype=bool)
+    radius = np.ascontiguousarray(np.broadcast_to(np.asarray(radius, float), (R,)))
+    preferred = np.ascontiguousarray(np.asarray(preferred, float).reshape(R, 2))
+    out, fail = np.empty((R, 2)), np.empty(R, dtype=np.int64)
+    c = np.ascontiguousarray
+    _lp_rows(
+        c(point[..., 0]), c(point[..., 1]), c(direction[..., 0]), c(direction[..., 1]), active, hard,
+        radius, preferred, lp3, out, fail,
+    )  # fmt: skip
+    return out, fail
 
 
 def linear_program2(
@@ -309,7 +562,7 @@ def linear_program2(
     preferred: np.ndarray,
 ) -> tuple[np.ndarray, np.ndarray]:
     """The velocity closest to ``preferred`` in the disc ``|v| <= radius`` and every active
-    half-plane ``det(direction, point - v) <= 0`` (RVO2's linearProgram2), for R rows at once.
+    half-plane ``det(direction, point - v) <= 0`` (RVO2's linearProgram2), for R rows.
 
     :param point: (R, K, 2) a point of each line
     :param direction: (R, K, 2) unit directions (the permitted side is on their left)
@@ -319,9 +572,7 @@ def linear_program2(
     :return: (velocity (R, 2), fail (R,)): ``fail`` is the first infeasible slot (the
         velocity then satisfies the lines before it), ``K`` where the program is feasible
     """
-    lines = _lines(point, direction, active)
-    x, y, fail = _lp2(lines, np.asarray(radius, float), preferred[:, 0].copy(), preferred[:, 1].copy(), False)
-    return np.stack([x, y], -1), fail
+    return _lp(point, direction, active, None, radius, preferred)
 
 
 def linear_program3(
@@ -343,27 +594,7 @@ def linear_program3(
     :param hard: (R, K) lines never relaxed; in each row they must come before the soft ones
     :return: (R, 2) velocities
     """
-    lines = _lines(point, direction, active)
-    radius = np.asarray(radius, float)
-    hard = np.asarray(hard, bool)
-    x0, y0, fail = _lp2(lines, radius, preferred[:, 0].copy(), preferred[:, 1].copy(), False)
-    if not (fail < lines.active.shape[1]).any():
-        return np.stack([x0, y0], -1)
-    x, y = _lp3(lines, hard, fail, radius, x0, y0)
-    gap = _det(lines.dx, lines.dy, lines.px - x[:, None], lines.py - y[:, None])
-    broken = np.flatnonzero((lines.active & hard & (gap > HARD_TOLERANCE)).any(axis=1))
-    if broken.size:
-        sub = lines.take(broken)
-        x[broken], y[broken] = _lp3(
-            sub, np.zeros_like(sub.active), fail[broken], radius[broken], x0[broken], y0[broken]
-        )
-    return np.stack([x, y], -1)
-
-
-def _lines(point: np.ndarray, direction: np.ndarray, active: np.ndarray) -> _Lines:
-    point, direction = np.asarray(point, float), np.asarray(direction, float)
-    px, py, dx, dy = point[..., 0], point[..., 1], direction[..., 0], direction[..., 1]
-    return _Lines(px, py, dx, dy, np.asarray(active, bool))
+    return _lp(point, direction, active, hard, radius, preferred)[0]
 
 
 @dataclass
@@ -496,68 +727,23 @@ class ORCAPolicy:
     def __call__(self, obs: np.ndarray, state: WorldState) -> np.ndarray:
         """(B, A, 2) actions; ``obs`` is ignored (everything is read from ``state``)."""
         agent_vel, obstacle_vel = self.velocities(state)
-        B, A = state.agent_radius.shape
-        O, M = state.obstacle_radius.shape[1], state.target_pos.shape[1]
-        actions = np.zeros((B, A, 2))
-        in_play = ~state.done
-        if not in_play.any():
-            return actions
-        pref = self.preferred_velocity(state)
+        return self._actions(state, agent_vel, obstacle_vel)
 
+    def _actions(self, state: WorldState, agent_vel: np.ndarray, obstacle_vel: np.ndarray) -> np.ndarray:
+        """(B, A, 2) actions for ``state`` with the estimated velocities, by the kernels
+        (the memory is neither read nor advanced)."""
         ent = entity_distances(self.config, state)
-        E = O + A + M
-        ent_vel = np.concatenate([obstacle_vel, agent_vel, np.zeros((B, M, 2))], axis=1)
-        moving = np.concatenate(
-            [state.obstacle_chases >= 0, np.ones((B, A), bool), np.zeros((B, M), bool)], axis=1
-        )
-        reciprocal = np.zeros((B, E), bool)
-        reciprocal[:, O : O + A] = True
-        valid = ent.valid & in_play[..., None]
-        if not self.avoid_targets:
-            valid[..., O + A :] = False
-        gap = ent.dist - ent.radius[:, None, :] - state.agent_radius[..., None]
-        valid &= gap < self.neighbor_dist
-        chasing = (state.obstacle_chases >= 0)[:, None, :]
-        if self.chasers == "ignore":
-            valid[..., :O] &= ~chasing
-        elif self.chasers == "until_caught":
-            valid[..., :O] &= ~(chasing & (gap[..., :O] < 0.0))
-
-        # Rows: the agents in play; slots: the K closest neighbours, static ones first.
-        rows = np.flatnonzero(in_play.ravel())
-        world = rows // A
-        K = min(self.max_neighbors, E)
-        gap_r = np.where(valid, gap, np.inf).reshape(B * A, E)[rows]
-        if K < E:
-            near = np.argsort(gap_r, axis=1, kind="stable")[:, :K]
-            gap_r = np.take_along_axis(gap_r, near, axis=1)
-        else:
-            near = np.broadcast_to(np.arange(E), gap_r.shape)
-        mov_r = np.take_along_axis(moving[world], near, axis=1)
-        key = np.where(np.isfinite(gap_r), gap_r + np.where(mov_r, 1e9, 0.0), np.inf)
-        order = np.argsort(key, axis=1, kind="stable")
-        slot = np.take_along_axis(near, order, axis=1)
-        active = np.isfinite(np.take_along_axis(gap_r, order, axis=1))
-        hard = active & ~np.take_along_axis(mov_r, order, axis=1)
-
-        pos_a = state.agent_pos.reshape(B * A, 2)[rows]
-        vel_a = agent_vel.reshape(B * A, 2)[rows]
-        r_a = state.agent_radius.reshape(B * A)[rows]
-        speed = state.agent_speed.reshape(B * A)[rows]
-        pos_o = gather(ent.pos[world], slot)  # (R, K, 2)
-        vel_o = gather(ent_vel[world], slot)
-        r_o = gather(ent.radius[world], slot)
-        mov = gather(moving[world], slot)
-        rho = np.where(gather(reciprocal[world], slot), 0.5, 1.0)
-        inv_tau = STEP_SECONDS / np.where(mov, self.time_horizon, self.obstacle_time_horizon)
-        point, direction = orca_lines(
-            pos_o - pos_a[:, None, :],
-            vel_a[:, None, :] - vel_o,
-            np.broadcast_to(vel_a[:, None, :], pos_o.shape),
-            r_a[:, None] + r_o + self.radius_margin,
-            inv_tau,
-            rho,
-        )
-        v = linear_program3(point, direction, active, hard, speed, pref.reshape(B * A, 2)[rows])
-        actions.reshape(B * A, 2)[rows] = v / np.where(speed > 0.0, speed, 1.0)[:, None]
+        actions = np.empty(state.agent_pos.shape)
+        c = np.ascontiguousarray
+        _orca_worlds(
+            ent.pos, ent.radius, ent.dist, ent.valid,
+            c(state.agent_pos, dtype=np.float64), c(state.agent_radius, dtype=np.float64),
+            c(state.agent_speed, dtype=np.float64), c(~state.done),
+            c(agent_vel, dtype=np.float64), c(obstacle_vel, dtype=np.float64),
+            c(state.obstacle_chases, dtype=np.int64),
+            c(self.preferred_velocity(state), dtype=np.float64),
+            STEP_SECONDS / self.time_horizon, STEP_SECONDS / self.obstacle_time_horizon,
+            self.neighbor_dist, self.max_neighbors, self.avoid_targets, _CHASERS[self.chasers],
+            self.radius_margin, actions,
+        )  # fmt: skip
         return actions
