@@ -79,7 +79,11 @@ entity distances), then one compiled pass: for each agent in play, the gaps to i
 O + A + M entities, an insertion selection of the K = min(max_neighbors, E) closest,
 their K half-planes, linearProgram2 in O(K^2) and, only where that is infeasible,
 linearProgram3 in O(K^3) at worst. The numpy calls are a fixed cost per step, so the
-time per agent-step falls with the batch size.
+time per agent-step falls with the batch size. Measured (``benchmarks/bench_orca.py``,
+one core of a 2-core Xeon; ``docs/performance.md``): a call costs 0.8-1.4 us per
+agent-step at 100-1000 worlds of the simple and large domains (the kernels 0.6-1.0 us of
+it) and 3-7 us at 10 worlds, where the fixed part of about 60-70 us per call dominates;
+the numpy version took 5-17 us at 100-1000 worlds and 48-61 us at 10.
 """
 
 from __future__ import annotations
