@@ -6,7 +6,7 @@ collision avoidance" (ISRR 2009 / STAR 2011), following the logic of RVO2's
 is copied). Every agent of every world is planned in one compiled pass
 (``_orca_worlds``): for each agent its neighbours, half-planes and linear programs, in
 float64 and in the order written (no fast-math), as in :mod:`sb3_robosoccer.kernels`
-(compiled on the first call after an install, then cached on disk).
+(compiled on the first call after an install, about 3 s here, then cached on disk).
 The numpy implementation it replaced (array arithmetic over (agents, neighbours), the
 linear programs masked over agents) is kept in ``sb3_robosoccer.planners._orca_numpy``
 as the tests' reference: the two make the same decisions, bit for bit on the tested
