@@ -307,9 +307,7 @@ def reference_actions(
     ent = entity_distances(policy.config, state)
     E = O + A + M
     ent_vel = np.concatenate([obstacle_vel, agent_vel, np.zeros((B, M, 2))], axis=1)
-    moving = np.concatenate(
-        [state.obstacle_chases >= 0, np.ones((B, A), bool), np.zeros((B, M), bool)], axis=1
-    )
+    moving = np.concatenate([state.obstacle_kind != 0, np.ones((B, A), bool), np.zeros((B, M), bool)], axis=1)
     reciprocal = np.zeros((B, E), bool)
     reciprocal[:, O : O + A] = True
     valid = ent.valid & in_play[..., None]

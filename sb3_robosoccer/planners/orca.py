@@ -54,10 +54,10 @@ scenes of 2-6 reciprocal agents, about 1200 of them infeasible; the two others a
 infeasible ones where RVO2's answer leaves the speed disc (rounding) at the same
 largest violation.
 
-Velocities. Neither the world state nor the observation holds velocities. The policy
-keeps the positions of the previous call and estimates every velocity (the agent's own,
-its teammates', chasing opponents') as the last step's displacement; static opponents
-and targets have zero velocity. The memory is used for a world only when that world's
+Velocities. The policy reads no velocity off the world (a real robot's planner would not
+see them either): it keeps the positions of the previous call and estimates every
+velocity (the agent's own, its teammates', the moving opponents': chasers,
+interceptors, patrols) as the last step's displacement; static opponents and targets have zero velocity. The memory is used for a world only when that world's
 ``seed`` and ``problem`` are unchanged and its ``t`` is the remembered one plus one (or
 the same, with the same positions: a repeated call gives the same actions); at ``t = 0``,
 for another problem, or after a change of shapes, velocities are zero. The same state
@@ -95,6 +95,7 @@ from typing import Literal
 import numpy as np
 from numba import njit
 
+from sb3_robosoccer import kernels
 from sb3_robosoccer.domains import DomainConfig, load_domain
 from sb3_robosoccer.kernels import _insert
 from sb3_robosoccer.world import WorldState, entity_distances
@@ -394,6 +395,11 @@ def _lines_rows(
         )  # fmt: skip
 
 
+def _moving(state: WorldState) -> np.ndarray:
+    """(B, O) the opponents that move (every motion but ``static``)."""
+    return state.obstacle_kind != kernels.MOTION_STATIC
+
+
 @njit(cache=True)
 def _orca_worlds(
     ent_pos: np.ndarray,
@@ -407,6 +413,7 @@ def _orca_worlds(
     agent_vel: np.ndarray,
     obstacle_vel: np.ndarray,
     obstacle_chases: np.ndarray,
+    obstacle_moving: np.ndarray,
     pref: np.ndarray,
     inv_tau_moving: float,
     inv_tau_static: float,
@@ -424,6 +431,9 @@ def _orca_worlds(
     :param in_play: (B, A) agents not done (the others get zero actions)
     :param agent_vel: (B, A, 2) and ``obstacle_vel`` (B, O, 2): the estimated velocities
     :param pref: (B, A, 2) the preferred velocities
+    :param obstacle_chases: (B, O) the agent an opponent aims at (-1: none), which the
+        ``chasers`` option reads; ``obstacle_moving`` (B, O): the opponents that move
+        (chasers, interceptors, patrols), non-cooperative moving discs
     :param chasers: 0 avoid, 1 until caught, 2 ignore (:data:`_CHASERS`)
     """
     B, A = agent_radius.shape
@@ -463,7 +473,7 @@ def _orca_worlds(
                 for n in range(count):
                     e = best_i[n]
                     agent = O <= e < O + A
-                    moving = agent or (e < O and obstacle_chases[b, e] >= 0)
+                    moving = agent or (e < O and obstacle_moving[b, e])
                     if moving != moving_pass:
                         continue
                     if e < O:
@@ -704,7 +714,7 @@ class ORCAPolicy:
             agent_vel = np.where(again[:, None, None], m.agent_vel, agent_vel)
             obstacle_vel = np.where(nxt[:, None, None], state.obstacle_pos - m.obstacle_pos, obstacle_vel)
             obstacle_vel = np.where(again[:, None, None], m.obstacle_vel, obstacle_vel)
-        obstacle_vel = np.where((state.obstacle_chases >= 0)[..., None], obstacle_vel, 0.0)
+        obstacle_vel = np.where(_moving(state)[..., None], obstacle_vel, 0.0)
         self._memory = _Memory(
             shapes,
             state.t.copy(),
@@ -744,7 +754,7 @@ class ORCAPolicy:
             c(state.agent_pos, dtype=np.float64), c(state.agent_radius, dtype=np.float64),
             c(state.agent_speed, dtype=np.float64), c(~state.done),
             c(agent_vel, dtype=np.float64), c(obstacle_vel, dtype=np.float64),
-            c(state.obstacle_chases, dtype=np.int64),
+            c(state.obstacle_chases, dtype=np.int64), c(_moving(state)),
             c(self.preferred_velocity(state), dtype=np.float64),
             STEP_SECONDS / self.time_horizon, STEP_SECONDS / self.obstacle_time_horizon,
             self.neighbor_dist, self.max_neighbors, self.avoid_targets, _CHASERS[self.chasers],
