@@ -228,3 +228,15 @@ def test_paper_domains_draw_what_they_always_drew():
 def test_invalid_opponent_and_sensing_options_are_named(data, message):
     with pytest.raises(DomainError, match=message):
         parse_domain(data, source="d.yaml")
+
+
+@pytest.mark.parametrize("env_id", ["RoboSoccerAgile-v0", "RoboSoccerCrowd-v0", "RoboSoccerAgilePartial-v0"])
+def test_beyond_paper_domains_are_registered_envs_that_pass_check_env(env_id):
+    import gymnasium as gym
+    from gymnasium.utils.env_checker import check_env
+
+    env = gym.make(f"sb3_robosoccer:{env_id}")
+    check_env(env.unwrapped, skip_render_check=True)
+    obs, _ = env.reset(seed=3, options={"problem": 1})
+    again, _ = env.reset(seed=3, options={"problem": 1})
+    np.testing.assert_array_equal(obs, again)  # the seed fixes observation noise too

@@ -29,6 +29,9 @@ ENV_IDS: dict[str, str] = {
     "RoboSoccerNav-v0": "simple",  # the same env under the name the project's overview uses
     "RoboSoccerDynamic-v0": "dynamic",
     "RoboSoccerLarge-v0": "large",
+    "RoboSoccerAgile-v0": "agile",
+    "RoboSoccerCrowd-v0": "crowd",
+    "RoboSoccerAgilePartial-v0": "agile_partial",
 }
 
 #: Problems drawn by a plain ``reset()`` take seeds and indices below this bound.
