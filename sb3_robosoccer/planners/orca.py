@@ -56,12 +56,14 @@ largest violation.
 
 Velocities. The policy reads no velocity off the world (a real robot's planner would not
 see them either): it keeps the positions of the previous call and estimates every
-velocity (the agent's own, its teammates', the moving opponents': chasers,
-interceptors, patrols) as the last step's displacement; static opponents and targets have zero velocity. The memory is used for a world only when that world's
-``seed`` and ``problem`` are unchanged and its ``t`` is the remembered one plus one (or
-the same, with the same positions: a repeated call gives the same actions); at ``t = 0``,
-for another problem, or after a change of shapes, velocities are zero. The same state
-sequence thus gives the same actions: nothing is random. :meth:`ORCAPolicy.reset`
+velocity (the agent's own, its teammates', the moving opponents': chasers, interceptors,
+patrols) as the last step's displacement; static opponents and targets have zero
+velocity. The memory is used for a world only when that world's ``seed`` and ``problem``
+are unchanged and its ``t`` is the remembered one plus one (or the same, with the same
+positions: a repeated call gives the same actions); at ``t = 0``, for another problem,
+or after a change of shapes, velocities are zero. The same state sequence thus gives the
+same actions: nothing is random.
+:meth:`ORCAPolicy.reset`
 forgets the memory.
 
 Units: positions in metres, velocities in metres per step, the horizons in seconds
