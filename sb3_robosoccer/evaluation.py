@@ -322,7 +322,7 @@ class _Recorder:
         return out.sort_values(["seed", "problem", "step"], kind="stable", ignore_index=True)
 
 
-POLICY_KINDS = ("model", "baseline", "untrained", "orca", "rrtstar", "rrtconnect")
+POLICY_KINDS = ("model", "baseline", "untrained", "orca", "rrtstar", "rrtconnect", "mpc")
 
 
 def make_policy(
@@ -332,17 +332,20 @@ def make_policy(
     deterministic: bool = True,
     planning_ms: float | None = None,
     planner_seed: int = 0,
+    planner_options: dict[str, Any] | None = None,
 ) -> tuple[TeamPolicy, DomainConfig, dict[str, str]]:
     """The policy to evaluate, the domain with its observation settings, and its model file.
 
     :param kind: one of :data:`POLICY_KINDS`: ``"model"`` (``model_path``, or the
         embedded default model when it is ``None``), ``"baseline"``, ``"untrained"`` (the
         default config's network, freshly initialized with the config's seed), or a
-        classical planner (:func:`sb3_robosoccer.planners.make_planner`: ``"orca"``,
-        ``"rrtstar"``, ``"rrtconnect"``)
+        planner (:func:`sb3_robosoccer.planners.make_planner`: ``"orca"``, ``"rrtstar"``,
+        ``"rrtconnect"``, ``"mpc"``)
     :param planning_ms: RRT* / RRTConnect: planning time per decision (``None``: the
         first solution)
-    :param planner_seed: RRT* / RRTConnect: the seed mixed into every plan
+    :param planner_seed: RRT* / RRTConnect / MPC: the seed mixed into every plan
+    :param planner_options: further keyword arguments of the planner's class
+        (:func:`sb3_robosoccer.planners.planner_options` builds them from strings)
     :return: (policy, domain config, ``{"model_file": ..., "model_sha256": ...}``)
     :raises ModelFileError: the model file is missing or corrupt
     :raises MissingExtraError: the planner's optional dependency is not installed
@@ -354,7 +357,12 @@ def make_policy(
     config = load_domain(domain)
     no_file = {"model_file": "", "model_sha256": ""}
     if kind in PLANNERS:
-        return make_planner(kind, config, planning_ms=planning_ms, seed=planner_seed), config, no_file
+        planner = make_planner(
+            kind, config, planning_ms=planning_ms, seed=planner_seed, **(planner_options or {})
+        )
+        return planner, config, no_file
+    if planner_options:
+        raise ValueError("planner options go with a planner policy")
     if planning_ms is not None:
         raise ValueError("a planning time goes with rrtstar or rrtconnect")
     if kind == "baseline":
