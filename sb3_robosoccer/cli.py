@@ -114,8 +114,9 @@ def run() -> None:  # pragma: no cover - console entry point alternative
 
 class PolicyKind(str, Enum):
     """What drives the agents: a model (``--model`` or the embedded one), the straight-line
-    baseline, an untrained net, or a classical planner (``orca``; ``rrtstar`` and
-    ``rrtconnect`` need the ``classical`` extra)."""
+    baseline, an untrained net, a classical planner (``orca``; ``rrtstar`` and
+    ``rrtconnect`` need the ``classical`` extra), or the MPC reference (``mpc``, which
+    rolls out the world's own model)."""
 
     model = "model"
     baseline = "baseline"
@@ -123,10 +124,15 @@ class PolicyKind(str, Enum):
     orca = "orca"
     rrtstar = "rrtstar"
     rrtconnect = "rrtconnect"
+    mpc = "mpc"
 
 
 PolicyOpt = Annotated[
-    PolicyKind, typer.Option(help="What drives the agents (rrtstar, rrtconnect: the classical extra).")
+    PolicyKind,
+    typer.Option(
+        help="What drives the agents (rrtstar, rrtconnect: the classical extra; mpc: an oracle "
+        "reference that knows the opponents' rules)."
+    ),
 ]
 PlanningMsOpt = Annotated[
     float | None,
@@ -137,7 +143,16 @@ PlanningMsOpt = Annotated[
     ),
 ]
 PlannerSeedOpt = Annotated[
-    int, typer.Option("--planner-seed", min=0, help="rrtstar/rrtconnect: seed mixed into every plan.")
+    int, typer.Option("--planner-seed", min=0, help="rrtstar/rrtconnect/mpc: seed mixed into every plan.")
+]
+PlannerOptionOpt = Annotated[
+    list[str] | None,
+    typer.Option(
+        "--planner-option",
+        metavar="KEY=VALUE",
+        help="A planner's constructor option, repeatable (mpc: candidates, horizon, hold, commit, "
+        "rollout, cem_iterations, elite_fraction, gamma, terminal_weight; see the planner's docstring).",
+    ),
 ]
 ModelOpt = Annotated[
     Path | None, typer.Option(help="A model file from robosoccer train (default: the embedded model).")
@@ -150,18 +165,23 @@ def _choose_policy(
     domain: DomainConfig,
     planning_ms: float | None,
     planner_seed: int,
+    planner_option: list[str] | None = None,
     deterministic: bool = True,
 ) -> tuple:
     """make_policy, after the checks of the flags that go with one policy only."""
     from sb3_robosoccer.evaluation import make_policy
+    from sb3_robosoccer.planners import PLANNERS, SEEDED_PLANNERS, planner_options
 
     if model is not None and policy is not PolicyKind.model:
         raise CliError("--model goes with --policy model (the default); drop one of them")
     planning = policy in (PolicyKind.rrtstar, PolicyKind.rrtconnect)
     if planning_ms is not None and not planning:
         raise CliError("--planning-ms goes with --policy rrtstar or rrtconnect")
-    if planner_seed and not planning:
-        raise CliError("--planner-seed goes with --policy rrtstar or rrtconnect")
+    if planner_seed and policy.value not in SEEDED_PLANNERS:
+        raise CliError("--planner-seed goes with --policy rrtstar, rrtconnect or mpc")
+    if planner_option and policy.value not in PLANNERS:
+        raise CliError(f"--planner-option goes with --policy {', '.join(PLANNERS[:-1])} or {PLANNERS[-1]}")
+    options = planner_options(policy.value, planner_option) if planner_option else None
     return make_policy(
         policy.value,
         model,
@@ -169,6 +189,7 @@ def _choose_policy(
         deterministic=deterministic,
         planning_ms=planning_ms,
         planner_seed=planner_seed,
+        planner_options=options,
     )
 
 
@@ -193,6 +214,7 @@ def render(
     model: ModelOpt = None,
     planning_ms: PlanningMsOpt = None,
     planner_seed: PlannerSeedOpt = 0,
+    planner_option: PlannerOptionOpt = None,
     fps: Annotated[int, typer.Option(min=1, help="GIF only: frames per second (10 is real time).")] = 10,
     max_frames: Annotated[
         int | None,
@@ -213,7 +235,9 @@ def render(
     from sb3_robosoccer.episode import record_episode
     from sb3_robosoccer.evaluation import StatePolicy
 
-    team, config, _ = _choose_policy(policy, model, load_domain(domain), planning_ms, planner_seed)
+    team, config, _ = _choose_policy(
+        policy, model, load_domain(domain), planning_ms, planner_seed, planner_option
+    )
     episode = record_episode(config, seed, problem, StatePolicy(team, config))
     try:
         if kind == "plot":
@@ -389,6 +413,7 @@ def eval_(
     policy: PolicyOpt = PolicyKind.model,
     planning_ms: PlanningMsOpt = None,
     planner_seed: PlannerSeedOpt = 0,
+    planner_option: PlannerOptionOpt = None,
     seeds: SeedsOpt = "10,11,12",  # type: ignore[assignment]
     problems: ProblemsOpt = 100,
     out: Annotated[
@@ -412,7 +437,9 @@ def eval_(
     out = out or Path("results") / "eval" / domain.name
     names = ["episodes.csv", "summary.csv"] + (["trajectories.csv"] if trajectories else [])
     check_out_dir(out, names, force)
-    chosen = _choose_policy(policy, model, domain, planning_ms, planner_seed, deterministic=not stochastic)
+    chosen = _choose_policy(
+        policy, model, domain, planning_ms, planner_seed, planner_option, deterministic=not stochastic
+    )
     episodes, paths = _run_with_progress([chosen], seeds, problems, trajectories, progress)
     summary = summarize(episodes)
     out.mkdir(parents=True, exist_ok=True)
@@ -440,6 +467,7 @@ def compare_baseline(
     policy: PolicyOpt = PolicyKind.model,
     planning_ms: PlanningMsOpt = None,
     planner_seed: PlannerSeedOpt = 0,
+    planner_option: PlannerOptionOpt = None,
     seeds: SeedsOpt = "10,11,12",  # type: ignore[assignment]
     problems: ProblemsOpt = 100,
     out: Annotated[
@@ -467,7 +495,7 @@ def compare_baseline(
     out = out or Path("results") / "compare" / domain.name
     names = ["episodes.csv", "paired.csv", "summary.csv"]
     check_out_dir(out, names, force)
-    trained = _choose_policy(policy, model, domain, planning_ms, planner_seed)
+    trained = _choose_policy(policy, model, domain, planning_ms, planner_seed, planner_option)
     baseline = make_policy("baseline", None, domain)
     episodes, _ = _run_with_progress([trained, baseline], seeds, problems, False, progress)
     name = trained[0].name

@@ -1,5 +1,6 @@
-"""The classical planners through the CLI: eval, compare-baseline and render, the flags
-that go with them, and the error without the classical extra."""
+"""The planners through the CLI: eval, compare-baseline and render, the flags that go with
+them (--planning-ms, --planner-seed, --planner-option), and the error without the
+classical extra."""
 
 from __future__ import annotations
 
@@ -75,12 +76,13 @@ def test_rrt_without_the_extra_names_it(tmp_path, without_ompl, planner):
     assert render.exit_code == 1 and "classical" in render.output
 
 
-def test_orca_needs_no_extra(without_ompl):
-    policy, _, files = make_policy("orca", None, "simple")
-    assert policy.name == "orca" and files["model_file"] == ""
+@pytest.mark.parametrize("planner", ["orca", "mpc"])
+def test_orca_and_mpc_need_no_extra(without_ompl, planner):
+    policy, _, files = make_policy(planner, None, "simple")
+    assert policy.name == planner and files["model_file"] == ""
 
 
-@pytest.mark.parametrize("policy", ["orca", "rrtconnect"])
+@pytest.mark.parametrize("policy", ["orca", "mpc", "rrtconnect"])
 def test_render_drives_the_episode_with_a_planner(tmp_path, policy):
     if policy == "rrtconnect":
         pytest.importorskip("ompl")
@@ -98,3 +100,31 @@ def test_rrtstar_eval_with_a_budget_and_seed(tmp_path):
     assert result.exit_code == 0, result.output
     episodes = pd.read_csv(out / "episodes.csv")
     assert list(episodes.columns) == EPISODE_COLUMNS and episodes.policy.tolist() == ["rrtstar_2ms"]
+
+
+def test_cli_eval_mpc_with_options(tmp_path):
+    out = tmp_path / "mpc"
+    args = ["eval", "--domain", "dynamic", "--policy", "mpc", "--seeds", "5", "--problems", "2"]
+    opts = ["--planner-option", "candidates=6", "--planner-option", "horizon=6", "--planner-seed", "1"]
+    result = run(*args, *opts, "-o", str(out))
+    assert result.exit_code == 0, result.output
+    episodes = pd.read_csv(out / "episodes.csv")
+    assert list(episodes.columns) == EPISODE_COLUMNS and len(episodes) == 2
+    assert (episodes.policy == "mpc").all() and (episodes.decision_ms > 0).all()
+
+
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        (["--policy", "mpc", "--planner-option", "horizon=0"], "error: horizon must be >= 1, got 0"),
+        (["--policy", "mpc", "--planner-option", "depth=3"], "error: unknown planner option 'depth' for mpc"),
+        (["--policy", "mpc", "--planner-option", "horizon=x"], "error: planner option horizon='x': expected"),
+        (["--policy", "mpc", "--planning-ms", "5"], "error: --planning-ms goes with --policy rrtstar"),
+        (["--policy", "baseline", "--planner-option", "horizon=3"], "error: --planner-option goes with"),
+    ],
+)
+def test_cli_bad_mpc_options_are_one_line_errors(tmp_path, args, message):
+    result = run("eval", "--domain", "dynamic", *args, "--problems", "1", "-o", str(tmp_path / "x"))
+    assert result.exit_code == 1
+    assert len(result.output.strip().splitlines()) == 1 and result.output.startswith(message)
+    assert not (tmp_path / "x").exists()
