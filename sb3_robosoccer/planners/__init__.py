@@ -123,11 +123,11 @@ def planner_options(name: str, items: Sequence[str]) -> dict[str, Any]:
         key = key.strip().replace("-", "_")
         if not sep or not key:
             raise ValueError(f"planner option {item!r}: expected key=value")
-        if key in _NOT_OPTIONS:
-            raise ValueError(f"planner option {key!r}: set it with {_NOT_OPTIONS[key]}")
         if key not in known:
             choices = ", ".join(k for k in known if k not in _NOT_OPTIONS)
             raise ValueError(f"unknown planner option {key!r} for {name}: expected one of {choices}")
+        if key in _NOT_OPTIONS:
+            raise ValueError(f"planner option {key!r}: set it with {_NOT_OPTIONS[key]}")
         if key in options:
             raise ValueError(f"planner option {key!r} given twice")
         options[key] = _convert(key, raw.strip(), hints.get(key, str))
