@@ -50,7 +50,10 @@ actions); otherwise it replans. :meth:`MPCPolicy.reset` forgets the memory.
 Cost: per replanning agent K x horizon world-steps per round (plus the baseline for the
 teammates), in one array operation per rollout step; so the time per agent-step falls
 with the batch, like the other vectorized policies. Measured in ``docs/performance.md``
-("Classical planners").
+("The MPC reference"): the defaults (18 candidates, 20 steps, commit 1, no
+cross-entropy) cost about 0.2 ms per agent-step in a batch of 30 problems and 4-35 s for
+300 problems of a built-in domain on one core; larger settings and cross-entropy rounds
+did not score measurably better there.
 
 The policy never builds a :class:`~sb3_robosoccer.world.WorldState` by its fields (only
 ``take`` and array operations on the positions, progress and targets), so new opponent
