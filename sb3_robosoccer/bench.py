@@ -35,6 +35,7 @@ import resource
 import statistics
 import time
 from collections.abc import Callable, Sequence
+from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 from typing import Any
 
@@ -389,8 +390,9 @@ def run_bench(
         if name == "planners":
             kwargs |= {"domains": list(domains), "problems": planner_problems}
         start = time.perf_counter()
-        with ctx.Pool(1) as pool:
-            rows, peak_kib = pool.apply(_child, (name, kwargs))
+        # A process pool's workers are not daemons: a section may start processes of its own.
+        with ProcessPoolExecutor(1, mp_context=ctx) as pool:
+            rows, peak_kib = pool.submit(_child, name, kwargs).result()
         memory.append(dict(section=name, peak_rss_mib=peak_kib / 1024, wall_s=time.perf_counter() - start))
         files[name] = write_csv(pd.DataFrame(rows), out / f"bench_{name}.csv")
         if progress is not None:

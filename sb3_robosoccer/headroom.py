@@ -26,6 +26,7 @@ import multiprocessing
 import os
 import time
 from collections.abc import Callable, Sequence
+from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 from typing import Any
 
@@ -106,10 +107,10 @@ def run_headroom(
     ctx = multiprocessing.get_context("spawn")
     counter = ctx.Value("i", 0)
     frames = {}
-    with ctx.Pool(jobs, initializer=_pin, initargs=(counter,)) as pool:
-        pending = {cell: pool.apply_async(_cell, (*cell, list(seeds), problems)) for cell in cells}
-        for cell, result in pending.items():
-            frames[cell] = result.get()
+    with ProcessPoolExecutor(jobs, mp_context=ctx, initializer=_pin, initargs=(counter,)) as pool:
+        pending = {cell: pool.submit(_cell, *cell, list(seeds), problems) for cell in cells}
+        for cell, future in pending.items():
+            frames[cell] = future.result()
             if progress is not None:
                 wall = frames[cell].wall_s.iloc[0]
                 progress(f"headroom: {cell[0]} {cell[1]}: {wall:.0f} s")

@@ -53,3 +53,20 @@ def test_a_tiny_run_on_real_problems():
     assert sorted(set(episodes.policy)) == ["baseline", "orca"] and len(episodes) == 4
     table = headroom_table(episodes)
     assert (table.problems == 2).all() and (table.decision_ms > 0).all()
+
+
+def test_bench_headroom_section_writes_the_table_episodes_png_and_markdown(tmp_path):
+    from typer.testing import CliRunner
+
+    from sb3_robosoccer.cli import app
+
+    args = ["bench", "--out", str(tmp_path), "--sections", "headroom", "--headroom-domains", "agile"]
+    result = CliRunner().invoke(app, [*args, "--headroom-problems", "1"])
+    assert result.exit_code == 0, result.output
+    table = pd.read_csv(tmp_path / "bench_headroom.csv")
+    assert table.policy.tolist() == ["baseline", "orca", "rrtstar", "mpc", "model"]
+    assert (table.problems == 3).all()  # one problem of each test seed
+    episodes = pd.read_csv(tmp_path / "headroom_episodes.csv")
+    assert sorted(set(episodes.seed)) == [10, 11, 12] and len(episodes) == 15
+    assert "| agile | mpc (" in (tmp_path / "headroom.md").read_text()
+    assert (tmp_path / "headroom.png").stat().st_size > 0
