@@ -18,6 +18,13 @@ broken by entity index (obstacles, then agents, then targets), closest first. Th
 paper reward sums its per-entity terms in that order. Both rules are tested against a
 plain numpy reference (``tests/reference_world.py``).
 
+**Threads.** :func:`step_worlds` and :func:`observe_worlds` loop over the worlds on the
+calling thread; ``*_parallel`` spread the same per-world function (``_step_world``,
+``_observe_world``) over numba's threads with ``prange``, and :func:`over_worlds` picks
+one by the batch size. World ``b`` reads its own inputs and writes only its own rows of
+the outputs and scratch arrays, so the numbers do not depend on the number of threads
+(``NUMBA_NUM_THREADS``, ``numba.set_num_threads``; tested).
+
 Compiled functions are cached on disk (numba's ``cache=True``, next to this file, or in
 ``NUMBA_CACHE_DIR``): the first call after an install compiles them (about 10 s here,
 once).
@@ -26,20 +33,30 @@ once).
 from __future__ import annotations
 
 import math
+from typing import Any
 
+import numba
 import numpy as np
-from numba import njit
+from numba import njit, prange
 
 __all__ = [
     "OBS_PAPER",
     "OBS_RELATIVE",
     "REWARD_PAPER",
     "REWARD_SCORE",
+    "PARALLEL_MIN_WORLDS",
     "entities_worlds",
     "observe_worlds",
+    "observe_worlds_parallel",
+    "over_worlds",
     "place_discs",
     "step_worlds",
+    "step_worlds_parallel",
 ]
+
+#: Batches of at least this many worlds run on numba's threads (``*_parallel``); smaller
+#: ones on the calling thread, where a parallel launch would cost more than it saves.
+PARALLEL_MIN_WORLDS = 128
 
 REWARD_PAPER = 0
 REWARD_SCORE = 1
@@ -56,6 +73,15 @@ STREAM_OBS_NOISE = 2
 STREAM_OBS_DROPOUT = 3
 
 _U53 = 1.0 / 9007199254740992.0  # 2 ** -53
+
+
+def over_worlds(serial: Any, parallel: Any, n_worlds: int) -> Any:
+    """The kernel to run a batch of ``n_worlds`` with: ``parallel`` (over numba's
+    threads) from :data:`PARALLEL_MIN_WORLDS` worlds on when numba has more than one
+    thread, else ``serial``. Both give the same numbers."""
+    if n_worlds >= PARALLEL_MIN_WORLDS and numba.get_num_threads() > 1:
+        return parallel
+    return serial
 
 
 @njit(cache=True, inline="always")
@@ -318,7 +344,8 @@ def _move_obstacles(
 
 
 @njit(cache=True)
-def step_worlds(
+def _step_world(
+    b: int,
     agent_pos: np.ndarray,
     agent_radius: np.ndarray,
     agent_speed: np.ndarray,
@@ -339,6 +366,9 @@ def step_worlds(
     steps: np.ndarray,
     delay: int,
     turn: float,
+    turn_cos: float,
+    turn_sin: float,
+    turn_reach: float,
     noise: float,
     lead: float,
     actions: np.ndarray,
@@ -371,7 +401,125 @@ def step_worlds(
     clearance: np.ndarray,
     step_length: np.ndarray,
     in_play_out: np.ndarray,
+    in_play_s: np.ndarray,
+    current_s: np.ndarray,
+    best_d_s: np.ndarray,
+    best_i_s: np.ndarray,
 ) -> None:
+    """World ``b`` of :func:`step_worlds`; ``turn_cos``, ``turn_sin`` and ``turn_reach``
+    are ``turn``'s cosine, sine and tightest-turn radius per unit step (0 if unlimited),
+    ``in_play_s`` (B, A), ``current_s`` (B, A), ``best_d_s`` and ``best_i_s`` (B, n)
+    scratch rows, one per world (so that worlds can run on any thread)."""
+    A = agent_radius.shape[1]
+    O = obstacle_radius.shape[1]
+    M = target_pos.shape[1]
+    E = O + A + M
+    N = n_closest
+    n = min(N, E)
+    in_play, current, best_d, best_i = in_play_s[b], current_s[b], best_d_s[b], best_i_s[b]
+    nan, inf = np.nan, np.inf
+    for a in range(A):
+        p = agent_progress[b, a]
+        in_play[a] = p < M
+        current[a] = agent_targets[b, a, min(p, M - 1)]
+        in_play_out[b, a] = in_play[a]
+    # Agents: radial clip, own step length, frozen once done, clipped to the field.
+    for a in range(A):
+        ax, ay = actions[b, a, 0], actions[b, a, 1]
+        norm = math.sqrt(ax * ax + ay * ay)
+        scale = agent_speed[b, a] / max(1.0, norm) if in_play[a] else 0.0
+        x = min(max(agent_pos[b, a, 0] + ax * scale, 0.0), length)
+        y = min(max(agent_pos[b, a, 1] + ay * scale, 0.0), width)
+        new_agent_pos[b, a, 0] = x
+        new_agent_pos[b, a, 1] = y
+        mx, my = x - agent_pos[b, a, 0], y - agent_pos[b, a, 1]
+        step_length[b, a] = math.sqrt(mx * mx + my * my)
+    # The agents' position history: the position before this move goes first.
+    H = agent_history.shape[1]
+    for a in range(A):
+        for h in range(H - 1, 0, -1):
+            new_history[b, h, a, 0] = agent_history[b, h - 1, a, 0]
+            new_history[b, h, a, 1] = agent_history[b, h - 1, a, 1]
+        new_history[b, 0, a, 0] = agent_pos[b, a, 0]
+        new_history[b, 0, a, 1] = agent_pos[b, a, 1]
+    # Opponents: every one aims by its motion's rule at the state before the move.
+    _move_obstacles(
+        b, agent_pos, agent_history, in_play, obstacle_pos, obstacle_kind, obstacle_chases,
+        obstacle_step, obstacle_vel, waypoints, waypoint, delay, turn, turn_cos, turn_sin,
+        turn_reach, noise, lead, length, width, seeds[b], problems[b], steps[b],
+        new_obstacle_pos, new_obstacle_vel, new_waypoint,
+    )  # fmt: skip
+    _write_entities(
+        b, new_obstacle_pos, obstacle_radius, new_agent_pos, agent_radius, target_pos, target_radius,
+        ent_pos, ent_radius,
+    )  # fmt: skip
+    any_reached = False
+    for a in range(A):
+        x, y, ra = new_agent_pos[b, a, 0], new_agent_pos[b, a, 1], agent_radius[b, a]
+        for e in range(E):
+            dx, dy = x - ent_pos[b, e, 0], y - ent_pos[b, e, 1]
+            dist[b, a, e] = math.sqrt(dx * dx + dy * dy)
+        # Collisions with obstacles and teammates in play (validity before the step).
+        gap_min = inf
+        for e in range(O + A):
+            if e >= O and (e - O == a or not in_play[e - O]):
+                continue
+            gap = dist[b, a, e] - (ent_radius[b, e] + ra)
+            if gap < gap_min:
+                gap_min = gap
+        clearance[b, a] = gap_min
+        hit = in_play[a] and gap_min < 0
+        collided[b, a] = hit
+        # Reaching the current target (the pre-switch target also scores the reward).
+        t = current[a]
+        tx, ty = x - target_pos[b, t, 0], y - target_pos[b, t, 1]
+        reach = target_radius + ra
+        got = in_play[a] and tx * tx + ty * ty <= reach * reach
+        reached[b, a] = got
+        any_reached = any_reached or got
+        new_progress[b, a] = agent_progress[b, a] + (1 if got else 0)
+        if not observed[a]:
+            reward[b, a] = nan
+            nearest[b, a, 0] = -2
+            continue
+        count = _select(dist, b, a, O, A, M, t, in_play, best_d, best_i, n)
+        for k in range(N):
+            nearest[b, a, k] = best_i[k] if k < count else -1
+        if not in_play[a]:
+            reward[b, a] = 0.0
+            continue
+        d_target = math.sqrt(tx * tx + ty * ty)
+        if reward_mode == REWARD_PAPER:
+            total = 0.0
+            for k in range(count):
+                g = best_d[k] - (ent_radius[b, best_i[k]] + ra)
+                total += beta1 * g if g >= 0 else beta2 * g
+            reward[b, a] = -alpha * d_target + total
+        else:
+            bx = agent_pos[b, a, 0] - target_pos[b, t, 0]
+            by = agent_pos[b, a, 1] - target_pos[b, t, 1]
+            progress = (math.sqrt(bx * bx + by * by) - d_target) / agent_speed[b, a]
+            reward[b, a] = (
+                target_bonus * (1.0 if got else 0.0)
+                - collision_penalty * (1.0 if hit else 0.0)
+                + progress_weight * progress
+            )
+    # Validity for the next state: the new current targets, and who is still in play.
+    if any_reached:
+        for a in range(A):
+            p = new_progress[b, a]
+            in_play[a] = p < M
+            current[a] = agent_targets[b, a, min(p, M - 1)]
+    for a in range(A):
+        _write_valid(b, a, O, A, M, in_play, current[a], valid)
+        if any_reached and observed[a]:
+            count = _select(dist, b, a, O, A, M, current[a], in_play, best_d, best_i, n)
+            for k in range(N):
+                nearest[b, a, k] = best_i[k] if k < count else -1
+
+
+@njit(cache=True)
+def step_worlds(*args) -> None:  # noqa: ANN002 - the arguments of _step_world after b
     """One step of every world (``SPEC.md``; :func:`sb3_robosoccer.world.transition`).
 
     Inputs are the state's arrays, the opponents' rules (``delay`` .. ``lead``, see
@@ -384,118 +532,17 @@ def step_worlds(
     for the rows of other agents) and the step's events (NaN rewards for agents not
     observed).
     """
-    B, A = agent_radius.shape
-    O = obstacle_radius.shape[1]
-    M = target_pos.shape[1]
-    E = O + A + M
-    N = n_closest
-    n = min(N, E)
-    in_play = np.empty(A, dtype=np.bool_)
-    current = np.empty(A, dtype=np.int64)
-    best_d = np.empty(n)
-    best_i = np.empty(n, dtype=np.int64)
-    nan, inf = np.nan, np.inf
-    turn_cos, turn_sin = math.cos(turn), math.sin(turn)
-    turn_reach = 0.0 if turn <= 0 else 1.0 / (2.0 * math.sin(0.5 * turn))
-    for b in range(B):
-        for a in range(A):
-            p = agent_progress[b, a]
-            in_play[a] = p < M
-            current[a] = agent_targets[b, a, min(p, M - 1)]
-            in_play_out[b, a] = in_play[a]
-        # Agents: radial clip, own step length, frozen once done, clipped to the field.
-        for a in range(A):
-            ax, ay = actions[b, a, 0], actions[b, a, 1]
-            norm = math.sqrt(ax * ax + ay * ay)
-            scale = agent_speed[b, a] / max(1.0, norm) if in_play[a] else 0.0
-            x = min(max(agent_pos[b, a, 0] + ax * scale, 0.0), length)
-            y = min(max(agent_pos[b, a, 1] + ay * scale, 0.0), width)
-            new_agent_pos[b, a, 0] = x
-            new_agent_pos[b, a, 1] = y
-            mx, my = x - agent_pos[b, a, 0], y - agent_pos[b, a, 1]
-            step_length[b, a] = math.sqrt(mx * mx + my * my)
-        # The agents' position history: the position before this move goes first.
-        H = agent_history.shape[1]
-        for a in range(A):
-            for h in range(H - 1, 0, -1):
-                new_history[b, h, a, 0] = agent_history[b, h - 1, a, 0]
-                new_history[b, h, a, 1] = agent_history[b, h - 1, a, 1]
-            new_history[b, 0, a, 0] = agent_pos[b, a, 0]
-            new_history[b, 0, a, 1] = agent_pos[b, a, 1]
-        # Opponents: every one aims by its motion's rule at the state before the move.
-        _move_obstacles(
-            b, agent_pos, agent_history, in_play, obstacle_pos, obstacle_kind, obstacle_chases,
-            obstacle_step, obstacle_vel, waypoints, waypoint, delay, turn, turn_cos, turn_sin,
-            turn_reach, noise, lead, length, width, seeds[b], problems[b], steps[b],
-            new_obstacle_pos, new_obstacle_vel, new_waypoint,
-        )  # fmt: skip
-        _write_entities(
-            b, new_obstacle_pos, obstacle_radius, new_agent_pos, agent_radius, target_pos, target_radius,
-            ent_pos, ent_radius,
-        )  # fmt: skip
-        any_reached = False
-        for a in range(A):
-            x, y, ra = new_agent_pos[b, a, 0], new_agent_pos[b, a, 1], agent_radius[b, a]
-            for e in range(E):
-                dx, dy = x - ent_pos[b, e, 0], y - ent_pos[b, e, 1]
-                dist[b, a, e] = math.sqrt(dx * dx + dy * dy)
-            # Collisions with obstacles and teammates in play (validity before the step).
-            gap_min = inf
-            for e in range(O + A):
-                if e >= O and (e - O == a or not in_play[e - O]):
-                    continue
-                gap = dist[b, a, e] - (ent_radius[b, e] + ra)
-                if gap < gap_min:
-                    gap_min = gap
-            clearance[b, a] = gap_min
-            hit = in_play[a] and gap_min < 0
-            collided[b, a] = hit
-            # Reaching the current target (the pre-switch target also scores the reward).
-            t = current[a]
-            tx, ty = x - target_pos[b, t, 0], y - target_pos[b, t, 1]
-            reach = target_radius + ra
-            got = in_play[a] and tx * tx + ty * ty <= reach * reach
-            reached[b, a] = got
-            any_reached = any_reached or got
-            new_progress[b, a] = agent_progress[b, a] + (1 if got else 0)
-            if not observed[a]:
-                reward[b, a] = nan
-                nearest[b, a, 0] = -2
-                continue
-            count = _select(dist, b, a, O, A, M, t, in_play, best_d, best_i, n)
-            for k in range(N):
-                nearest[b, a, k] = best_i[k] if k < count else -1
-            if not in_play[a]:
-                reward[b, a] = 0.0
-                continue
-            d_target = math.sqrt(tx * tx + ty * ty)
-            if reward_mode == REWARD_PAPER:
-                total = 0.0
-                for k in range(count):
-                    g = best_d[k] - (ent_radius[b, best_i[k]] + ra)
-                    total += beta1 * g if g >= 0 else beta2 * g
-                reward[b, a] = -alpha * d_target + total
-            else:
-                bx = agent_pos[b, a, 0] - target_pos[b, t, 0]
-                by = agent_pos[b, a, 1] - target_pos[b, t, 1]
-                progress = (math.sqrt(bx * bx + by * by) - d_target) / agent_speed[b, a]
-                reward[b, a] = (
-                    target_bonus * (1.0 if got else 0.0)
-                    - collision_penalty * (1.0 if hit else 0.0)
-                    + progress_weight * progress
-                )
-        # Validity for the next state: the new current targets, and who is still in play.
-        if any_reached:
-            for a in range(A):
-                p = new_progress[b, a]
-                in_play[a] = p < M
-                current[a] = agent_targets[b, a, min(p, M - 1)]
-        for a in range(A):
-            _write_valid(b, a, O, A, M, in_play, current[a], valid)
-            if any_reached and observed[a]:
-                count = _select(dist, b, a, O, A, M, current[a], in_play, best_d, best_i, n)
-                for k in range(N):
-                    nearest[b, a, k] = best_i[k] if k < count else -1
+    for b in range(args[0].shape[0]):
+        _step_world(b, *args)
+
+
+@njit(cache=True, parallel=True)
+def step_worlds_parallel(*args) -> None:  # noqa: ANN002
+    """:func:`step_worlds` with the worlds spread over numba's threads (``prange``): the
+    same numbers, whatever the number of threads, since world ``b`` reads and writes only
+    its own rows."""
+    for b in prange(args[0].shape[0]):
+        _step_world(b, *args)
 
 
 @njit(cache=True, inline="always")
@@ -509,7 +556,8 @@ def _seen(d: float, sensing: float, dropout: float, seed: int, problem: int, t: 
 
 
 @njit(cache=True)
-def observe_worlds(
+def _observe_world(
+    b: int,
     ent_pos: np.ndarray,
     ent_radius: np.ndarray,
     dist: np.ndarray,
@@ -533,7 +581,80 @@ def observe_worlds(
     problems: np.ndarray,
     steps: np.ndarray,
     out: np.ndarray,
+    best_i_s: np.ndarray,
+    best_d_s: np.ndarray,
 ) -> None:
+    """World ``b`` of :func:`observe_worlds`; ``best_i_s`` and ``best_d_s`` (B, N) are
+    scratch rows, one per world."""
+    E = dist.shape[2]
+    N = n_closest
+    n = min(N, E)
+    best_i, best_d = best_i_s[b], best_d_s[b]
+    own = 4 if mode == OBS_PAPER else 7
+    width = 4 if mode == OBS_PAPER else 5
+    partial = sensing >= 0 or noise_std > 0 or dropout > 0
+    for r in range(rows.shape[0]):
+        a = rows[r]
+        if partial:
+            count = 0
+            for e in range(E):
+                seen = _seen(dist[b, a, e], sensing, dropout, seeds[b], problems[b], steps[b], a, e)
+                if valid[b, a, e] and seen:
+                    count = _insert(best_d, best_i, count, n, dist[b, a, e], e)
+        elif nearest[b, a, 0] == -2:
+            count = 0
+            for e in range(E):
+                if valid[b, a, e]:
+                    count = _insert(best_d, best_i, count, n, dist[b, a, e], e)
+        else:
+            count = 0
+            while count < N and nearest[b, a, count] >= 0:
+                best_i[count] = nearest[b, a, count]
+                count += 1
+        x, y = agent_pos[b, a, 0], agent_pos[b, a, 1]
+        ra = agent_radius[b, a]
+        o = out[b, r]
+        o[0] = (x - cx) * s
+        o[1] = (y - cy) * s
+        if mode == OBS_PAPER:
+            o[2] = (target[b, a, 0] - cx) * s
+            o[3] = (target[b, a, 1] - cy) * s
+        else:
+            rx, ry = target[b, a, 0] - x, target[b, a, 1] - y
+            o[2] = rx * s
+            o[3] = ry * s
+            o[4] = math.hypot(rx, ry) * s
+            o[5] = ra * s
+            o[6] = agent_speed[b, a] * s
+        for k in range(N):
+            base = own + width * k
+            if k < count:
+                e = best_i[k]
+                px, py, re, d = ent_pos[b, e, 0], ent_pos[b, e, 1], ent_radius[b, e], dist[b, a, e]
+                if noise_std > 0:
+                    key = a * E + e
+                    px += noise_std * _normal(seeds[b], problems[b], steps[b], STREAM_OBS_NOISE, key, 0)
+                    py += noise_std * _normal(seeds[b], problems[b], steps[b], STREAM_OBS_NOISE, key, 1)
+                    d = math.sqrt((px - x) ** 2 + (py - y) ** 2)
+                if mode == OBS_PAPER:
+                    o[base] = (px - cx) * s
+                    o[base + 1] = (py - cy) * s
+                    o[base + 2] = re * s
+                    o[base + 3] = d * s
+                else:
+                    o[base] = (px - x) * s
+                    o[base + 1] = (py - y) * s
+                    o[base + 2] = re * s
+                    o[base + 3] = (d - re - ra) * s
+                    o[base + 4] = 1.0
+            else:
+                for f in range(width):
+                    o[base + f] = 0.0
+                o[base + 3] = diag
+
+
+@njit(cache=True)
+def observe_worlds(*args) -> None:  # noqa: ANN002 - the arguments of _observe_world after b
     """Observations (``sb3_robosoccer.observation``) of the agents ``rows`` of every world.
 
     Partial observability (``sensing`` >= 0 metres, ``noise_std`` > 0 or ``dropout`` > 0):
@@ -548,73 +669,15 @@ def observe_worlds(
         centres ``target``)
     :param out: (B, len(rows), D) float32, written
     """
-    B, A, E = dist.shape
-    N = n_closest
-    n = min(N, E)
-    best_i = np.empty(N, dtype=np.int64)
-    best_d = np.empty(N)
-    own = 4 if mode == OBS_PAPER else 7
-    width = 4 if mode == OBS_PAPER else 5
-    partial = sensing >= 0 or noise_std > 0 or dropout > 0
-    for b in range(B):
-        for r in range(rows.shape[0]):
-            a = rows[r]
-            if partial:
-                count = 0
-                for e in range(E):
-                    seen = _seen(dist[b, a, e], sensing, dropout, seeds[b], problems[b], steps[b], a, e)
-                    if valid[b, a, e] and seen:
-                        count = _insert(best_d, best_i, count, n, dist[b, a, e], e)
-            elif nearest[b, a, 0] == -2:
-                count = 0
-                for e in range(E):
-                    if valid[b, a, e]:
-                        count = _insert(best_d, best_i, count, n, dist[b, a, e], e)
-            else:
-                count = 0
-                while count < N and nearest[b, a, count] >= 0:
-                    best_i[count] = nearest[b, a, count]
-                    count += 1
-            x, y = agent_pos[b, a, 0], agent_pos[b, a, 1]
-            ra = agent_radius[b, a]
-            o = out[b, r]
-            o[0] = (x - cx) * s
-            o[1] = (y - cy) * s
-            if mode == OBS_PAPER:
-                o[2] = (target[b, a, 0] - cx) * s
-                o[3] = (target[b, a, 1] - cy) * s
-            else:
-                rx, ry = target[b, a, 0] - x, target[b, a, 1] - y
-                o[2] = rx * s
-                o[3] = ry * s
-                o[4] = math.hypot(rx, ry) * s
-                o[5] = ra * s
-                o[6] = agent_speed[b, a] * s
-            for k in range(N):
-                base = own + width * k
-                if k < count:
-                    e = best_i[k]
-                    px, py, re, d = ent_pos[b, e, 0], ent_pos[b, e, 1], ent_radius[b, e], dist[b, a, e]
-                    if noise_std > 0:
-                        key = a * E + e
-                        px += noise_std * _normal(seeds[b], problems[b], steps[b], STREAM_OBS_NOISE, key, 0)
-                        py += noise_std * _normal(seeds[b], problems[b], steps[b], STREAM_OBS_NOISE, key, 1)
-                        d = math.sqrt((px - x) ** 2 + (py - y) ** 2)
-                    if mode == OBS_PAPER:
-                        o[base] = (px - cx) * s
-                        o[base + 1] = (py - cy) * s
-                        o[base + 2] = re * s
-                        o[base + 3] = d * s
-                    else:
-                        o[base] = (px - x) * s
-                        o[base + 1] = (py - y) * s
-                        o[base + 2] = re * s
-                        o[base + 3] = (d - re - ra) * s
-                        o[base + 4] = 1.0
-                else:
-                    for f in range(width):
-                        o[base + f] = 0.0
-                    o[base + 3] = diag
+    for b in range(args[0].shape[0]):
+        _observe_world(b, *args)
+
+
+@njit(cache=True, parallel=True)
+def observe_worlds_parallel(*args) -> None:  # noqa: ANN002
+    """:func:`observe_worlds` with the worlds spread over numba's threads."""
+    for b in prange(args[0].shape[0]):
+        _observe_world(b, *args)
 
 
 @njit(cache=True)

@@ -104,7 +104,7 @@ def observe(
         nearest = np.full((B, A_all, 1), -2, dtype=np.int64)
     out = np.empty((B, rows.size, observation_size(config)), dtype=np.float32)
     c = np.ascontiguousarray
-    kernels.observe_worlds(
+    kernels.over_worlds(kernels.observe_worlds, kernels.observe_worlds_parallel, B)(
         c(entities.pos),
         c(entities.radius),
         c(entities.dist),
@@ -128,6 +128,8 @@ def observe(
         c(state.problem),
         c(state.t),
         out,
+        np.empty((B, N), dtype=np.int64),
+        np.empty((B, N)),
     )
     return out
 

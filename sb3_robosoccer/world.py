@@ -334,13 +334,18 @@ def transition(
     reward, clearance, step_length = np.empty((B, A)), np.empty((B, A)), np.empty((B, A))
     reached, collided, in_play = (np.empty((B, A), dtype=bool) for _ in range(3))
     turn = -1.0 if config.obstacle_turn_rate is None else math.radians(config.obstacle_turn_rate)
-    kernels.step_worlds(
+    turn_reach = 0.0 if turn <= 0 else 1.0 / (2.0 * math.sin(0.5 * turn))
+    n = min(config.observation.n_closest, pos.shape[1])
+    kernels.over_worlds(kernels.step_worlds, kernels.step_worlds_parallel, B)(
         *_c(state.agent_pos, state.agent_radius, state.agent_speed, state.agent_targets),
         *_c(state.agent_progress, state.obstacle_pos, state.obstacle_radius, state.obstacle_chases),
         *_c(state.target_pos, history, state.obstacle_kind, state.obstacle_step, state.obstacle_vel),
         *_c(state.obstacle_waypoints, state.obstacle_waypoint, state.seed, state.problem, state.t),
         int(config.obstacle_delay),
         turn,
+        math.cos(turn),
+        math.sin(turn),
+        turn_reach,
         float(config.obstacle_noise),
         float(config.obstacle_lead_steps),
         actions,
@@ -373,6 +378,10 @@ def transition(
         clearance,
         step_length,
         in_play,
+        np.empty((B, A), dtype=bool),
+        np.empty((B, A), dtype=np.int64),
+        np.empty((B, n)),
+        np.empty((B, n), dtype=np.int64),
     )
     t = state.t + 1
     next_state = dataclasses.replace(

@@ -137,3 +137,34 @@ def test_ties_overlaps_and_done_agents_match_the_reference(case):
     np.testing.assert_array_equal(
         observe(config, state, entity_distances(config, state)), ref.observe(config, state)
     )
+
+
+def test_parallel_kernels_give_the_same_numbers_on_any_thread_count():
+    import numba
+
+    from sb3_robosoccer import kernels
+    from sb3_robosoccer.baselines import baseline_actions
+    from sb3_robosoccer.observation import observe
+    from sb3_robosoccer.world import World
+
+    config = World("agile_partial").config
+    B = kernels.PARALLEL_MIN_WORLDS + 3
+    runs = []
+    for threads in (1, numba.config.NUMBA_NUM_THREADS):
+        numba.set_num_threads(threads)
+        try:
+            world = World(config)
+            world.reset(5, np.arange(B))
+            out = []
+            for _ in range(15):
+                events = world.step(baseline_actions(world.state) + 0.3)
+                out += [
+                    events.reward,
+                    world.state.obstacle_pos,
+                    observe(config, world.state, world.entities()),
+                ]
+            runs.append(out)
+        finally:
+            numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
+    for a, b in zip(*runs, strict=True):
+        np.testing.assert_array_equal(a, b)
