@@ -1,8 +1,9 @@
 """The ``robosoccer`` command line: parsing and printing only, the work is in the library.
 
 Errors a user can cause (a bad flag, an unknown domain, a broken YAML file) end with one
-line on stderr, ``error: ...``, and exit status 2 (usage) or 1 (anything else), never a
-traceback. ``ROBOSOCCER_DEBUG=1`` shows the traceback instead.
+line on stderr, ``error: ...``, and exit status 2 (usage: a bad flag or value, with the
+hint to ``--help``) or 1 (anything else), never a traceback. ``ROBOSOCCER_DEBUG=1`` shows
+the traceback instead.
 """
 
 from __future__ import annotations
@@ -16,6 +17,12 @@ from pathlib import Path
 from typing import Annotated, Any, TypeVar
 
 import typer
+from typer.core import TyperGroup
+
+try:  # Typer >= 0.2x carries its own copy of click
+    from typer._click import exceptions as click_exceptions
+except ImportError:  # pragma: no cover - older Typer runs on click itself
+    from click import exceptions as click_exceptions
 
 from sb3_robosoccer.domains import BUILTIN_DOMAINS, DomainConfig, DomainError, load_domain
 from sb3_robosoccer.planners import MissingExtraError
@@ -23,8 +30,46 @@ from sb3_robosoccer.version import __version__
 
 __all__ = ["app"]
 
+
+class OneLineErrors(TyperGroup):
+    """Click's usage errors as one line, ``error: ... (try 'robosoccer CMD --help')``.
+
+    Click prints three lines (usage, hint, error) for a bad flag or value; the project
+    promises one. Everything else (``--help``, ``--version``, the commands' own exits) is
+    click's and Typer's standalone behaviour.
+    """
+
+    def main(self, args: Any = None, prog_name: str | None = None, *pos: Any, **kwargs: Any) -> Any:
+        standalone = kwargs.pop("standalone_mode", True)
+        try:
+            code = super().main(args, prog_name, *pos, standalone_mode=False, **kwargs)
+        except click_exceptions.NoArgsIsHelpError as exc:  # bare ``robosoccer``: the help
+            if not standalone:
+                raise
+            exc.show()
+            sys.exit(exc.exit_code)
+        except click_exceptions.ClickException as exc:
+            if not standalone:
+                raise
+            message = " ".join(exc.format_message().split())
+            ctx = getattr(exc, "ctx", None)
+            if ctx is not None and ctx.command.get_help_option(ctx) is not None:
+                message += f" (try '{ctx.command_path} --help')"
+            typer.echo(f"error: {message}", err=True)
+            sys.exit(exc.exit_code)
+        except click_exceptions.Abort:
+            if not standalone:
+                raise
+            typer.echo("aborted", err=True)
+            sys.exit(1)
+        if not standalone:
+            return code
+        sys.exit(code if isinstance(code, int) else 0)
+
+
 app = typer.Typer(
     name="robosoccer",
+    cls=OneLineErrors,
     help="Robosoccer motion planning: the batched benchmark world and its tools.",
     no_args_is_help=True,
     add_completion=False,
@@ -175,7 +220,7 @@ def _choose_policy(
 RENDER_SUFFIXES = {".png": "plot", ".gif": "animation"}
 
 
-@app.command()
+@app.command(short_help="Draw one episode as a PNG plot or a GIF animation.")
 @reports_errors
 def render(
     out: Annotated[
@@ -242,7 +287,7 @@ def _train_config_path(value: str) -> Path:
     return path
 
 
-@app.command()
+@app.command(short_help="Train a policy from a YAML config into a run folder.")
 @reports_errors
 def train(
     config: Annotated[
@@ -381,7 +426,7 @@ def _fmt(value: float) -> str:
     return "" if value != value else f"{value:.3g}"  # NaN -> empty
 
 
-@app.command("eval")
+@app.command("eval", short_help="Evaluate a policy on a domain's test problems.")
 @reports_errors
 def eval_(
     domain: DomainOpt = "large",  # type: ignore[assignment]
@@ -432,7 +477,7 @@ def eval_(
     typer.echo(f"wrote {', '.join(str(out / n) for n in names)}")
 
 
-@app.command("compare-baseline")
+@app.command("compare-baseline", short_help="A policy and the baseline on the same problems.")
 @reports_errors
 def compare_baseline(
     domain: DomainOpt = "large",  # type: ignore[assignment]
@@ -509,7 +554,7 @@ def _domain_list(value: str) -> list[str]:
     return names
 
 
-@app.command()
+@app.command(short_help="Evaluate every checkpoint of runs; draw the curves.")
 @reports_errors
 def curves(
     run_dirs: Annotated[list[Path], typer.Argument(help="Run folders of robosoccer train (several: bands).")],
@@ -541,7 +586,7 @@ def curves(
     typer.echo(f"wrote {', '.join(str(out / f) for f in files)}")
 
 
-@app.command()
+@app.command(short_help="The paper's protocol end to end: train, evaluate, plot.")
 @reports_errors
 def reproduce(
     out: Annotated[Path, typer.Option("--out", "-o", help="Folder for runs, CSVs and figures.")] = Path(
@@ -580,7 +625,7 @@ def reproduce(
     )
 
 
-@app.command()
+@app.command(short_help="Measure throughput, scaling, planners and memory.")
 @reports_errors
 def bench(
     out: Annotated[Path, typer.Option("--out", "-o", help="Folder for the CSVs and plots.")] = Path(
@@ -629,3 +674,7 @@ def bench(
         progress=lambda msg: typer.echo(msg, err=True),
     )
     typer.echo("wrote " + ", ".join(str(p) for p in files.values()))
+
+
+if __name__ == "__main__":  # python -m sb3_robosoccer.cli
+    app(prog_name="robosoccer")

@@ -23,11 +23,39 @@ def test_version_and_help():
     assert result.exit_code == 0 and "render" in result.output
 
 
-def test_unknown_option_is_a_short_usage_error():
-    result = CliRunner().invoke(app, ["--frobnicate"])
+@pytest.mark.parametrize(
+    ("args", "message", "hint"),
+    [
+        (["--frobnicate"], "No such option: --frobnicate", "robosoccer --help"),
+        (["eval", "--frobnicate"], "No such option: --frobnicate", "robosoccer eval --help"),
+        (["eval", "--problems", "x"], "'--problems'", "robosoccer eval --help"),
+        (["eval", "--domain", "nope"], "unknown domain 'nope'", "robosoccer eval --help"),
+        (["render"], "Missing option '--out'", "robosoccer render --help"),
+        (["nope"], "No such command 'nope'", "robosoccer --help"),
+    ],
+)
+def test_usage_errors_are_one_line_with_the_help_hint(args, message, hint):
+    result = CliRunner().invoke(app, args, prog_name="robosoccer")
     assert result.exit_code == 2
-    assert "No such option" in result.output
+    lines = result.output.strip().splitlines()
+    assert len(lines) == 1, result.output
+    assert lines[0].startswith("error: ") and message in lines[0] and f"(try '{hint}')" in lines[0]
     assert "Traceback" not in result.output
+
+
+def test_bare_command_prints_the_help():
+    result = CliRunner().invoke(app, [], prog_name="robosoccer")
+    assert result.exit_code == 2 and "Commands:" in result.output
+
+
+def test_top_level_help_shows_every_description_whole():
+    result = CliRunner().invoke(app, ["--help"], prog_name="robosoccer")
+    assert result.exit_code == 0
+    commands = result.output.split("Commands:")[1].strip().splitlines()
+    assert len(commands) == 7
+    for line in commands:
+        assert not line.rstrip().endswith("..."), line
+        assert line.rstrip().endswith("."), line
 
 
 @pytest.mark.skipif(sys.version_info < (3, 11), reason="tomllib is Python 3.11+")
