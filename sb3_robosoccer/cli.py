@@ -80,6 +80,13 @@ app = typer.Typer(
 
 F = TypeVar("F", bound=Callable[..., Any])
 
+#: Problem seeds and indices are held as int64 in the world's state.
+PROBLEM_SEED_MAX = 2**63 - 1
+#: Training seeds reach numpy's legacy seeding (SB3's ``set_random_seed``): 32 bits.
+TRAIN_SEED_MAX = 2**32 - 1
+#: The planners mix their seed in 64 bits.
+PLANNER_SEED_MAX = 2**64 - 1
+
 
 class CliError(Exception):
     """An error to report as one line and exit status 1."""
@@ -182,7 +189,10 @@ PlanningMsOpt = Annotated[
     ),
 ]
 PlannerSeedOpt = Annotated[
-    int, typer.Option("--planner-seed", min=0, help="rrtstar/rrtconnect: seed mixed into every plan.")
+    int,
+    typer.Option(
+        "--planner-seed", min=0, max=PLANNER_SEED_MAX, help="rrtstar/rrtconnect: seed mixed into every plan."
+    ),
 ]
 ModelOpt = Annotated[
     Path | None, typer.Option(help="A model file from robosoccer train (default: the embedded model).")
@@ -232,8 +242,10 @@ def render(
         ),
     ],
     domain: DomainOpt = "simple",  # type: ignore[assignment]  # parsed into a DomainConfig
-    seed: Annotated[int, typer.Option(min=0, help="The problem's seed.")] = 10,
-    problem: Annotated[int, typer.Option(min=0, help="The problem's index within the seed.")] = 0,
+    seed: Annotated[int, typer.Option(min=0, max=PROBLEM_SEED_MAX, help="The problem's seed.")] = 10,
+    problem: Annotated[
+        int, typer.Option(min=0, max=PROBLEM_SEED_MAX, help="The problem's index within the seed.")
+    ] = 0,
     policy: PolicyOpt = PolicyKind.baseline,
     model: ModelOpt = None,
     planning_ms: PlanningMsOpt = None,
@@ -296,7 +308,9 @@ def train(
             "--config", "-c", help="Training config: paper, default, ppo, or the path of a YAML file."
         ),
     ] = "default",
-    seed: Annotated[int | None, typer.Option(min=0, help="Override the config's seed.")] = None,
+    seed: Annotated[
+        int | None, typer.Option(min=0, max=TRAIN_SEED_MAX, help="Override the config's seed.")
+    ] = None,
     steps: Annotated[
         int | None, typer.Option(min=1, help="Override the number of training steps (updates).")
     ] = None,
@@ -370,8 +384,7 @@ class SeedList(list):
     """A list of seeds, parsed from one ``10,11,12`` option value (not a repeated option)."""
 
 
-def _seeds(value: str | SeedList) -> SeedList:
-    """Typer parser for ``--seeds 10,11,12``."""
+def _seed_list(value: str | SeedList, maximum: int) -> SeedList:
     if isinstance(value, SeedList):
         return value
     try:
@@ -380,7 +393,20 @@ def _seeds(value: str | SeedList) -> SeedList:
         raise typer.BadParameter(f"expected comma-separated non-negative integers, got {value!r}") from None
     if not seeds or any(s < 0 for s in seeds) or len(set(seeds)) != len(seeds):
         raise typer.BadParameter(f"expected distinct non-negative integers, got {value!r}")
+    too_big = [s for s in seeds if s > maximum]
+    if too_big:
+        raise typer.BadParameter(f"{too_big[0]} is out of range: seeds go from 0 to {maximum}")
     return SeedList(seeds)
+
+
+def _seeds(value: str | SeedList) -> SeedList:
+    """Typer parser for ``--seeds 10,11,12`` (problem seeds)."""
+    return _seed_list(value, PROBLEM_SEED_MAX)
+
+
+def _training_seeds(value: str | SeedList) -> SeedList:
+    """Typer parser for ``--training-seeds 10,11,12``."""
+    return _seed_list(value, TRAIN_SEED_MAX)
 
 
 SeedsOpt = Annotated[
@@ -594,7 +620,7 @@ def reproduce(
     ),
     config: Annotated[str, typer.Option(help="Training config (the paper's by default).")] = "paper",
     training_seeds: Annotated[
-        SeedList, typer.Option(parser=_seeds, metavar="S1,S2,...", help="Training seeds.")
+        SeedList, typer.Option(parser=_training_seeds, metavar="S1,S2,...", help="Training seeds.")
     ] = "10,11,12",  # type: ignore[assignment]
     seeds: SeedsOpt = "10,11,12",  # type: ignore[assignment]
     problems: ProblemsOpt = 100,

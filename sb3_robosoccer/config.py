@@ -40,7 +40,14 @@ def _safe_load(text: str) -> Any:
 
 
 class ConfigError(ValueError):
-    """A config could not be read or validated. The message is one line."""
+    """A config could not be read or validated. The message is one line.
+
+    :param key: the dotted key the message is about, when there is one
+    """
+
+    def __init__(self, message: str, key: str | None = None) -> None:
+        super().__init__(message)
+        self.key = key
 
 
 ErrorFactory = Callable[[str, str], ConfigError]
@@ -135,7 +142,7 @@ def build_config(cls: type, data: Any, source: str, minima: Minima | None = None
     """
 
     def err(key: str, message: str) -> ConfigError:
-        return ConfigError(f"{source}: {key}: {message}")
+        return ConfigError(f"{source}: {key}: {message}", key=key)
 
     return _build(cls, data, "", err, minima or {})
 

@@ -114,10 +114,13 @@ def record_episode(
     :param problem: the problem's index (non-negative)
     :param policy: anything with ``act(state) -> (B, A, 2)`` actions; ``None`` is the
         target-to-target baseline (:class:`~sb3_robosoccer.baselines.TargetToTargetPolicy`)
-    :raises ValueError: a negative seed or problem, or actions of the wrong shape or
+    :raises ValueError: a negative seed or problem (or one above 2**63 - 1), or actions of the wrong shape or
         not finite
     :raises DomainError: the domain cannot be loaded
     """
+    for what, value in (("seed", seed), ("problem", problem)):
+        if int(value) > 2**63 - 1:  # held as int64 in the world's state
+            raise ValueError(f"{what} {value} is out of range: at most {2**63 - 1}")
     world = World(domain)
     config = world.config
     if policy is None:

@@ -39,10 +39,12 @@ from sb3_robosoccer.world import World, WorldState, entity_distances
 
 __all__ = [
     "POLICY_KINDS",
+    "SEED_MAX",
     "BaselinePolicy",
     "ModelPolicy",
     "StatePolicy",
     "TeamPolicy",
+    "check_seeds",
     "domain_for_model",
     "evaluate",
     "evaluate_state",
@@ -161,6 +163,19 @@ def domain_for_model(domain: str | DomainConfig, model: Any) -> DomainConfig:
     return config
 
 
+#: Problem seeds and indices are held as int64 in the world's state.
+SEED_MAX = 2**63 - 1
+
+
+def check_seeds(seeds: Sequence[int], problems: int = 1) -> None:
+    """:raises ValueError: a seed outside ``[0, SEED_MAX]``, or more problems than int64 holds"""
+    for seed in seeds:
+        if isinstance(seed, bool) or not 0 <= int(seed) <= SEED_MAX:
+            raise ValueError(f"seed {seed} is out of range: seeds go from 0 to {SEED_MAX}")
+    if problems - 1 > SEED_MAX:
+        raise ValueError(f"{problems} problems: problem indices go from 0 to {SEED_MAX}")
+
+
 def evaluate(
     policy: TeamPolicy | Callable[[np.ndarray, WorldState], np.ndarray],
     domain: str | DomainConfig,
@@ -180,6 +195,7 @@ def evaluate(
     """
     if problems < 1:
         raise ValueError(f"problems must be >= 1, got {problems}")
+    check_seeds(seeds, problems)
     config = load_domain(domain)
     seeds_arr = np.repeat(np.asarray(seeds, dtype=np.int64), problems)
     index = np.tile(np.arange(problems), len(seeds))

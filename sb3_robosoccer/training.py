@@ -157,12 +157,17 @@ _MINIMA = {
     "max_wall_time_s": (0, False),
     "torch_threads": (1, True),
 }
+#: Upper bounds: SB3 seeds numpy's legacy generator, which takes 32 bits.
+_MAXIMA = {"seed": 2**32 - 1}
 
 
 def _validate(config: TrainConfig, source: str) -> TrainConfig:
     def err(key: str, message: str) -> ConfigError:
-        return ConfigError(f"{source}: {key}: {message}")
+        return ConfigError(f"{source}: {key}: {message}", key=key)
 
+    for key, maximum in _MAXIMA.items():
+        if getattr(config, key) > maximum:
+            raise err(key, f"must be <= {maximum}, got {getattr(config, key)}")
     try:
         config.domain_config()
     except DomainError as exc:
@@ -189,7 +194,8 @@ def parse_train_config(data: Any, source: str) -> TrainConfig:
     if isinstance(data, Mapping) and "algorithm" in data and data["algorithm"] not in ALGORITHMS:
         raise ConfigError(
             f"{source}: algorithm: unknown algorithm {data['algorithm']!r} "
-            f"(expected one of {', '.join(ALGORITHMS)})"
+            f"(expected one of {', '.join(ALGORITHMS)})",
+            key="algorithm",
         )
     return _validate(build_config(TrainConfig, data, source, _MINIMA), source)
 
@@ -199,8 +205,25 @@ def builtin_train_config(name: str) -> Path:
     return Path(str(resources.files("sb3_robosoccer.configs").joinpath("train", f"{name}.yaml")))
 
 
+def _override_for(key: str | None, overrides: Sequence[str]) -> str | None:
+    """The last ``--set`` item that set ``key``, a key above it or one below it."""
+    if key is None:
+        return None
+    for item in reversed(overrides):
+        set_key = item.partition("=")[0].strip()
+        if key == "domain" and set_key.split(".")[0] in ("domain", "domain_overrides"):
+            return item  # the domain is validated whole
+        if set_key == key or set_key.startswith(key + ".") or key.startswith(set_key + "."):
+            return item
+    return None
+
+
 def load_train_config(path: str | Path, overrides: Sequence[str] = ()) -> TrainConfig:
-    """Read, override (``key.sub=value``) and validate a training config file."""
+    """Read, override (``key.sub=value``) and validate a training config file.
+
+    An error about a key an override set names the override (``--set bogus=1: bogus:
+    unknown key``), not the file.
+    """
     data = read_yaml(path)
     if data is None:
         data = {}
@@ -208,7 +231,14 @@ def load_train_config(path: str | Path, overrides: Sequence[str] = ()) -> TrainC
         raise ConfigError(f"{path}: (top level): must be a mapping, got {type(data).__name__}")
     if overrides:
         data = apply_overrides(data, overrides)
-    return parse_train_config(data, str(path))
+    try:
+        return parse_train_config(data, str(path))
+    except ConfigError as exc:
+        item = _override_for(exc.key, overrides)
+        prefix = f"{path}: "
+        if item is None or not str(exc).startswith(prefix):
+            raise
+        raise ConfigError(f"--set {item}: {str(exc)[len(prefix) :]}", key=exc.key) from None
 
 
 # -- model ----------------------------------------------------------------------------------
@@ -471,6 +501,13 @@ def train(
             raise ConfigError(
                 f"{run_dir}: holds an unfinished run; continue it with --resume {run_dir}, or pass --force"
             )
+        # The model first: a config that cannot build one leaves the folder as it was.
+        try:
+            model = build_model(config, build_env(config))
+        except (TypeError, ValueError, AssertionError) as exc:  # SB3 checks its arguments so
+            raise ConfigError(f"cannot build the {config.algorithm} model: {exc}") from None
+        # Recorded in the saved model, so evaluation can rebuild the observations.
+        model.robosoccer_observation = plain(config.domain_config().observation)
         if run_dir.exists() and force:
             for old in [*run_dir.glob("checkpoints/step_*"), *run_dir.glob("events.out.tfevents.*")]:
                 old.unlink()
@@ -478,9 +515,6 @@ def train(
             (run_dir / "model.zip").unlink(missing_ok=True)
         run_dir.mkdir(parents=True, exist_ok=True)
         _write_yaml(run_dir / "config.yaml", config.resolved())
-        model = build_model(config, build_env(config))
-        # Recorded in the saved model, so evaluation can rebuild the observations.
-        model.robosoccer_observation = plain(config.domain_config().observation)
         start = 0
         _save_checkpoint(model, run_dir, 0)  # the untrained policy: learning curves start here
     th.set_num_threads(config.torch_threads)  # (again: a resumed run reads its config above)

@@ -159,6 +159,8 @@ def test_write_csv_is_atomic(tmp_path, monkeypatch):
         (["eval", "--model", "CORRUPT"], "not a Stable-Baselines3 model file"),
         (["eval", "--model", "OTHER_N"], "observations have shape"),
         (["compare-baseline", "--model", "missing.zip"], "no such model file"),
+        (["eval", "--seeds", str(2**63)], "'--seeds': 9223372036854775808 is out of range"),
+        (["compare-baseline", "--seeds", f"10,{2**64}"], "'--seeds': 18446744073709551616 is out of range"),
     ],
 )
 def test_bad_input_is_one_line_and_writes_nothing(tmp_path, args, message):
@@ -205,3 +207,11 @@ def test_curves_on_tiny_runs(tmp_path):
     assert (out / "curves_simple.png").stat().st_size > 0 and (out / "curves_large.png").exists()
     bad = runner.invoke(app, ["curves", str(tmp_path), "--out", str(tmp_path / "c2")])
     assert bad.exit_code == 1 and "no checkpoints" in bad.output
+
+
+def test_evaluate_rejects_seeds_beyond_int64():
+    from sb3_robosoccer.evaluation import BaselinePolicy, evaluate
+
+    with pytest.raises(ValueError, match="out of range"):
+        evaluate(BaselinePolicy(), "simple", seeds=[2**63], problems=1)
+    assert len(evaluate(BaselinePolicy(), "simple", seeds=[2**63 - 1], problems=1)) == 1

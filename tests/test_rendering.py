@@ -164,6 +164,8 @@ def test_cli_render_png_and_gif(tmp_path) -> None:
         ["--domain", "nope", "--out", "{tmp}/episode.png"],
         ["--seed", "-1", "--out", "{tmp}/episode.png"],
         ["--problem", "-3", "--out", "{tmp}/episode.gif"],
+        ["--seed", str(2**63), "--out", "{tmp}/episode.png"],
+        ["--problem", str(2**63), "--out", "{tmp}/episode.png"],
         ["--policy", "magic", "--out", "{tmp}/episode.png"],
     ],
 )

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import re
 import signal
 from pathlib import Path
 
@@ -294,3 +295,41 @@ def test_an_unfinished_run_is_not_overwritten(tmp_path):
     (tmp_path / "model.zip").unlink()
     with pytest.raises(ConfigError, match="unfinished run.*--resume"):
         train(config, tmp_path)
+
+
+def test_seed_out_of_range_names_the_option_and_writes_nothing(tmp_path):
+    out = tmp_path / "x"
+    result = runner.invoke(app, ["train", "--seed", str(2**32), "--out", str(out), "--no-progress"])
+    assert result.exit_code == 2 and "'--seed'" in result.output and "4294967295" in result.output
+    assert len(result.output.strip().splitlines()) == 1 and not out.exists()
+    with pytest.raises(ConfigError, match=r"run.yaml: seed: must be <= 4294967295"):
+        parse_train_config({**TINY, "seed": 2**32}, "run.yaml")
+    assert parse_train_config({**TINY, "seed": 2**32 - 1}, "run.yaml").seed == 2**32 - 1
+
+
+def test_a_config_the_algorithm_rejects_leaves_no_config_behind(tmp_path):
+    config = parse_train_config({**TINY, "hyperparams": {"n_steps": 0}}, "tiny")
+    with pytest.raises(ConfigError, match="cannot build the batch_mean_reinforce model: n_steps"):
+        train(config, tmp_path / "run")
+    assert not (tmp_path / "run").exists()
+
+
+def test_a_bad_override_is_named_not_the_file(tmp_path):
+    cfg = tmp_path / "tiny.yaml"
+    cfg.write_text(yaml.safe_dump(TINY))
+    for item, message in [
+        ("bogus=1", "bogus: unknown key"),
+        ("hyperparams.learning_rate=-1", "hyperparams.learning_rate: must be a number > 0"),
+        ("domain_overrides.n_agents=-2", "n_agents: must be >= 1"),
+        ("seed=4294967296", "seed: must be <= 4294967295"),
+    ]:
+        with pytest.raises(ConfigError) as info:
+            load_train_config(cfg, [item])
+        assert str(info.value).startswith(f"--set {item}: ") and message in str(info.value)
+        assert str(cfg) not in str(info.value)
+    # a bad key of the file itself still names the file, whatever else is overridden
+    cfg.write_text(yaml.safe_dump({**TINY, "lerning_rate": 1}))
+    with pytest.raises(ConfigError, match=rf"^{re.escape(str(cfg))}: lerning_rate: unknown key"):
+        load_train_config(cfg, ["seed=4"])
+    result = runner.invoke(app, ["train", "--config", "paper", "--set", "bogus=1", "--no-progress"])
+    assert result.exit_code == 1 and result.output.startswith("error: --set bogus=1: bogus: unknown key")
