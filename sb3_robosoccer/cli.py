@@ -111,12 +111,15 @@ def reports_errors(func: F) -> F:
             DomainError,
             MissingExtraError,
             ValueError,
-            FileNotFoundError,
-            PermissionError,
         ) as exc:
             if os.environ.get("ROBOSOCCER_DEBUG"):
                 raise
             fail(str(exc))
+        except OSError as exc:  # a folder that cannot be made, a disk that is full
+            if os.environ.get("ROBOSOCCER_DEBUG"):
+                raise
+            where = f"{exc.filename}: " if exc.filename else ""
+            fail(f"{where}{exc.strerror or exc}")
         except KeyboardInterrupt:
             typer.echo("interrupted", err=True)
             raise typer.Exit(130) from None

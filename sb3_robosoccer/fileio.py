@@ -8,7 +8,27 @@ import tempfile
 from collections.abc import Iterator
 from pathlib import Path
 
-__all__ = ["atomic_path"]
+__all__ = ["NotAFolderError", "atomic_path", "check_folder"]
+
+
+class NotAFolderError(ValueError):
+    """An output folder is, or lies below, a regular file."""
+
+
+def check_folder(path: str | os.PathLike[str]) -> Path:
+    """Check that ``path`` is a folder or can be made one (nothing above it is a file).
+
+    :return: the path
+    :raises NotAFolderError: ``path`` or a folder above it exists and is not a folder
+    """
+    path = Path(path)
+    for above in (path, *path.parents):
+        if above.exists():
+            if not above.is_dir():
+                where = "is a file" if above == path else f"{above} is a file"
+                raise NotAFolderError(f"{path}: {where}, not a folder")
+            break
+    return path
 
 
 @contextlib.contextmanager

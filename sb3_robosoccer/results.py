@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from sb3_robosoccer.fileio import atomic_path
+from sb3_robosoccer.fileio import atomic_path, check_folder
 
 __all__ = [
     "HIGHER_IS_BETTER",
@@ -128,7 +128,12 @@ def paired_differences(episodes: pd.DataFrame, policy: str, reference: str) -> p
 
 
 def check_out_dir(out: Path, names: Sequence[str], force: bool) -> None:
-    """Refuse to write ``names`` into ``out`` if any is there already, unless ``force``."""
+    """Refuse to write ``names`` into ``out`` if any is there already, unless ``force``.
+
+    :raises ResultsExistError: results are there and ``force`` is false
+    :raises NotAFolderError: ``out``, or a folder above it, is a file
+    """
+    check_folder(out)
     existing = [n for n in names if (out / n).exists()]
     if existing and not force:
         raise ResultsExistError(

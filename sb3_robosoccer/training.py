@@ -50,7 +50,7 @@ from stable_baselines3.common.vec_env import VecEnv
 from sb3_robosoccer.config import ConfigError, apply_overrides, build_config, plain, read_yaml
 from sb3_robosoccer.domains import DomainConfig, DomainError, domain_to_dict, load_domain
 from sb3_robosoccer.envs.vec_env import make_vec_env
-from sb3_robosoccer.fileio import atomic_path
+from sb3_robosoccer.fileio import atomic_path, check_folder
 from sb3_robosoccer.reinforce import BatchMeanREINFORCE
 
 __all__ = [
@@ -454,6 +454,21 @@ class TrainResult:
     wall_time_s: float
 
 
+#: What a run folder holds (the module docstring); anything else is someone else's.
+RUN_FILES = ("config.yaml", "model.zip", "checkpoints", "progress.csv")
+
+
+def _foreign_files(run_dir: Path) -> list[str]:
+    """Names in ``run_dir`` that a training run does not write (results, say), sorted."""
+    if not run_dir.is_dir():
+        return []
+    return sorted(
+        p.name
+        for p in run_dir.iterdir()
+        if p.name not in RUN_FILES and not p.name.startswith(("events.out.tfevents.", "."))
+    )
+
+
 def _write_yaml(path: Path, data: Any) -> None:
     with atomic_path(path) as tmp:
         tmp.write_text(yaml.safe_dump(data, sort_keys=False), encoding="utf-8")
@@ -476,10 +491,12 @@ def train(
     :param force: start over in a folder that already holds a finished run
     :param progress: called after every training step with (step, target, stats)
     :param verbose: also log to stdout (SB3's table)
-    :raises ConfigError: a bad config, a finished run without ``force``, nothing to resume
+    :raises ConfigError: a bad config, a finished run or a folder holding other files (results)
+        without ``force``, nothing to resume
+    :raises NotAFolderError: ``run_dir`` or a folder above it is a file
     :raises TrainingInterrupted: Ctrl-C; a checkpoint was written
     """
-    run_dir = Path(run_dir)
+    run_dir = check_folder(run_dir)
     # Before any model is built: torch's orthogonal init (a QR) differs with the thread
     # count, so the same seed gives the same weights only with the same threads.
     config_threads = config.torch_threads if config is not None else None
@@ -500,6 +517,12 @@ def train(
         if list_checkpoints(run_dir) and not force:
             raise ConfigError(
                 f"{run_dir}: holds an unfinished run; continue it with --resume {run_dir}, or pass --force"
+            )
+        foreign = _foreign_files(run_dir)
+        if foreign and not force:
+            raise ConfigError(
+                f"{run_dir}: holds files that are not a training run's ({', '.join(foreign)}); "
+                "choose another folder, or pass --force to write beside them"
             )
         # The model first: a config that cannot build one leaves the folder as it was.
         try:

@@ -215,3 +215,14 @@ def test_evaluate_rejects_seeds_beyond_int64():
     with pytest.raises(ValueError, match="out of range"):
         evaluate(BaselinePolicy(), "simple", seeds=[2**63], problems=1)
     assert len(evaluate(BaselinePolicy(), "simple", seeds=[2**63 - 1], problems=1)) == 1
+
+
+@pytest.mark.parametrize("command", ["eval", "compare-baseline"])
+def test_out_below_a_file_is_one_line(tmp_path, command):
+    (tmp_path / "some_file").write_text("keep")
+    out = tmp_path / "some_file" / "sub"
+    result = run(command, "--domain", "simple", "--problems", "1", "--seeds", "10", "--out", str(out))
+    assert result.exit_code == 1, result.output
+    assert result.output.startswith("error: ") and "some_file is a file, not a folder" in result.output
+    assert len(result.output.strip().splitlines()) == 1
+    assert (tmp_path / "some_file").read_text() == "keep"

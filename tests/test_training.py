@@ -333,3 +333,27 @@ def test_a_bad_override_is_named_not_the_file(tmp_path):
         load_train_config(cfg, ["seed=4"])
     result = runner.invoke(app, ["train", "--config", "paper", "--set", "bogus=1", "--no-progress"])
     assert result.exit_code == 1 and result.output.startswith("error: --set bogus=1: bogus: unknown key")
+
+
+@pytest.mark.parametrize("where", ["some_file", "some_file/sub"])
+def test_train_out_on_a_file_is_one_line(tmp_path, where):
+    (tmp_path / "some_file").write_text("keep")
+    out = tmp_path / where
+    result = runner.invoke(
+        app, ["train", "--config", "paper", "--steps", "1", "--out", str(out), "--no-progress"]
+    )
+    assert result.exit_code == 1, result.output
+    assert "is a file, not a folder" in result.output and len(result.output.strip().splitlines()) == 1
+    assert (tmp_path / "some_file").read_text() == "keep"
+
+
+def test_train_does_not_write_into_a_results_folder_without_force(tmp_path):
+    (tmp_path / "episodes.csv").write_text("domain\nsimple\n")
+    config = parse_train_config({**TINY, "training_steps": 1}, "tiny")
+    with pytest.raises(ConfigError, match=r"not a training run's \(episodes.csv\).*--force"):
+        train(config, tmp_path)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["episodes.csv"]
+    result = runner.invoke(app, ["train", "--config", "paper", "--steps", "1", "--out", str(tmp_path)])
+    assert result.exit_code == 1 and "episodes.csv" in result.output and "--force" in result.output
+    train(config, tmp_path, force=True)  # beside them, and they are kept
+    assert (tmp_path / "model.zip").exists() and (tmp_path / "episodes.csv").read_text() == "domain\nsimple\n"
