@@ -11,6 +11,7 @@ whose one-line message names the file and the key.
 from __future__ import annotations
 
 import dataclasses
+import re
 from collections.abc import Mapping
 from dataclasses import dataclass
 from importlib import resources
@@ -99,7 +100,9 @@ class RewardConfig:
 class DomainConfig:
     """A domain: how problems are drawn and how the world behaves (``SPEC.md``).
 
-    :param name: the domain's name (defaults to the file's stem)
+    :param name: the domain's name, a plain identifier (letters, digits, ``_`` and ``-``,
+        at most 64; it names output folders such as ``results/eval/NAME``); defaults to
+        the file's stem with other characters replaced by ``_``
     :param n_agents: A, teammates controlled by the planner
     :param n_targets: M, targets; every agent visits all M in its own random order
     :param n_obstacles: O, opponents (circular keep-out discs)
@@ -167,6 +170,16 @@ _MINIMA: dict[str, tuple[float, bool]] = {
 }
 
 
+#: What a domain's name may be: it becomes part of output paths.
+NAME_PATTERN = re.compile(r"[A-Za-z0-9_][A-Za-z0-9_-]{0,63}")
+
+
+def _plain_name(stem: str) -> str:
+    """A file's stem made a valid name (``my domain.v2`` -> ``my_domain_v2``)."""
+    name = re.sub(r"[^A-Za-z0-9_-]", "_", stem)[:64]
+    return name if NAME_PATTERN.fullmatch(name) else f"_{name}"[:64]
+
+
 def parse_domain(data: Mapping[str, Any], source: str = "<domain>") -> DomainConfig:
     """Validate a mapping (as read from YAML) into a :class:`DomainConfig`.
 
@@ -178,6 +191,11 @@ def parse_domain(data: Mapping[str, Any], source: str = "<domain>") -> DomainCon
         config: DomainConfig = build_config(DomainConfig, data, source, _MINIMA)
     except ConfigError as exc:
         raise DomainError(str(exc)) from None
+    if not NAME_PATTERN.fullmatch(config.name):
+        raise DomainError(
+            f"{source}: name: must be a plain name (letters, digits, _ and -, at most 64), "
+            f"got {config.name!r}"
+        )
     f = config.field
     if 2 * f.spawn_margin >= min(f.length, f.width):
         raise DomainError(f"{source}: field.spawn_margin: leaves no room to spawn inside the field")
@@ -225,5 +243,5 @@ def load_domain(domain: str | Path | DomainConfig | Mapping[str, Any]) -> Domain
     if data is None:
         data = {}
     if isinstance(data, Mapping) and "name" not in data:
-        data = {**data, "name": stem}
+        data = {**data, "name": _plain_name(stem)}
     return parse_domain(data, source=str(path))

@@ -81,6 +81,11 @@ BAD = [
     ("target_radius: .inf\n", "target_radius: must be finite"),
     ("- 1\n- 2\n", "(top level): must be a mapping"),
     ("n_agents: [1\n", "invalid YAML at line"),
+    ("name: ../../etc/evil\n", "name: must be a plain name"),
+    ("name: a/b\n", "name: must be a plain name"),
+    ("name: ..\n", "name: must be a plain name"),
+    ("name: 'two words'\n", "name: must be a plain name"),
+    ("name: 7\n", "name: must be a non-empty string"),
 ]
 
 
@@ -107,3 +112,26 @@ def test_an_empty_file_is_the_default_domain(tmp_path):
     path = tmp_path / "empty.yaml"
     path.write_text("")
     assert load_domain(path) == DomainConfig(name="empty")
+
+
+def test_a_name_from_the_file_stem_is_made_plain(tmp_path):
+    path = tmp_path / "my domain.v2.yaml"
+    path.write_text("n_obstacles: 3\n")
+    assert load_domain(path).name == "my_domain_v2"
+    assert load_domain(path).replace(n_obstacles=4).name == "my_domain_v2"
+    with pytest.raises(DomainError, match="name: must be a plain name"):
+        load_domain("simple").replace(name="../x")
+
+
+def test_an_evil_name_never_reaches_an_output_path(tmp_path, monkeypatch):
+    from typer.testing import CliRunner
+
+    from sb3_robosoccer.cli import app
+
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "evil.yaml").write_text("name: ../../etc/evil\n")
+    result = CliRunner().invoke(
+        app, ["eval", "--domain", "evil.yaml", "--policy", "baseline", "--problems", "1"]
+    )
+    assert result.exit_code == 2 and "name: must be a plain name" in result.output
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["evil.yaml"]
