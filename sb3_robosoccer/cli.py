@@ -479,22 +479,24 @@ def eval_(
     from rich.console import Console
     from rich.table import Table
 
-    from sb3_robosoccer.results import check_out_dir, summarize, write_csv
+    from sb3_robosoccer.results import check_out_dir, episodes_for_csv, summarize, timing_table, write_csv
 
     if stochastic and policy is not PolicyKind.model and policy is not PolicyKind.untrained:
         raise CliError("--stochastic goes with --policy model or untrained")
     out = out or Path("results") / "eval" / domain.name
-    names = ["episodes.csv", "summary.csv"] + (["trajectories.csv"] if trajectories else [])
+    names = ["episodes.csv", "summary.csv", "timing.csv"] + (["trajectories.csv"] if trajectories else [])
     check_out_dir(out, names, force)
     chosen = _choose_policy(policy, model, domain, planning_ms, planner_seed, deterministic=not stochastic)
     episodes, paths = _run_with_progress([chosen], seeds, problems, trajectories, progress)
     summary = summarize(episodes)
+    timing = timing_table(episodes)
     out.mkdir(parents=True, exist_ok=True)
-    write_csv(episodes, out / "episodes.csv")
+    write_csv(episodes_for_csv(episodes), out / "episodes.csv")
     write_csv(summary, out / "summary.csv")
+    write_csv(timing, out / "timing.csv")
     if paths is not None:
         write_csv(paths, out / "trajectories.csv")
-    overall = summary[summary.seed == "all"]
+    overall = summary[summary.seed.isna()]
     table = Table(title=f"{chosen[0].name} on {domain.name}: {len(seeds)} seeds x {problems} problems")
     for column in ("metric", "mean", "std", "95% CI"):
         table.add_column(column, justify="left" if column == "metric" else "right")
@@ -503,7 +505,16 @@ def eval_(
             row.metric, _fmt(row.mean), _fmt(row.std), f"{_fmt(row.ci95_low)} .. {_fmt(row.ci95_high)}"
         )
     Console().print(table)
+    _echo_timing(timing)
     typer.echo(f"wrote {', '.join(str(out / n) for n in names)}")
+
+
+def _echo_timing(timing: Any) -> None:
+    for row in timing.itertuples():
+        typer.echo(
+            f"decision time, {row.policy}: {row.decision_ms_per_agent_step:.4g} ms per agent-step "
+            f"({row.policy_calls} batched calls over {row.agent_steps} agent-steps)"
+        )
 
 
 @app.command("compare-baseline", short_help="A policy and the baseline on the same problems.")
@@ -531,15 +542,17 @@ def compare_baseline(
     from sb3_robosoccer.results import (
         HIGHER_IS_BETTER,
         check_out_dir,
+        episodes_for_csv,
         paired_differences,
         summarize,
+        timing_table,
         write_csv,
     )
 
     if policy is PolicyKind.baseline:
         raise CliError("--policy baseline: the baseline is what the policy is compared with; choose another")
     out = out or Path("results") / "compare" / domain.name
-    names = ["episodes.csv", "paired.csv", "summary.csv"]
+    names = ["episodes.csv", "paired.csv", "summary.csv", "timing.csv"]
     check_out_dir(out, names, force)
     trained = _choose_policy(policy, model, domain, planning_ms, planner_seed)
     baseline = make_policy("baseline", None, domain)
@@ -548,17 +561,19 @@ def compare_baseline(
     paired = paired_differences(episodes, name, "baseline")
     diff_summary = summarize(paired.assign(policy=f"{name} - baseline"))
     summary = summarize(episodes)
+    timing = timing_table(episodes)
     out.mkdir(parents=True, exist_ok=True)
-    write_csv(episodes, out / "episodes.csv")
+    write_csv(episodes_for_csv(episodes), out / "episodes.csv")
     write_csv(paired, out / "paired.csv")
     write_csv(pd.concat([summary, diff_summary], ignore_index=True), out / "summary.csv")
+    write_csv(timing, out / "timing.csv")
     table = Table(
         title=f"{name} vs baseline on {domain.name}: {len(seeds)} seeds x {problems} problems, paired"
     )
     for column in ("metric", name, "baseline", "difference (95% CI)", "better"):
         table.add_column(column, justify="left" if column in ("metric", "better") else "right")
-    overall = summary[summary.seed == "all"].set_index(["policy", "metric"])
-    for row in diff_summary[diff_summary.seed == "all"].itertuples():
+    overall = summary[summary.seed.isna()].set_index(["policy", "metric"])
+    for row in diff_summary[diff_summary.seed.isna()].itertuples():
         if row.ci95_low > 0 or row.ci95_high < 0:
             better = name if (row.mean > 0) == HIGHER_IS_BETTER[row.metric] else "baseline"
         else:
@@ -571,6 +586,7 @@ def compare_baseline(
             better,
         )
     Console().print(table)
+    _echo_timing(timing)
     typer.echo(f"wrote {', '.join(str(out / n) for n in names)}")
 
 
@@ -638,7 +654,7 @@ def reproduce(
     from sb3_robosoccer.results import check_out_dir
 
     torch.set_num_threads(int(os.environ.get("ROBOSOCCER_TORCH_THREADS", "1")))
-    check_out_dir(out, ["curves.csv", "episodes.csv", "summary.csv"], force)
+    check_out_dir(out, ["curves.csv", "episodes.csv", "summary.csv", "timing.csv"], force)
     start = time.perf_counter()
     files = run_protocol(
         out,

@@ -31,7 +31,11 @@ __all__ = [
     "file_sha256",
     "load_default_model",
     "load_model",
+    "portable_name",
 ]
+
+#: How episodes.csv names the embedded model: the same on every machine.
+EMBEDDED_MODEL_NAME = "sb3_robosoccer:data/default_model.zip"
 
 
 class ModelFileError(ValueError):
@@ -90,3 +94,26 @@ def default_model_info() -> dict[str, Any]:
 def load_default_model(device: str = "cpu") -> BatchMeanREINFORCE:
     """The embedded model, through SB3's ordinary ``load``."""
     return BatchMeanREINFORCE.load(default_model_path(), device=device)
+
+
+def portable_name(path: str | Path | None) -> str:
+    """A model file's name for a results table, the same on every machine that has it.
+
+    The embedded model (``None``, or its own path) is :data:`EMBEDDED_MODEL_NAME`, not
+    its place in site-packages; another file is its path relative to the current folder
+    when it lies below it, else the path as given. The sha256 identifies the file.
+    """
+    if path is None:
+        return EMBEDDED_MODEL_NAME
+    path = Path(path)
+    try:
+        if path.resolve() == default_model_path().resolve():
+            return EMBEDDED_MODEL_NAME
+    except OSError:
+        pass
+    if path.is_absolute():
+        try:
+            return path.relative_to(Path.cwd()).as_posix()
+        except ValueError:
+            return path.as_posix()
+    return path.as_posix()

@@ -27,7 +27,7 @@ from sb3_robosoccer.evaluation import (
     run_policies,
 )
 from sb3_robosoccer.models import load_model
-from sb3_robosoccer.results import summarize, write_csv
+from sb3_robosoccer.results import episodes_for_csv, summarize, timing_table, write_csv
 from sb3_robosoccer.training import builtin_train_config, list_checkpoints, load_train_config, train
 
 __all__ = ["CURVE_METRICS", "checkpoint_curves", "reproduce"]
@@ -107,8 +107,8 @@ def reproduce(
 
     Writes ``OUT/runs/SEED/`` (the training runs), ``OUT/curves.csv`` and
     ``OUT/figure{2,3,4}_{domain}.png`` (learning curves against the baseline),
-    ``OUT/episodes.csv`` and ``OUT/summary.csv`` (the final models of every seed and the
-    baseline on every domain), and ``OUT/figure1_trajectory.png`` (the final model of the
+    ``OUT/episodes.csv``, ``OUT/summary.csv`` and ``OUT/timing.csv`` (the final models of
+    every seed and the baseline on every domain), and ``OUT/figure1_trajectory.png`` (the final model of the
     first seed on problem 0 of seed 10 of the simple domain).
     """
     from sb3_robosoccer import plotting, rendering
@@ -136,8 +136,9 @@ def reproduce(
     for domain in domains:
         finals.append(make_policy("baseline", None, domain))
     episodes, _ = run_policies(finals, seeds, problems)
-    files["episodes"] = write_csv(episodes, out / "episodes.csv")
+    files["episodes"] = write_csv(episodes_for_csv(episodes), out / "episodes.csv")
     files["summary"] = write_csv(summarize(episodes), out / "summary.csv")
+    files["timing"] = write_csv(timing_table(episodes), out / "timing.csv")
     model = load_model(run_dirs[0] / "model.zip")
     simple = domain_for_model("simple", model)
     episode = record_episode(simple, 10, 0, StatePolicy(ModelPolicy(model), simple))

@@ -22,8 +22,10 @@ __all__ = [
     "METRICS",
     "ResultsExistError",
     "check_out_dir",
+    "episodes_for_csv",
     "paired_differences",
     "summarize",
+    "timing_table",
     "t_quantile",
     "write_csv",
 ]
@@ -37,7 +39,6 @@ METRICS: tuple[str, ...] = (
     "steps",
     "path_length",
     "min_clearance",
-    "decision_ms",
 )
 #: Which way is better, per metric (path length: shorter paths to the same targets).
 HIGHER_IS_BETTER = {
@@ -48,7 +49,6 @@ HIGHER_IS_BETTER = {
     "steps": False,
     "path_length": False,
     "min_clearance": True,
-    "decision_ms": False,
 }
 
 _T975 = [12.7062, 4.3027, 3.1824, 2.7764, 2.5706, 2.4469, 2.3646, 2.3060, 2.2622, 2.2281]
@@ -77,6 +77,9 @@ def t_quantile(df: int) -> float:
     )
 
 
+_STATS = ("n", "mean", "std", "ci95_low", "ci95_high")
+
+
 def _stats(values: pd.Series) -> dict[str, float]:
     x = values.astype(float).dropna().to_numpy()
     n = len(x)
@@ -89,13 +92,15 @@ def _stats(values: pd.Series) -> dict[str, float]:
 def summarize(episodes: pd.DataFrame, metrics: Iterable[str] = METRICS) -> pd.DataFrame:
     """Mean, std and 95% t-interval of every metric, per domain x policy x seed and overall.
 
-    :return: long format, one row per (domain, policy, seed, metric); ``seed`` is ``all``
-        for the rows over every seed together
+    :return: long format, one row per (domain, policy, seed, metric); ``seed`` is an
+        integer column (pandas ``Int64``), empty (``<NA>``) in the rows over every seed
+        together, so ``summary[summary.seed == 10]`` and ``summary[summary.seed.isna()]``
+        select what they say
     """
     rows = []
     metrics = [m for m in metrics if m in episodes]
     for (domain, policy), group in episodes.groupby(["domain", "policy"], sort=False):
-        parts = [(str(seed), g) for seed, g in group.groupby("seed", sort=True)] + [("all", group)]
+        parts = [(int(seed), g) for seed, g in group.groupby("seed", sort=True)] + [(pd.NA, group)]
         for seed, part in parts:
             for metric in metrics:
                 rows.append(
@@ -107,7 +112,27 @@ def summarize(episodes: pd.DataFrame, metrics: Iterable[str] = METRICS) -> pd.Da
                         **_stats(part[metric]),
                     }
                 )
-    return pd.DataFrame(rows)
+    frame = pd.DataFrame(rows, columns=["domain", "policy", "seed", "metric", *_STATS])
+    frame["seed"] = frame["seed"].astype("Int64")
+    return frame
+
+
+def episodes_for_csv(episodes: pd.DataFrame) -> pd.DataFrame:
+    """The episodes as ``episodes.csv`` holds them: without the batch-wide ``decision_ms``
+    (one value for every row, which :func:`timing_table` reports once)."""
+    return episodes.drop(columns=["decision_ms"], errors="ignore")
+
+
+def timing_table(episodes: pd.DataFrame) -> pd.DataFrame:
+    """One row per policy: how long its calls took (``timing.csv``).
+
+    ``decision_ms_per_agent_step`` is the policy's wall time over all its batched calls
+    divided by the agent-steps in play: one measurement per evaluation, not per problem.
+    """
+    columns = ["domain", "policy", "problems", "policy_calls", "agent_steps", "policy_s"]
+    rows = episodes.attrs.get("timing", [])
+    table = pd.DataFrame(rows, columns=[*columns, "decision_ms"])
+    return table.rename(columns={"decision_ms": "decision_ms_per_agent_step"})
 
 
 def paired_differences(episodes: pd.DataFrame, policy: str, reference: str) -> pd.DataFrame:

@@ -19,7 +19,8 @@ METRICS = {
 
 def main(path: str) -> int:
     summary = pd.read_csv(path, dtype={"seed": str})
-    overall = summary[(summary.seed == "all") & summary.metric.isin(METRICS)].copy()
+    pooled = summary.seed.isna() | (summary.seed == "all")  # "all": files written before 0.2
+    overall = summary[pooled & summary.metric.isin(METRICS)].copy()
     order = {d: i for i, d in enumerate(["simple", "dynamic", "large"])}
     overall["_d"] = overall.domain.map(order).fillna(len(order))
     overall["_p"] = overall.policy.eq("baseline")

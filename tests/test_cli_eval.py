@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import csv
 import json
 
 import numpy as np
@@ -27,6 +28,8 @@ EPISODE_COLUMNS = [
     "n_targets",
     "n_obstacles",
     "obstacle_motion",
+    "observation_mode",
+    "observation_n_closest",
     "collisions",
     "targets_reached",
     "targets_assigned",
@@ -35,7 +38,6 @@ EPISODE_COLUMNS = [
     "steps",
     "path_length",
     "min_clearance",
-    "decision_ms",
 ]
 
 
@@ -67,10 +69,29 @@ def test_eval_writes_spreadsheet_csv(tmp_path):
     text = (out / "episodes.csv").read_text(encoding="utf-8")
     assert "e-0" not in text and "e+0" not in text  # plain decimals
     assert not text.startswith(",")  # no index column
-    summary = pd.read_csv(out / "summary.csv", dtype={"seed": str})
-    assert set(summary.seed) == {"10", "11", "all"}
+    assert (episodes.observation_mode == "relative").all()  # the embedded model's settings
+    assert (episodes.observation_n_closest == 10).all()
+    assert (episodes.model_file == "sb3_robosoccer:data/default_model.zip").all()  # not a site-packages path
+    assert (episodes.model_sha256 == default_model_info()["sha256"]).all()
+    assert "decision_ms" not in episodes  # one batch-wide value: timing.csv has it, once
+    summary = pd.read_csv(out / "summary.csv")
+    # one type per column: seed is a number, empty in the rows over every seed together
+    assert summary.seed.dtype.kind == "f" and summary.seed.isna().any()
+    assert set(summary.seed.dropna()) == {10, 11} and len(summary[summary.seed == 10]) > 0
+    assert (summary[summary.seed.isna()].n == 6).all()
+    assert "decision_ms" not in set(summary.metric)
+    with open(out / "summary.csv", newline="", encoding="utf-8") as f:
+        seeds = {row["seed"] for row in csv.DictReader(f)}
+    assert seeds == {"10", "11", ""}
     assert {"mean", "std", "ci95_low", "ci95_high", "n"} <= set(summary.columns)
-    assert "targets_reached" in result.output  # the rich table
+    timing = pd.read_csv(out / "timing.csv")
+    assert list(timing.columns) == [
+        "domain", "policy", "problems", "policy_calls", "agent_steps", "policy_s",
+        "decision_ms_per_agent_step",
+    ]  # fmt: skip
+    assert len(timing) == 1 and timing.problems[0] == 6 and timing.decision_ms_per_agent_step[0] > 0
+    assert timing.agent_steps[0] >= timing.policy_calls[0] > 0
+    assert "targets_reached" in result.output and "ms per agent-step" in result.output
 
 
 def test_eval_refuses_to_overwrite_without_force(tmp_path):
@@ -122,10 +143,13 @@ def test_summary_and_paired_statistics():
             "score": [1.0, 3.0, 5.0, 7.0],
         }
     )
-    s = summarize(frame, ["score"]).set_index("seed")
-    assert s.loc["all", "mean"] == 4.0 and s.loc["all", "n"] == 4
+    s = summarize(frame, ["score"])
+    assert str(s.seed.dtype) == "Int64" and s.seed.tolist()[:2] == [1, 2]
+    pooled = s[s.seed.isna()].iloc[0]
+    assert pooled["mean"] == 4.0 and pooled["n"] == 4
     half = t_quantile(3) * np.std([1, 3, 5, 7], ddof=1) / 2
-    assert s.loc["all", "ci95_high"] == pytest.approx(4.0 + half)
+    assert pooled["ci95_high"] == pytest.approx(4.0 + half)
+    assert s[s.seed == 2].iloc[0]["mean"] == 6.0
     assert t_quantile(30) == pytest.approx(2.0423, abs=1e-3)
     other = frame.assign(policy="q", score=frame.score - 1)
     diff = paired_differences(pd.concat([frame, other]), "p", "q")
@@ -226,3 +250,35 @@ def test_out_below_a_file_is_one_line(tmp_path, command):
     assert result.output.startswith("error: ") and "some_file is a file, not a folder" in result.output
     assert len(result.output.strip().splitlines()) == 1
     assert (tmp_path / "some_file").read_text() == "keep"
+
+
+def test_a_model_file_is_named_portably(tmp_path, monkeypatch):
+    from sb3_robosoccer.models import EMBEDDED_MODEL_NAME, portable_name
+
+    monkeypatch.chdir(tmp_path)
+    assert portable_name(None) == EMBEDDED_MODEL_NAME == portable_name(default_model_path())
+    assert portable_name(tmp_path / "runs" / "a" / "model.zip") == "runs/a/model.zip"
+    assert portable_name("runs/a/model.zip") == "runs/a/model.zip"
+    (tmp_path / "m.zip").write_bytes(default_model_path().read_bytes())
+    result = run("eval", "--domain", "simple", "--model", "m.zip", "--seeds", "10", "--problems", "1")
+    assert result.exit_code == 0, result.output
+    episodes = pd.read_csv(tmp_path / "results" / "eval" / "simple" / "episodes.csv")
+    assert episodes.model_file.tolist() == ["m.zip"]
+    assert episodes.model_sha256.tolist() == [default_model_info()["sha256"]]
+
+
+def test_a_domain_asking_for_other_observations_than_the_models_is_an_error(tmp_path):
+    for n in (3, 20):
+        path = tmp_path / f"n{n}.yaml"
+        path.write_text(f"n_obstacles: 10\nobservation: {{mode: relative, n_closest: {n}}}\n")
+        out = tmp_path / f"out{n}"
+        result = run("eval", "--domain", str(path), "--problems", "1", "--seeds", "10", "--out", str(out))
+        assert result.exit_code == 1, result.output
+        assert f"n_closest {n}" in result.output and "n_closest 10" in result.output
+        assert "mode relative" in result.output and not out.exists()
+    model = load_default_model()
+    path = tmp_path / "same.yaml"  # the model's own settings, or none: fine
+    path.write_text("observation: {mode: relative, n_closest: 10}\n")
+    assert domain_for_model(str(path), model).observation.n_closest == 10
+    path.write_text("n_obstacles: 4\n")
+    assert domain_for_model(str(path), model).observation.mode == "relative"

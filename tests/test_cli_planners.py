@@ -22,7 +22,8 @@ def test_eval_orca_writes_the_episodes_schema(tmp_path):
     assert result.exit_code == 0, result.output
     episodes = pd.read_csv(out / "episodes.csv")
     assert list(episodes.columns) == EPISODE_COLUMNS
-    assert (episodes.policy == "orca").all() and (episodes.decision_ms > 0).all()
+    assert (episodes.policy == "orca").all()
+    assert (pd.read_csv(out / "timing.csv").decision_ms_per_agent_step > 0).all()
 
 
 def test_compare_baseline_takes_a_planner(tmp_path):

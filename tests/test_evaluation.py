@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pandas as pd
 import pytest
 
 from sb3_robosoccer import make_vec_env
@@ -63,3 +64,41 @@ def test_metrics_of_a_hand_built_episode():
     assert row.score == 10 * 1 - 3 and not row.success
     assert row.path_length == pytest.approx(1.8)
     assert row.min_clearance == pytest.approx(-0.3)  # at x = 2.0: centres coincide
+
+
+def test_chunks_give_the_same_episodes_and_one_progress_bar():
+    calls = []
+    whole = evaluate(BaselinePolicy(), "dynamic", seeds=[10, 11], problems=5)
+    chunked = evaluate(
+        BaselinePolicy(), "dynamic", seeds=[10, 11], problems=5, chunk_size=3,
+        progress=lambda done, total: calls.append((done, total)),
+    )  # fmt: skip
+    cols = [c for c in whole.columns if c != "decision_ms"]
+    pd.testing.assert_frame_equal(whole[cols], chunked[cols])
+    dones = [d for d, _ in calls]
+    assert {t for _, t in calls} == {4 * 200} and dones == sorted(dones) and dones[-1] == 4 * 200
+    # one timing for the whole evaluation, whatever the chunks
+    assert chunked.attrs["timing"]["policy_calls"] > whole.attrs["timing"]["policy_calls"]
+    assert chunked.attrs["timing"]["agent_steps"] == whole.attrs["timing"]["agent_steps"]
+    assert chunked.decision_ms.nunique() == 1
+
+
+def test_chunked_trajectories_match():
+    _, whole = evaluate(BaselinePolicy(), "simple", seeds=[10], problems=3, trajectories=True)
+    _, chunked = evaluate(BaselinePolicy(), "simple", seeds=[10], problems=3, trajectories=True, chunk_size=2)
+    pd.testing.assert_frame_equal(whole, chunked)
+
+
+def test_results_that_cannot_fit_are_refused_before_running(monkeypatch):
+    from sb3_robosoccer import evaluation
+
+    calls = []
+    with pytest.raises(ValueError, match=r"3,000,000,000 problems need about 1,800.0 GB"):
+        evaluate(lambda obs, state: calls.append(1), "simple", seeds=[10, 11, 12], problems=10**9)
+    assert calls == []
+    monkeypatch.setattr(evaluation, "available_memory", lambda: 10**9)  # 1 GB free
+    evaluation.check_fits("simple", 10**6)  # 0.6 GB of results: fits
+    with pytest.raises(ValueError, match="drop --trajectories"):
+        evaluation.check_fits("simple", 1000, trajectories=True)
+    monkeypatch.setattr(evaluation, "available_memory", lambda: None)  # unknown: no check
+    evaluation.check_fits("simple", 10**12)
