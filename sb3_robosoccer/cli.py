@@ -198,7 +198,15 @@ PlannerSeedOpt = Annotated[
     ),
 ]
 ModelOpt = Annotated[
-    Path | None, typer.Option(help="A model file from robosoccer train (default: the embedded model).")
+    Path | None,
+    typer.Option(help="A model file (robosoccer train, SB3, rl-zoo3; default: the embedded model)."),
+]
+VecNormalizeOpt = Annotated[
+    Path | None,
+    typer.Option(
+        "--vecnormalize",
+        help="The model's VecNormalize statistics (default: vecnormalize.pkl saved with the model, if any).",
+    ),
 ]
 
 
@@ -209,25 +217,32 @@ def _choose_policy(
     planning_ms: float | None,
     planner_seed: int,
     deterministic: bool = True,
+    vecnormalize: Path | None = None,
 ) -> tuple:
     """make_policy, after the checks of the flags that go with one policy only."""
     from sb3_robosoccer.evaluation import make_policy
 
     if model is not None and policy is not PolicyKind.model:
         raise CliError("--model goes with --policy model (the default); drop one of them")
+    if vecnormalize is not None and (policy is not PolicyKind.model or model is None):
+        raise CliError("--vecnormalize goes with --model")
     planning = policy in (PolicyKind.rrtstar, PolicyKind.rrtconnect)
     if planning_ms is not None and not planning:
         raise CliError("--planning-ms goes with --policy rrtstar or rrtconnect")
     if planner_seed and not planning:
         raise CliError("--planner-seed goes with --policy rrtstar or rrtconnect")
-    return make_policy(
+    chosen = make_policy(
         policy.value,
         model,
         domain,
         deterministic=deterministic,
         planning_ms=planning_ms,
         planner_seed=planner_seed,
+        vecnormalize=vecnormalize,
     )
+    if chosen[2].get("vecnormalize"):
+        typer.echo(f"observations normalized with {chosen[2]['vecnormalize']} (VecNormalize)", err=True)
+    return chosen
 
 
 RENDER_SUFFIXES = {".png": "plot", ".gif": "animation"}
@@ -251,6 +266,7 @@ def render(
     ] = 0,
     policy: PolicyOpt = PolicyKind.baseline,
     model: ModelOpt = None,
+    vecnormalize: VecNormalizeOpt = None,
     planning_ms: PlanningMsOpt = None,
     planner_seed: PlannerSeedOpt = 0,
     fps: Annotated[int, typer.Option(min=1, help="GIF only: frames per second (10 is real time).")] = 10,
@@ -273,7 +289,9 @@ def render(
     from sb3_robosoccer.episode import record_episode
     from sb3_robosoccer.evaluation import StatePolicy
 
-    team, config, _ = _choose_policy(policy, model, load_domain(domain), planning_ms, planner_seed)
+    team, config, _ = _choose_policy(
+        policy, model, load_domain(domain), planning_ms, planner_seed, vecnormalize=vecnormalize
+    )
     episode = record_episode(config, seed, problem, StatePolicy(team, config))
     try:
         if kind == "plot":
@@ -461,6 +479,7 @@ def eval_(
     domain: DomainOpt = "large",  # type: ignore[assignment]
     model: ModelOpt = None,
     policy: PolicyOpt = PolicyKind.model,
+    vecnormalize: VecNormalizeOpt = None,
     planning_ms: PlanningMsOpt = None,
     planner_seed: PlannerSeedOpt = 0,
     seeds: SeedsOpt = "10,11,12",  # type: ignore[assignment]
@@ -486,7 +505,15 @@ def eval_(
     out = out or Path("results") / "eval" / domain.name
     names = ["episodes.csv", "summary.csv", "timing.csv"] + (["trajectories.csv"] if trajectories else [])
     check_out_dir(out, names, force)
-    chosen = _choose_policy(policy, model, domain, planning_ms, planner_seed, deterministic=not stochastic)
+    chosen = _choose_policy(
+        policy,
+        model,
+        domain,
+        planning_ms,
+        planner_seed,
+        deterministic=not stochastic,
+        vecnormalize=vecnormalize,
+    )
     episodes, paths = _run_with_progress([chosen], seeds, problems, trajectories, progress)
     summary = summarize(episodes)
     timing = timing_table(episodes)
@@ -523,6 +550,7 @@ def compare_baseline(
     domain: DomainOpt = "large",  # type: ignore[assignment]
     model: ModelOpt = None,
     policy: PolicyOpt = PolicyKind.model,
+    vecnormalize: VecNormalizeOpt = None,
     planning_ms: PlanningMsOpt = None,
     planner_seed: PlannerSeedOpt = 0,
     seeds: SeedsOpt = "10,11,12",  # type: ignore[assignment]
@@ -554,7 +582,7 @@ def compare_baseline(
     out = out or Path("results") / "compare" / domain.name
     names = ["episodes.csv", "paired.csv", "summary.csv", "timing.csv"]
     check_out_dir(out, names, force)
-    trained = _choose_policy(policy, model, domain, planning_ms, planner_seed)
+    trained = _choose_policy(policy, model, domain, planning_ms, planner_seed, vecnormalize=vecnormalize)
     baseline = make_policy("baseline", None, domain)
     episodes, _ = _run_with_progress([trained, baseline], seeds, problems, False, progress)
     name = trained[0].name

@@ -97,12 +97,21 @@ class ModelPolicy:
 
     :param model: anything with SB3's ``predict(obs, deterministic=...)``
     :param deterministic: the mean action (default) or a sample
+    :param normalize: applied to the (n, D) observations before the model sees them (a
+        ``VecNormalize``'s ``normalize_obs``, for a model trained behind one)
     """
 
-    def __init__(self, model: Any, name: str = "model", deterministic: bool = True) -> None:
+    def __init__(
+        self,
+        model: Any,
+        name: str = "model",
+        deterministic: bool = True,
+        normalize: Callable[[np.ndarray], np.ndarray] | None = None,
+    ) -> None:
         from sb3_robosoccer.inference import FastPolicy
 
         self.model, self.name, self.deterministic = model, name, deterministic
+        self.normalize = normalize
         self._from_model = FastPolicy.from_model
         self.fast: Any = None  # the FastPolicy, or None: predict
         self._fast_version: tuple[Any, ...] | None = None
@@ -129,13 +138,16 @@ class ModelPolicy:
 
     def __call__(self, obs: np.ndarray, state: WorldState) -> np.ndarray:
         B, A, D = obs.shape
+        flat = obs.reshape(B * A, D)
+        if self.normalize is not None:
+            flat = np.asarray(self.normalize(flat), dtype=np.float32)
         if self.deterministic and self._fast_version is not None:
             if self._version() != self._fast_version:
                 self._refresh()
             if self.fast is not None:
-                return self.fast(obs.reshape(B * A, D)).astype(np.float64).reshape(B, A, 2)
+                return self.fast(flat).astype(np.float64).reshape(B, A, 2)
         with th.no_grad():
-            actions, _ = self.model.predict(obs.reshape(B * A, D), deterministic=self.deterministic)
+            actions, _ = self.model.predict(flat, deterministic=self.deterministic)
         return np.asarray(actions, dtype=np.float64).reshape(B, A, 2)
 
 
@@ -486,6 +498,7 @@ def make_policy(
     deterministic: bool = True,
     planning_ms: float | None = None,
     planner_seed: int = 0,
+    vecnormalize: str | Path | None = None,
 ) -> tuple[TeamPolicy, DomainConfig, dict[str, str]]:
     """The policy to evaluate, the domain with its observation settings, and its model file.
 
@@ -497,7 +510,12 @@ def make_policy(
     :param planning_ms: RRT* / RRTConnect: planning time per decision (``None``: the
         first solution)
     :param planner_seed: RRT* / RRTConnect: the seed mixed into every plan
-    :return: (policy, domain config, ``{"model_file": ..., "model_sha256": ...}``)
+    :param vecnormalize: a model's ``VecNormalize`` statistics (``vecnormalize.pkl``);
+        by default the file saved with the model if there is one
+        (:func:`~sb3_robosoccer.models.vecnormalize_beside`), whose observation
+        normalization is then applied
+    :return: (policy, domain config, ``{"model_file": ..., "model_sha256": ...,
+        "vecnormalize": ...}``), the last the statistics file used (or empty)
     :raises ModelFileError: the model file is missing or corrupt
     :raises MissingExtraError: the planner's optional dependency is not installed
     :raises ValueError: the model's observations do not fit the domain
@@ -506,7 +524,9 @@ def make_policy(
     from sb3_robosoccer.planners import PLANNERS, make_planner
 
     config = load_domain(domain)
-    no_file = {"model_file": "", "model_sha256": ""}
+    no_file = {"model_file": "", "model_sha256": "", "vecnormalize": ""}
+    if vecnormalize is not None and kind != "model":
+        raise ValueError("a VecNormalize file goes with a model")
     if kind in PLANNERS:
         return make_planner(kind, config, planning_ms=planning_ms, seed=planner_seed), config, no_file
     if planning_ms is not None:
@@ -520,18 +540,25 @@ def make_policy(
         model = build_model(train_config, build_env(train_config))
         model.robosoccer_observation = dataclasses.asdict(train_config.domain_config().observation)
         policy = ModelPolicy(model, "untrained", deterministic)
-        return policy, domain_for_model(config, model), {"model_file": "", "model_sha256": ""}
+        return policy, domain_for_model(config, model), no_file
     if kind != "model":
         raise ValueError(f"unknown policy {kind!r}: expected one of {', '.join(POLICY_KINDS)}")
     path = Path(model_path) if model_path is not None else models.default_model_path()
     model = models.load_model(path)
     name = "default_model" if model_path is None else type(model).__name__
-    policy = ModelPolicy(model, name, deterministic)
-    return (
-        policy,
-        domain_for_model(config, model),
-        {"model_file": models.portable_name(model_path), "model_sha256": models.file_sha256(path)},
-    )
+    config = domain_for_model(config, model)
+    if vecnormalize is None and model_path is not None:
+        vecnormalize = models.vecnormalize_beside(path)
+    normalize = None
+    if vecnormalize is not None:
+        normalize = models.load_vecnormalize(vecnormalize, config).normalize_obs
+    policy = ModelPolicy(model, name, deterministic, normalize=normalize)
+    files = {
+        "model_file": models.portable_name(model_path),
+        "model_sha256": models.file_sha256(path),
+        "vecnormalize": "" if vecnormalize is None else models.portable_name(vecnormalize),
+    }
+    return policy, config, files
 
 
 def run_policies(

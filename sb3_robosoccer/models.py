@@ -31,7 +31,9 @@ __all__ = [
     "file_sha256",
     "load_default_model",
     "load_model",
+    "load_vecnormalize",
     "portable_name",
+    "vecnormalize_beside",
 ]
 
 #: How episodes.csv names the embedded model: the same on every machine.
@@ -55,6 +57,18 @@ def _algorithm_of(path: Path) -> type[BaseAlgorithm]:
         raise ModelFileError(f"{path}: not a Stable-Baselines3 model file ({exc})") from None
     if "n_action_samples" in data:
         return BatchMeanREINFORCE
+    policy = data.get("policy_class") if isinstance(data.get("policy_class"), dict) else {}
+    module = str(policy.get("__module__", ""))
+    if "clip_range" in data and module.startswith("sb3_contrib") and "recurrent" in module:
+        raise ModelFileError(
+            f"{path}: a RecurrentPPO model (sb3-contrib): its LSTM state is not carried here, "
+            "so it is not supported; evaluate a PPO or BatchMeanREINFORCE model"
+        )
+    if "clip_range" in data and module and not module.startswith("stable_baselines3."):
+        raise ModelFileError(
+            f"{path}: a PPO-like model whose policy comes from {module!r}: not supported "
+            "(PPO with Stable-Baselines3's own policies, or BatchMeanREINFORCE)"
+        )
     if "clip_range" in data:
         return PPO
     raise ModelFileError(
@@ -117,3 +131,45 @@ def portable_name(path: str | Path | None) -> str:
         except ValueError:
             return path.as_posix()
     return path.as_posix()
+
+
+def vecnormalize_beside(model_path: str | Path) -> Path | None:
+    """The ``vecnormalize.pkl`` saved with a model, if there is one.
+
+    Looked for beside the model, and where rl-zoo3 puts it: for
+    ``logs/ppo/RoboSoccer-v0_1/RoboSoccer-v0.zip``, in ``.../RoboSoccer-v0/``.
+    """
+    path = Path(model_path)
+    for candidate in (path.parent / "vecnormalize.pkl", path.parent / path.stem / "vecnormalize.pkl"):
+        if candidate.is_file():
+            return candidate
+    return None
+
+
+def load_vecnormalize(path: str | Path, config: Any) -> Any:
+    """SB3's ``VecNormalize`` statistics from a file, checked against a domain's observations.
+
+    Only its ``normalize_obs`` is used (no statistics are updated).
+
+    :param config: the :class:`~sb3_robosoccer.domains.DomainConfig` whose observations
+        will be normalized
+    :raises ModelFileError: the file is missing, not a ``VecNormalize`` file, or made for
+        other observations
+    """
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    from sb3_robosoccer.envs.vec_env import RoboSoccerVecEnv
+
+    path = Path(path)
+    if not path.is_file():
+        raise ModelFileError(f"{path}: no such VecNormalize file")
+    try:
+        stats = VecNormalize.load(str(path), RoboSoccerVecEnv(config, n_envs=1))
+    except Exception as exc:  # unpickling a foreign file fails in many ways
+        first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+        raise ModelFileError(
+            f"{path}: not VecNormalize statistics for these observations ({first})"
+        ) from None
+    if not isinstance(stats, VecNormalize):  # pragma: no cover - load() returns its class
+        raise ModelFileError(f"{path}: not a VecNormalize file")
+    return stats
