@@ -387,7 +387,9 @@ def train(
 
     try:
         with bar:
-            result = run_training(cfg, run_dir, resume=resume is not None, force=force, progress=report)
+            result = run_training(
+                cfg, run_dir, resume=resume is not None, force=force, progress=report, verbose=verbose
+            )
     except TrainingInterrupted as exc:
         typer.echo(
             f"interrupted: checkpoint saved to {exc.checkpoint}; continue with: "

@@ -101,7 +101,9 @@ class TrainConfig:
     :param hyperparams: constructor arguments of the algorithm (``learning_rate``, ...)
     :param policy_kwargs: arguments of the policy; ``activation_fn`` and
         ``optimizer_class`` by name (``tanh``, ``relu``; ``adam``, ``adamw``, ``sgd``)
-    :param device: torch device (``"cpu"``: the small MLPs are fastest there)
+    :param device: torch device (``"cpu"``: the small MLPs are fastest there); one this
+        torch does not have (``cuda`` on a CPU build) is an error, and ``auto`` is
+        recorded in ``config.yaml`` as the device chosen
     :param torch_threads: torch's CPU threads during the run (1: the small MLPs train
         several times faster on one thread than on two here)
     :param max_wall_time_s: stop at the first training-step boundary after this many
@@ -181,12 +183,29 @@ def _validate(config: TrainConfig, source: str) -> TrainConfig:
             isinstance(value, bool) or not isinstance(value, (int, float)) or not value > 0
         ):
             raise err("hyperparams.learning_rate", f"must be a number > 0, got {value!r}")
+    _check_device(config.device, err)
     if config.policy not in config.algorithm_class.policy_aliases:
         raise err("policy", f"must be one of {', '.join(config.algorithm_class.policy_aliases)}")
     for key, table in (("activation_fn", _ACTIVATIONS), ("optimizer_class", _OPTIMIZERS)):
         if key in config.policy_kwargs and config.policy_kwargs[key] not in table:
             raise err(f"policy_kwargs.{key}", f"must be one of {', '.join(table)}")
     return config
+
+
+def _check_device(device: str, err: Callable[[str, str], ConfigError]) -> None:
+    """The device exists here: SB3 would fall back to the CPU without a word."""
+    if device == "auto":  # SB3's: CUDA if there is one
+        return
+    try:
+        kind = th.device(device).type
+    except (RuntimeError, TypeError, ValueError):
+        raise err("device", f"not a torch device: {device!r} (cpu, cuda, cuda:0, auto)") from None
+    if kind == "cuda" and not th.cuda.is_available():
+        raise err("device", f"{device!r}, but this torch ({th.__version__}) sees no CUDA device; use cpu")
+    if kind == "mps" and not (getattr(th.backends, "mps", None) and th.backends.mps.is_available()):
+        raise err("device", f"{device!r}, but this torch sees no MPS device; use cpu")
+    if kind not in ("cpu", "cuda", "mps"):
+        raise err("device", f"{device!r}: training runs on cpu, cuda or mps")
 
 
 def parse_train_config(data: Any, source: str) -> TrainConfig:
@@ -469,6 +488,13 @@ def _foreign_files(run_dir: Path) -> list[str]:
     )
 
 
+def _log_last_step(model: BaseAlgorithm, step: int) -> None:
+    """Write what the last update logged, whatever ``log_interval``: SB3 dumps before an
+    update, so a run's last update (a whole short run) would never reach the logs."""
+    if getattr(model.logger, "name_to_value", None) and getattr(model, "ep_info_buffer", None) is not None:
+        model.dump_logs(step)
+
+
 def _write_yaml(path: Path, data: Any) -> None:
     with atomic_path(path) as tmp:
         tmp.write_text(yaml.safe_dump(data, sort_keys=False), encoding="utf-8")
@@ -537,7 +563,10 @@ def train(
             (run_dir / "progress.csv").unlink(missing_ok=True)
             (run_dir / "model.zip").unlink(missing_ok=True)
         run_dir.mkdir(parents=True, exist_ok=True)
-        _write_yaml(run_dir / "config.yaml", config.resolved())
+        resolved = config.resolved()
+        if config.device == "auto":  # what it ran on, not what SB3 was asked to choose
+            resolved["device"] = str(model.device)
+        _write_yaml(run_dir / "config.yaml", resolved)
         start = 0
         _save_checkpoint(model, run_dir, 0)  # the untrained policy: learning curves start here
     th.set_num_threads(config.torch_threads)  # (again: a resumed run reads its config above)
@@ -560,12 +589,17 @@ def train(
                 )
             except _EndOfRun:
                 pass
+            except TrainingInterrupted:
+                _log_last_step(model, callback.step)
+                model.logger.close()
+                raise
     # learn() ends after the last update, before the next rollout: count it.
     if callback.step < callback.target:
         callback.step += 1
         callback.last_checkpoint = _save_checkpoint(model, run_dir, callback.step)
         if progress is not None:
             progress(callback.step, config.training_steps, callback._stats())
+    _log_last_step(model, callback.step)
     with atomic_path(run_dir / "model.zip") as tmp:
         model.save(tmp)
     model.logger.close()

@@ -357,3 +357,49 @@ def test_train_does_not_write_into_a_results_folder_without_force(tmp_path):
     assert result.exit_code == 1 and "episodes.csv" in result.output and "--force" in result.output
     train(config, tmp_path, force=True)  # beside them, and they are kept
     assert (tmp_path / "model.zip").exists() and (tmp_path / "episodes.csv").read_text() == "domain\nsimple\n"
+
+
+def test_a_device_this_torch_lacks_is_an_error(monkeypatch, tmp_path):
+    monkeypatch.setattr(th.cuda, "is_available", lambda: False)
+    with pytest.raises(ConfigError, match=r"run.yaml: device: 'cuda', but this torch .* sees no CUDA device"):
+        parse_train_config({**TINY, "device": "cuda"}, "run.yaml")
+    with pytest.raises(ConfigError, match="device: not a torch device: 'gpu'"):
+        parse_train_config({**TINY, "device": "gpu"}, "run.yaml")
+    out = tmp_path / "run"
+    result = runner.invoke(app, ["train", "--set", "device=cuda", "--out", str(out), "--no-progress"])
+    assert result.exit_code == 1 and result.output.startswith("error: --set device=cuda: device: 'cuda'")
+    assert not out.exists()
+    # auto is recorded as the device it chose
+    train(parse_train_config({**TINY, "training_steps": 1, "device": "auto"}, "tiny"), out)
+    assert yaml.safe_load((out / "config.yaml").read_text())["device"] == "cpu"
+
+
+def test_verbose_prints_sb3_log_tables(tmp_path):
+    cfg = tmp_path / "tiny.yaml"
+    cfg.write_text(yaml.safe_dump({**TINY, "training_steps": 2}))
+    args = ["train", "--config", str(cfg), "--no-progress"]
+    quiet = runner.invoke(app, [*args, "--out", str(tmp_path / "a")])
+    loud = runner.invoke(app, [*args, "--out", str(tmp_path / "b"), "--verbose"])
+    assert quiet.exit_code == loud.exit_code == 0, loud.output
+    assert "train/" not in quiet.output and "total_timesteps" not in quiet.output
+    assert "loss" in loud.output and "total_timesteps" in loud.output
+
+
+def test_a_run_shorter_than_the_log_interval_still_logs_its_last_step(tmp_path):
+    import pandas as pd
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    config = parse_train_config({**TINY, "training_steps": 2, "log_interval": 10}, "tiny")
+    train(config, tmp_path)
+    progress = pd.read_csv(tmp_path / "progress.csv")
+    assert len(progress) == 1 and progress["time/total_timesteps"].iloc[-1] == 2 * 2 * 2
+    assert np.isfinite(progress["train/loss"].iloc[-1])
+    (events,) = tmp_path.glob("events.out.tfevents.*")
+    accumulator = EventAccumulator(str(events))
+    accumulator.Reload()
+    assert "train/loss" in accumulator.Tags()["scalars"]
+    # a longer run logs every log_interval steps and its last one, with the last update's loss
+    config = parse_train_config({**TINY, "training_steps": 5, "log_interval": 2}, "tiny")
+    train(config, tmp_path / "long")
+    progress = pd.read_csv(tmp_path / "long" / "progress.csv")
+    assert progress["time/total_timesteps"].tolist() == [8, 16, 20]
