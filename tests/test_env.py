@@ -12,6 +12,7 @@ from stable_baselines3.common.env_checker import check_env as sb3_check_env
 
 import sb3_robosoccer  # noqa: F401  (registers the ids)
 from sb3_robosoccer import RoboSoccerEnv, TargetToTargetPolicy
+from sb3_robosoccer.domains import load_domain
 from sb3_robosoccer.world import World
 
 IDS = ["RoboSoccer-v0", "RoboSoccerNav-v0", "RoboSoccerDynamic-v0", "RoboSoccerLarge-v0"]
@@ -163,3 +164,28 @@ def test_get_and_set_state_replay_the_same_steps():
     assert first == again
     with pytest.raises(ValueError, match="does not fit"):
         RoboSoccerEnv("simple").set_state(saved)
+
+
+@pytest.mark.parametrize("env_id", IDS)
+def test_the_registered_spec_carries_the_horizon(env_id):
+    spec = gym.spec(env_id)
+    assert spec.max_episode_steps == RoboSoccerEnv(spec.kwargs["domain"]).config.horizon == 200
+
+
+def test_made_env_truncates_once_at_the_horizon():
+    env = gym.make("sb3_robosoccer:RoboSoccer-v0")
+    assert env.spec.max_episode_steps == 200
+    wrappers = []
+    layer = env
+    while hasattr(layer, "env"):
+        wrappers.append(type(layer).__name__)
+        layer = layer.env
+    assert wrappers.count("TimeLimit") == 1
+    env.reset(seed=10, options={"problem": 0})
+    flags = [env.step(np.zeros(2, dtype=np.float32))[3] for _ in range(200)]
+    assert flags == [False] * 199 + [True]
+    # a domain with a shorter horizon: the env's own truncation comes first, once
+    short = gym.make("sb3_robosoccer:RoboSoccer-v0", domain=load_domain("simple").replace(horizon=50))
+    short.reset(seed=10, options={"problem": 0})
+    flags = [short.step(np.zeros(2, dtype=np.float32))[3] for _ in range(50)]
+    assert flags == [False] * 49 + [True]

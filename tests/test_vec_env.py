@@ -7,7 +7,7 @@ import pytest
 from stable_baselines3 import PPO
 from stable_baselines3.common.vec_env import DummyVecEnv, VecMonitor, VecNormalize
 
-from sb3_robosoccer import RoboSoccerEnv, RoboSoccerVecEnv, make_vec_env
+from sb3_robosoccer import DomainError, RoboSoccerEnv, RoboSoccerVecEnv, make_vec_env
 
 
 def dummy(domain: str, n: int, seed: int) -> DummyVecEnv:
@@ -141,3 +141,18 @@ def test_pending_seeds_apply_to_the_next_explicit_reset_only():
         obs_r, *_ = reference.step(a)
     np.testing.assert_array_equal(obs_n, obs_r)
     np.testing.assert_array_equal(native.reset(), reference.reset())
+
+
+def test_make_vec_env_takes_registered_ids():
+    for env_id, domain in [
+        ("RoboSoccerLarge-v0", "large"),
+        ("sb3_robosoccer:RoboSoccerDynamic-v0", "dynamic"),
+    ]:
+        venv = make_vec_env(env_id, 4, seed=0)
+        assert (
+            venv.num_envs == 4 and venv.get_attr("config")[0] == make_vec_env(domain, 1).get_attr("config")[0]
+        )
+    with pytest.raises(
+        DomainError, match=r"unknown domain 'CartPole-v1'.*registered env id \(RoboSoccer-v0, "
+    ):
+        make_vec_env("CartPole-v1", 2)

@@ -9,7 +9,7 @@ import numpy as np
 from gymnasium import spaces
 
 from sb3_robosoccer.baselines import baseline_actions
-from sb3_robosoccer.domains import DomainConfig, load_domain
+from sb3_robosoccer.domains import DomainConfig, DomainError, load_domain
 from sb3_robosoccer.observation import observation_bounds, observe
 from sb3_robosoccer.world import StepEvents, World, WorldState
 
@@ -19,6 +19,7 @@ __all__ = [
     "choose_problem",
     "joint_action",
     "register_envs",
+    "resolve_domain",
     "score_controlled",
     "step_infos",
 ]
@@ -30,6 +31,25 @@ ENV_IDS: dict[str, str] = {
     "RoboSoccerDynamic-v0": "dynamic",
     "RoboSoccerLarge-v0": "large",
 }
+
+
+def resolve_domain(domain: str | DomainConfig) -> DomainConfig:
+    """A domain given by name, YAML path, config, or registered env id (``RoboSoccerLarge-v0``,
+    also as ``sb3_robosoccer:RoboSoccerLarge-v0``).
+
+    :raises DomainError: none of those; the message lists the ids too
+    """
+    if isinstance(domain, str):
+        env_id = domain.removeprefix("sb3_robosoccer:")
+        if env_id in ENV_IDS:
+            return load_domain(ENV_IDS[env_id])
+    try:
+        return load_domain(domain)
+    except DomainError as exc:
+        if not str(exc).startswith("unknown domain"):
+            raise
+        raise DomainError(f"{exc}, or a registered env id ({', '.join(ENV_IDS)})") from None
+
 
 #: Problems drawn by a plain ``reset()`` take seeds and indices below this bound.
 _DRAW_BOUND = 2**31
@@ -151,21 +171,26 @@ class RoboSoccerEnv(gym.Env[np.ndarray, np.ndarray]):
     ## Episode End
 
     Terminated when the controlled agent has reached all its targets; truncated at the
-    domain's horizon (200 steps). ``info`` carries the step's ``targets_reached`` and
-    ``collisions`` of the controlled agent, the same for the whole team
+    domain's horizon (200 steps). The registered ids carry that horizon as
+    ``max_episode_steps``, so ``gym.make`` adds a ``TimeLimit`` that wrappers and rl-zoo3
+    see; it ends the episode on the same step as the env's own truncation, with one
+    ``truncated=True``. For a domain file with another horizon, pass
+    ``max_episode_steps=`` that horizon to ``gym.make`` too. ``info`` carries the step's
+    ``targets_reached`` and ``collisions`` of the controlled agent, the same for the whole team
     (``team_targets_reached``, ``team_collisions``), its ``clearance`` (metres, negative
     in collision) and the ``seed`` and ``problem`` of the episode.
 
     ## Arguments
 
     - ``domain``: ``"simple"`` (default), ``"dynamic"``, ``"large"``, the path to a domain
-      YAML file, or a :class:`~sb3_robosoccer.domains.DomainConfig`.
+      YAML file, a :class:`~sb3_robosoccer.domains.DomainConfig`, or a registered id.
     - ``render_mode``: ``None`` or ``"rgb_array"`` (the field, obstacles with keep-out
       rings, numbered targets, agents and their paths).
 
     ## Version History
 
-    - v0: initial release.
+    - v0: initial release; the registered horizon (``max_episode_steps``) added later
+      changes no transition.
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 10}
@@ -175,7 +200,7 @@ class RoboSoccerEnv(gym.Env[np.ndarray, np.ndarray]):
             raise ValueError(
                 f"render_mode must be one of {self.metadata['render_modes']}, got {render_mode!r}"
             )
-        self.config = load_domain(domain)
+        self.config = resolve_domain(domain)
         self.world = World(self.config)
         self.render_mode = render_mode
         low, high = observation_bounds(self.config)
@@ -271,11 +296,13 @@ class RoboSoccerEnv(gym.Env[np.ndarray, np.ndarray]):
 
 
 def register_envs() -> None:
-    """Register the env ids with Gymnasium (called when the package is imported)."""
+    """Register the env ids with Gymnasium (called when the package is imported), with
+    the domain's horizon as ``max_episode_steps``."""
     for env_id, domain in ENV_IDS.items():
         if env_id not in gym.registry:
             gym.register(
                 id=env_id,
                 entry_point="sb3_robosoccer.envs.robosoccer_env:RoboSoccerEnv",
+                max_episode_steps=load_domain(domain).horizon,
                 kwargs={"domain": domain},
             )

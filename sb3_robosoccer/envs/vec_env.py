@@ -21,11 +21,12 @@ from gymnasium.utils import seeding
 from stable_baselines3.common.vec_env import VecEnv, VecMonitor
 from stable_baselines3.common.vec_env.base_vec_env import VecEnvIndices, VecEnvStepReturn
 
-from sb3_robosoccer.domains import DomainConfig, load_domain
+from sb3_robosoccer.domains import DomainConfig
 from sb3_robosoccer.envs.robosoccer_env import (
     RoboSoccerEnv,
     choose_problem,
     joint_action,
+    resolve_domain,
     score_controlled,
     step_infos,
 )
@@ -38,7 +39,8 @@ __all__ = ["RoboSoccerVecEnv", "make_vec_env"]
 class RoboSoccerVecEnv(VecEnv):
     """``n_envs`` robosoccer envs in one batched world.
 
-    :param domain: a domain name, YAML path or :class:`DomainConfig`
+    :param domain: a domain name, YAML path or :class:`DomainConfig`, or a registered env
+        id (``"RoboSoccerLarge-v0"``: its domain)
     :param n_envs: the number of sub-environments (worlds)
     :param render_mode: ``None`` or ``"rgb_array"`` (``get_images`` draws every world)
 
@@ -59,7 +61,7 @@ class RoboSoccerVecEnv(VecEnv):
             raise ValueError(f"n_envs must be >= 1, got {n_envs}")
         if render_mode not in (None, "rgb_array"):
             raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
-        self.config = load_domain(domain)
+        self.config = resolve_domain(domain)
         self.world = World(self.config)
         self.render_mode = render_mode
         low, high = observation_bounds(self.config)
@@ -222,6 +224,10 @@ def make_vec_env(
     render_mode: str | None = None,
 ) -> VecEnv:
     """The native batched VecEnv, seeded (sub-env ``i`` gets ``seed + i``, as SB3 does).
+
+    Unlike SB3's ``make_vec_env(env_id, ...)`` it steps the worlds as one batch; it takes
+    a domain (``"large"``, a YAML path, a config) or one of this package's registered env
+    ids (``"RoboSoccerLarge-v0"``), not an arbitrary Gymnasium id.
 
     :param monitor: wrap it in SB3's ``VecMonitor`` so episode returns and lengths reach
         the logger (``rollout/ep_rew_mean``); the wrapper forwards ``score_actions``,
