@@ -25,6 +25,7 @@ except ImportError:  # pragma: no cover - older Typer runs on click itself
     from click import exceptions as click_exceptions
 
 from sb3_robosoccer.domains import BUILTIN_DOMAINS, DomainConfig, DomainError, load_domain
+from sb3_robosoccer.fileio import check_folder
 from sb3_robosoccer.planners import MissingExtraError
 from sb3_robosoccer.version import __version__
 
@@ -259,12 +260,21 @@ def render(
             help="File to write: .png for a plot of the whole episode, .gif for an animation.",
         ),
     ],
-    domain: DomainOpt = "simple",  # type: ignore[assignment]  # parsed into a DomainConfig
-    seed: Annotated[int, typer.Option(min=0, max=PROBLEM_SEED_MAX, help="The problem's seed.")] = 10,
+    domain: DomainOpt = "large",  # type: ignore[assignment]  # parsed into a DomainConfig
+    problem_seed: Annotated[
+        int,
+        typer.Option(
+            "--problem-seed", min=0, max=PROBLEM_SEED_MAX, help="The problem's seed (one of eval's --seeds)."
+        ),
+    ] = 10,
     problem: Annotated[
         int, typer.Option(min=0, max=PROBLEM_SEED_MAX, help="The problem's index within the seed.")
     ] = 0,
-    policy: PolicyOpt = PolicyKind.baseline,
+    old_seed: Annotated[
+        int | None,
+        typer.Option("--seed", min=0, max=PROBLEM_SEED_MAX, hidden=True, help="Old name of --problem-seed."),
+    ] = None,
+    policy: PolicyOpt = PolicyKind.model,
     model: ModelOpt = None,
     vecnormalize: VecNormalizeOpt = None,
     planning_ms: PlanningMsOpt = None,
@@ -276,6 +286,10 @@ def render(
     ] = None,
 ) -> None:
     """Run a policy on one problem and draw the episode as a PNG plot or a GIF animation."""
+    if out.is_dir():
+        fail(
+            f"--out: {out} is a folder: name a file in it, ending in .png (plot) or .gif (animation)", code=2
+        )
     kind = RENDER_SUFFIXES.get(out.suffix.lower())
     if kind is None:
         fail(
@@ -283,8 +297,13 @@ def render(
             "use .png (episode plot) or .gif (animation)",
             code=2,
         )
-    if out.is_dir():
-        raise CliError(f"--out: {out} is a directory")
+    seed = problem_seed
+    if old_seed is not None:
+        if problem_seed != 10:
+            fail("--seed is the old name of --problem-seed: give one of them", code=2)
+        typer.echo("warning: render --seed is now --problem-seed (the old name still works)", err=True)
+        seed = old_seed
+    check_folder(out.parent)
     from sb3_robosoccer import rendering
     from sb3_robosoccer.episode import record_episode
     from sb3_robosoccer.evaluation import StatePolicy
@@ -312,11 +331,16 @@ def render(
 
 def _train_config_path(value: str) -> Path:
     """A shipped config name (``paper``, ``default``, ``ppo``) or a path."""
-    from sb3_robosoccer.training import builtin_train_config
+    from sb3_robosoccer.training import builtin_train_config, builtin_train_configs
 
     path = Path(value)
-    if not path.exists() and path.suffix == "" and builtin_train_config(value).is_file():
-        return builtin_train_config(value)
+    if not path.exists() and path.suffix == "":
+        if builtin_train_config(value).is_file():
+            return builtin_train_config(value)
+        raise CliError(
+            f"--config: {value!r} is no built-in config ({', '.join(builtin_train_configs())}) "
+            "and no file; give one of those or the path of a YAML file"
+        )
     return path
 
 
@@ -434,7 +458,13 @@ def _training_seeds(value: str | SeedList) -> SeedList:
 
 SeedsOpt = Annotated[
     SeedList,
-    typer.Option("--seeds", parser=_seeds, metavar="S1,S2,...", help="Problem seeds (the paper: 10,11,12)."),
+    typer.Option(
+        "--seeds",
+        "--problem-seeds",
+        parser=_seeds,
+        metavar="S1,S2,...",
+        help="Problem seeds (the paper: 10,11,12).",
+    ),
 ]
 ProblemsOpt = Annotated[int, typer.Option(min=1, help="Problems per seed.")]
 ForceOpt = Annotated[bool, typer.Option(help="Overwrite results already in --out.")]

@@ -237,6 +237,12 @@ def _override_for(key: str | None, overrides: Sequence[str]) -> str | None:
     return None
 
 
+def builtin_train_configs() -> list[str]:
+    """The names of the shipped training configs, sorted."""
+    folder = resources.files("sb3_robosoccer.configs").joinpath("train")
+    return sorted(p.name[: -len(".yaml")] for p in folder.iterdir() if p.name.endswith(".yaml"))
+
+
 def load_train_config(path: str | Path, overrides: Sequence[str] = ()) -> TrainConfig:
     """Read, override (``key.sub=value``) and validate a training config file.
 

@@ -19,7 +19,7 @@ METRICS = {
 
 def main(path: str) -> int:
     summary = pd.read_csv(path, dtype={"seed": str})
-    pooled = summary.seed.isna() | (summary.seed == "all")  # "all": files written before 0.2
+    pooled = summary.seed.isna() | (summary.seed == "all")  # "all": files written before the typed seed
     overall = summary[pooled & summary.metric.isin(METRICS)].copy()
     order = {d: i for i, d in enumerate(["simple", "dynamic", "large"])}
     overall["_d"] = overall.domain.map(order).fillna(len(order))

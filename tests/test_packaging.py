@@ -70,3 +70,30 @@ def test_every_subpackage_is_in_the_wheel():
     assert found <= listed
     assert (ROOT / "sb3_robosoccer" / "py.typed").exists()
     assert config["package-dir"]["sb3_robosoccer.configs"] == "configs"
+
+
+def _defaults(command: str) -> dict:
+    import typer.main
+
+    group = typer.main.get_command(app)
+    return {p.name: p.default for p in group.commands[command].params}
+
+
+def test_commands_share_defaults_and_names():
+    shared = ("domain", "policy", "model", "vecnormalize", "planning_ms", "planner_seed")
+    eval_, compare, render = (_defaults(c) for c in ("eval", "compare-baseline", "render"))
+    for name in shared:
+        assert eval_[name] == compare[name] == render[name], name
+    assert str(render["domain"]) == "large" and str(render["policy"].value) == "model"
+    # problem seeds: --seeds (alias --problem-seeds) in eval, --problem-seed in render
+    result = CliRunner().invoke(app, ["eval", "--help"])
+    assert "--problem-seeds" in result.output
+    result = CliRunner().invoke(app, ["render", "--help"])
+    assert "--problem-seed" in result.output and "--seed " not in result.output  # the old name is hidden
+
+
+def test_an_unknown_config_name_lists_the_built_in_ones(tmp_path):
+    result = CliRunner().invoke(app, ["train", "--config", "sac", "--out", str(tmp_path / "r")])
+    assert result.exit_code == 1
+    assert "'sac' is no built-in config (default, paper, ppo)" in result.output
+    assert len(result.output.strip().splitlines()) == 1 and not (tmp_path / "r").exists()

@@ -141,7 +141,17 @@ def _files(path) -> list[str]:
 
 def test_cli_render_png_and_gif(tmp_path) -> None:
     png = tmp_path / "episode.png"
-    result = runner.invoke(app, ["render", "--seed", str(SEED), "--problem", str(PROBLEM), "--out", str(png)])
+    args = [
+        "--domain",
+        "simple",
+        "--policy",
+        "baseline",
+        "--problem-seed",
+        str(SEED),
+        "--problem",
+        str(PROBLEM),
+    ]
+    result = runner.invoke(app, ["render", *args, "--out", str(png)])
     assert result.exit_code == 0, result.output
     assert "episode.png" in result.output and "3/3 targets reached" in result.output
     with Image.open(png) as im:
@@ -165,6 +175,8 @@ def test_cli_render_png_and_gif(tmp_path) -> None:
         ["--seed", "-1", "--out", "{tmp}/episode.png"],
         ["--problem", "-3", "--out", "{tmp}/episode.gif"],
         ["--seed", str(2**63), "--out", "{tmp}/episode.png"],
+        ["--problem-seed", str(2**63), "--out", "{tmp}/episode.png"],
+        ["--problem-seed", "3", "--seed", "4", "--out", "{tmp}/episode.png"],
         ["--problem", str(2**63), "--out", "{tmp}/episode.png"],
         ["--policy", "magic", "--out", "{tmp}/episode.png"],
     ],
@@ -176,3 +188,25 @@ def test_cli_render_errors(tmp_path, args: list[str]) -> None:
     assert "Traceback" not in result.output
     assert result.exception is None or isinstance(result.exception, SystemExit)
     assert _files(tmp_path) == []
+
+
+def test_cli_render_out_naming_a_folder_says_so(tmp_path) -> None:
+    folder = tmp_path / "frames.png"
+    folder.mkdir()
+    result = runner.invoke(app, ["render", "--out", str(folder)])
+    assert result.exit_code == 2
+    assert result.output.strip() == (
+        f"error: --out: {folder} is a folder: name a file in it, ending in .png (plot) or .gif (animation)"
+    )
+
+
+def test_cli_render_old_seed_spelling_still_works(tmp_path) -> None:
+    new = runner.invoke(
+        app, ["render", "--policy", "baseline", "--problem-seed", "11", "--out", str(tmp_path / "a.png")]
+    )
+    old = runner.invoke(
+        app, ["render", "--policy", "baseline", "--seed", "11", "--out", str(tmp_path / "b.png")]
+    )
+    assert new.exit_code == old.exit_code == 0, old.output
+    assert "is now --problem-seed" in old.output and "large seed 11 problem 0" in old.output
+    assert new.output.splitlines()[-1].split(":", 1)[1] == old.output.splitlines()[-1].split(":", 1)[1]
