@@ -10,8 +10,10 @@ Semantics follow ``SPEC.md``: an action ``a`` becomes the displacement
 ``v_a * a / max(1, |a|)``; positions are clipped to the field; all agents and obstacles
 move simultaneously (a chasing obstacle moves toward its agent's position before the
 move, by that agent's step length, never past it); then events are evaluated on the new
-positions. An agent that reached its last target is done: from the next step on it no
-longer moves, collides, counts as an obstacle for its teammates, or is chased.
+positions. An agent reaches at most one target per step: when it is already within reach
+of its next target as well, that one counts on a later step. An agent that reached its
+last target is done: from the next step on it no longer moves, collides, counts as an
+obstacle for its teammates, or is chased.
 
 Obstacle entities (what an agent observes and its reward sums over) are, in this
 order: the obstacles, the other agents still in play, and the targets other than the

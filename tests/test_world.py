@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 from conftest import build_state, world_with
@@ -46,6 +48,27 @@ def test_reaching_switches_to_the_next_target():
     assert events.reached[0, 0]
     assert world.state.agent_progress[0, 0] == 1
     assert world.state.current_target[0, 0] == 1
+
+
+def test_at_most_one_target_per_step():
+    # Targets 0 and 1 overlap: after one step the agent is within reach of both, but only
+    # target 0 counts now; target 1 counts on the next step, even standing still.
+    state = build_state([[1.5, 1.0]], [[2.0, 1.0], [2.02, 1.0]], agent_radius=[0.1], agent_speed=[0.2])
+    world = world_with(state, n_targets=2)
+    events = step1(world, [1.0, 0.0])
+    assert events.reached[0, 0] and world.state.agent_progress[0, 0] == 1
+    events = step1(world, [0.0, 0.0])
+    assert events.reached[0, 0] and world.state.agent_progress[0, 0] == 2 and world.state.done[0, 0]
+
+
+def test_the_one_target_per_step_rule_is_written_down():
+    import sb3_robosoccer.envs.robosoccer_env as env_module
+    import sb3_robosoccer.world as world_module
+
+    readme = (Path(__file__).resolve().parents[1] / "README.md").read_text(encoding="utf-8")
+    for text in (world_module.__doc__, env_module.RoboSoccerEnv.__doc__, readme):
+        flat = " ".join(text.split())
+        assert "at most one target per step" in flat and "counts on a later step" in flat
 
 
 def test_reaching_needs_the_reach_radius():

@@ -133,6 +133,12 @@ class RoboSoccerEnv(gym.Env[np.ndarray, np.ndarray]):
     :mod:`sb3_robosoccer.world` with a batch of one; ``../shared/SPEC.md`` of the
     project defines every rule.
 
+    A target is reached when the agent's centre is within ``r_t + r_a`` of it; then the
+    next one of its sequence becomes current. An agent reaches at most one target per
+    step: when it is already within reach of its next target too, that one counts on a
+    later step (the reward of that step uses the target current when the action was
+    chosen).
+
     In a domain with several agents (``dynamic``, ``large``) the env controls agent 0
     and its teammates follow the straight-line baseline; the teammates in play, the
     opponents and the targets other than the current one are obstacle entities.
