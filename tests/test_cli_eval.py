@@ -183,8 +183,14 @@ def test_write_csv_is_atomic(tmp_path, monkeypatch):
         (["eval", "--model", "CORRUPT"], "not a Stable-Baselines3 model file"),
         (["eval", "--model", "OTHER_N"], "observations have shape"),
         (["compare-baseline", "--model", "missing.zip"], "no such model file"),
-        (["eval", "--seeds", str(2**63)], "'--seeds': 9223372036854775808 is out of range"),
-        (["compare-baseline", "--seeds", f"10,{2**64}"], "'--seeds': 18446744073709551616 is out of range"),
+        (
+            ["eval", "--seeds", str(2**63)],
+            "'--seeds' / '--problem-seeds': 9223372036854775808 is out of range",
+        ),
+        (
+            ["compare-baseline", "--seeds", f"10,{2**64}"],
+            "'--seeds' / '--problem-seeds': 18446744073709551616 is out",
+        ),
     ],
 )
 def test_bad_input_is_one_line_and_writes_nothing(tmp_path, args, message):
