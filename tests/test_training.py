@@ -302,6 +302,9 @@ def test_seed_out_of_range_names_the_option_and_writes_nothing(tmp_path):
     result = runner.invoke(app, ["train", "--seed", str(2**32), "--out", str(out), "--no-progress"])
     assert result.exit_code == 2 and "'--seed'" in result.output and "4294967295" in result.output
     assert len(result.output.strip().splitlines()) == 1 and not out.exists()
+    result = runner.invoke(app, ["reproduce", "--training-seeds", f"10,{2**32}", "--out", str(out)])
+    assert result.exit_code == 2 and "'--training-seeds': 4294967296 is out of range" in result.output
+    assert not out.exists()
     with pytest.raises(ConfigError, match=r"run.yaml: seed: must be <= 4294967295"):
         parse_train_config({**TINY, "seed": 2**32}, "run.yaml")
     assert parse_train_config({**TINY, "seed": 2**32 - 1}, "run.yaml").seed == 2**32 - 1
