@@ -1,8 +1,9 @@
 """The ``robosoccer`` command line: parsing and printing only, the work is in the library.
 
 Errors a user can cause (a bad flag, an unknown domain, a broken YAML file) end with one
-line on stderr, ``error: ...``, and exit status 2 (usage) or 1 (anything else), never a
-traceback. ``ROBOSOCCER_DEBUG=1`` shows the traceback instead.
+line on stderr, ``error: ...``, and exit status 2 (usage: a bad flag or value, with the
+hint to ``--help``) or 1 (anything else), never a traceback. ``ROBOSOCCER_DEBUG=1`` shows
+the traceback instead.
 """
 
 from __future__ import annotations
@@ -16,15 +17,60 @@ from pathlib import Path
 from typing import Annotated, Any, TypeVar
 
 import typer
+from typer.core import TyperGroup
+
+try:  # Typer >= 0.2x carries its own copy of click
+    from typer._click import exceptions as click_exceptions
+except ImportError:  # pragma: no cover - older Typer runs on click itself
+    from click import exceptions as click_exceptions
 
 from sb3_robosoccer.domains import BUILTIN_DOMAINS, DomainConfig, DomainError, load_domain
+from sb3_robosoccer.fileio import check_folder
 from sb3_robosoccer.planners import MissingExtraError
 from sb3_robosoccer.version import __version__
 
 __all__ = ["app"]
 
+
+class OneLineErrors(TyperGroup):
+    """Click's usage errors as one line, ``error: ... (try 'robosoccer CMD --help')``.
+
+    Click prints three lines (usage, hint, error) for a bad flag or value; the project
+    promises one. Everything else (``--help``, ``--version``, the commands' own exits) is
+    click's and Typer's standalone behaviour.
+    """
+
+    def main(self, args: Any = None, prog_name: str | None = None, *pos: Any, **kwargs: Any) -> Any:
+        standalone = kwargs.pop("standalone_mode", True)
+        try:
+            code = super().main(args, prog_name, *pos, standalone_mode=False, **kwargs)
+        except click_exceptions.NoArgsIsHelpError as exc:  # bare ``robosoccer``: the help
+            if not standalone:
+                raise
+            exc.show()
+            sys.exit(exc.exit_code)
+        except click_exceptions.ClickException as exc:
+            if not standalone:
+                raise
+            message = " ".join(exc.format_message().split())
+            ctx = getattr(exc, "ctx", None)
+            if ctx is not None and ctx.command.get_help_option(ctx) is not None:
+                message += f" (try '{ctx.command_path} --help')"
+            typer.echo(f"error: {message}", err=True)
+            sys.exit(exc.exit_code)
+        except click_exceptions.Abort:
+            if not standalone:
+                raise
+            typer.echo("aborted", err=True)
+            sys.exit(1)
+        if not standalone:
+            return code
+        sys.exit(code if isinstance(code, int) else 0)
+
+
 app = typer.Typer(
     name="robosoccer",
+    cls=OneLineErrors,
     help="Robosoccer motion planning: the batched benchmark world and its tools.",
     no_args_is_help=True,
     add_completion=False,
@@ -34,6 +80,13 @@ app = typer.Typer(
 )
 
 F = TypeVar("F", bound=Callable[..., Any])
+
+#: Problem seeds and indices are held as int64 in the world's state.
+PROBLEM_SEED_MAX = 2**63 - 1
+#: Training seeds reach numpy's legacy seeding (SB3's ``set_random_seed``): 32 bits.
+TRAIN_SEED_MAX = 2**32 - 1
+#: The planners mix their seed in 64 bits.
+PLANNER_SEED_MAX = 2**64 - 1
 
 
 class CliError(Exception):
@@ -59,12 +112,15 @@ def reports_errors(func: F) -> F:
             DomainError,
             MissingExtraError,
             ValueError,
-            FileNotFoundError,
-            PermissionError,
         ) as exc:
             if os.environ.get("ROBOSOCCER_DEBUG"):
                 raise
             fail(str(exc))
+        except OSError as exc:  # a folder that cannot be made, a disk that is full
+            if os.environ.get("ROBOSOCCER_DEBUG"):
+                raise
+            where = f"{exc.filename}: " if exc.filename else ""
+            fail(f"{where}{exc.strerror or exc}")
         except KeyboardInterrupt:
             typer.echo("interrupted", err=True)
             raise typer.Exit(130) from None
@@ -143,7 +199,13 @@ PlanningMsOpt = Annotated[
     ),
 ]
 PlannerSeedOpt = Annotated[
-    int, typer.Option("--planner-seed", min=0, help="rrtstar/rrtconnect/mpc: seed mixed into every plan.")
+    int,
+    typer.Option(
+        "--planner-seed",
+        min=0,
+        max=PLANNER_SEED_MAX,
+        help="rrtstar/rrtconnect/mpc: seed mixed into every plan.",
+    ),
 ]
 PlannerOptionOpt = Annotated[
     list[str] | None,
@@ -155,7 +217,15 @@ PlannerOptionOpt = Annotated[
     ),
 ]
 ModelOpt = Annotated[
-    Path | None, typer.Option(help="A model file from robosoccer train (default: the embedded model).")
+    Path | None,
+    typer.Option(help="A model file (robosoccer train, SB3, rl-zoo3; default: the embedded model)."),
+]
+VecNormalizeOpt = Annotated[
+    Path | None,
+    typer.Option(
+        "--vecnormalize",
+        help="The model's VecNormalize statistics (default: vecnormalize.pkl saved with the model, if any).",
+    ),
 ]
 
 
@@ -167,6 +237,7 @@ def _choose_policy(
     planner_seed: int,
     planner_option: list[str] | None = None,
     deterministic: bool = True,
+    vecnormalize: Path | None = None,
 ) -> tuple:
     """make_policy, after the checks of the flags that go with one policy only."""
     from sb3_robosoccer.evaluation import make_policy
@@ -174,6 +245,8 @@ def _choose_policy(
 
     if model is not None and policy is not PolicyKind.model:
         raise CliError("--model goes with --policy model (the default); drop one of them")
+    if vecnormalize is not None and (policy is not PolicyKind.model or model is None):
+        raise CliError("--vecnormalize goes with --model")
     planning = policy in (PolicyKind.rrtstar, PolicyKind.rrtconnect)
     if planning_ms is not None and not planning:
         raise CliError("--planning-ms goes with --policy rrtstar or rrtconnect")
@@ -182,7 +255,7 @@ def _choose_policy(
     if planner_option and policy.value not in PLANNERS:
         raise CliError(f"--planner-option goes with --policy {', '.join(PLANNERS[:-1])} or {PLANNERS[-1]}")
     options = planner_options(policy.value, planner_option) if planner_option else None
-    return make_policy(
+    chosen = make_policy(
         policy.value,
         model,
         domain,
@@ -190,13 +263,17 @@ def _choose_policy(
         planning_ms=planning_ms,
         planner_seed=planner_seed,
         planner_options=options,
+        vecnormalize=vecnormalize,
     )
+    if chosen[2].get("vecnormalize"):
+        typer.echo(f"observations normalized with {chosen[2]['vecnormalize']} (VecNormalize)", err=True)
+    return chosen
 
 
 RENDER_SUFFIXES = {".png": "plot", ".gif": "animation"}
 
 
-@app.command()
+@app.command(short_help="Draw one episode as a PNG plot or a GIF animation.")
 @reports_errors
 def render(
     out: Annotated[
@@ -207,11 +284,23 @@ def render(
             help="File to write: .png for a plot of the whole episode, .gif for an animation.",
         ),
     ],
-    domain: DomainOpt = "simple",  # type: ignore[assignment]  # parsed into a DomainConfig
-    seed: Annotated[int, typer.Option(min=0, help="The problem's seed.")] = 10,
-    problem: Annotated[int, typer.Option(min=0, help="The problem's index within the seed.")] = 0,
-    policy: PolicyOpt = PolicyKind.baseline,
+    domain: DomainOpt = "large",  # type: ignore[assignment]  # parsed into a DomainConfig
+    problem_seed: Annotated[
+        int,
+        typer.Option(
+            "--problem-seed", min=0, max=PROBLEM_SEED_MAX, help="The problem's seed (one of eval's --seeds)."
+        ),
+    ] = 10,
+    problem: Annotated[
+        int, typer.Option(min=0, max=PROBLEM_SEED_MAX, help="The problem's index within the seed.")
+    ] = 0,
+    old_seed: Annotated[
+        int | None,
+        typer.Option("--seed", min=0, max=PROBLEM_SEED_MAX, hidden=True, help="Old name of --problem-seed."),
+    ] = None,
+    policy: PolicyOpt = PolicyKind.model,
     model: ModelOpt = None,
+    vecnormalize: VecNormalizeOpt = None,
     planning_ms: PlanningMsOpt = None,
     planner_seed: PlannerSeedOpt = 0,
     planner_option: PlannerOptionOpt = None,
@@ -222,6 +311,10 @@ def render(
     ] = None,
 ) -> None:
     """Run a policy on one problem and draw the episode as a PNG plot or a GIF animation."""
+    if out.is_dir():
+        fail(
+            f"--out: {out} is a folder: name a file in it, ending in .png (plot) or .gif (animation)", code=2
+        )
     kind = RENDER_SUFFIXES.get(out.suffix.lower())
     if kind is None:
         fail(
@@ -229,14 +322,25 @@ def render(
             "use .png (episode plot) or .gif (animation)",
             code=2,
         )
-    if out.is_dir():
-        raise CliError(f"--out: {out} is a directory")
+    seed = problem_seed
+    if old_seed is not None:
+        if problem_seed != 10:
+            fail("--seed is the old name of --problem-seed: give one of them", code=2)
+        typer.echo("warning: render --seed is now --problem-seed (the old name still works)", err=True)
+        seed = old_seed
+    check_folder(out.parent)
     from sb3_robosoccer import rendering
     from sb3_robosoccer.episode import record_episode
     from sb3_robosoccer.evaluation import StatePolicy
 
     team, config, _ = _choose_policy(
-        policy, model, load_domain(domain), planning_ms, planner_seed, planner_option
+        policy,
+        model,
+        load_domain(domain),
+        planning_ms,
+        planner_seed,
+        planner_option,
+        vecnormalize=vecnormalize,
     )
     episode = record_episode(config, seed, problem, StatePolicy(team, config))
     try:
@@ -258,15 +362,20 @@ def render(
 
 def _train_config_path(value: str) -> Path:
     """A shipped config name (``paper``, ``default``, ``ppo``) or a path."""
-    from sb3_robosoccer.training import builtin_train_config
+    from sb3_robosoccer.training import builtin_train_config, builtin_train_configs
 
     path = Path(value)
-    if not path.exists() and path.suffix == "" and builtin_train_config(value).is_file():
-        return builtin_train_config(value)
+    if not path.exists() and path.suffix == "":
+        if builtin_train_config(value).is_file():
+            return builtin_train_config(value)
+        raise CliError(
+            f"--config: {value!r} is no built-in config ({', '.join(builtin_train_configs())}) "
+            "and no file; give one of those or the path of a YAML file"
+        )
     return path
 
 
-@app.command()
+@app.command(short_help="Train a policy from a YAML config into a run folder.")
 @reports_errors
 def train(
     config: Annotated[
@@ -275,7 +384,9 @@ def train(
             "--config", "-c", help="Training config: paper, default, ppo, or the path of a YAML file."
         ),
     ] = "default",
-    seed: Annotated[int | None, typer.Option(min=0, help="Override the config's seed.")] = None,
+    seed: Annotated[
+        int | None, typer.Option(min=0, max=TRAIN_SEED_MAX, help="Override the config's seed.")
+    ] = None,
     steps: Annotated[
         int | None, typer.Option(min=1, help="Override the number of training steps (updates).")
     ] = None,
@@ -331,7 +442,9 @@ def train(
 
     try:
         with bar:
-            result = run_training(cfg, run_dir, resume=resume is not None, force=force, progress=report)
+            result = run_training(
+                cfg, run_dir, resume=resume is not None, force=force, progress=report, verbose=verbose
+            )
     except TrainingInterrupted as exc:
         typer.echo(
             f"interrupted: checkpoint saved to {exc.checkpoint}; continue with: "
@@ -349,8 +462,7 @@ class SeedList(list):
     """A list of seeds, parsed from one ``10,11,12`` option value (not a repeated option)."""
 
 
-def _seeds(value: str | SeedList) -> SeedList:
-    """Typer parser for ``--seeds 10,11,12``."""
+def _seed_list(value: str | SeedList, maximum: int) -> SeedList:
     if isinstance(value, SeedList):
         return value
     try:
@@ -359,12 +471,31 @@ def _seeds(value: str | SeedList) -> SeedList:
         raise typer.BadParameter(f"expected comma-separated non-negative integers, got {value!r}") from None
     if not seeds or any(s < 0 for s in seeds) or len(set(seeds)) != len(seeds):
         raise typer.BadParameter(f"expected distinct non-negative integers, got {value!r}")
+    too_big = [s for s in seeds if s > maximum]
+    if too_big:
+        raise typer.BadParameter(f"{too_big[0]} is out of range: seeds go from 0 to {maximum}")
     return SeedList(seeds)
+
+
+def _seeds(value: str | SeedList) -> SeedList:
+    """Typer parser for ``--seeds 10,11,12`` (problem seeds)."""
+    return _seed_list(value, PROBLEM_SEED_MAX)
+
+
+def _training_seeds(value: str | SeedList) -> SeedList:
+    """Typer parser for ``--training-seeds 10,11,12``."""
+    return _seed_list(value, TRAIN_SEED_MAX)
 
 
 SeedsOpt = Annotated[
     SeedList,
-    typer.Option("--seeds", parser=_seeds, metavar="S1,S2,...", help="Problem seeds (the paper: 10,11,12)."),
+    typer.Option(
+        "--seeds",
+        "--problem-seeds",
+        parser=_seeds,
+        metavar="S1,S2,...",
+        help="Problem seeds (the paper: 10,11,12).",
+    ),
 ]
 ProblemsOpt = Annotated[int, typer.Option(min=1, help="Problems per seed.")]
 ForceOpt = Annotated[bool, typer.Option(help="Overwrite results already in --out.")]
@@ -405,12 +536,13 @@ def _fmt(value: float) -> str:
     return "" if value != value else f"{value:.3g}"  # NaN -> empty
 
 
-@app.command("eval")
+@app.command("eval", short_help="Evaluate a policy on a domain's test problems.")
 @reports_errors
 def eval_(
     domain: DomainOpt = "large",  # type: ignore[assignment]
     model: ModelOpt = None,
     policy: PolicyOpt = PolicyKind.model,
+    vecnormalize: VecNormalizeOpt = None,
     planning_ms: PlanningMsOpt = None,
     planner_seed: PlannerSeedOpt = 0,
     planner_option: PlannerOptionOpt = None,
@@ -430,24 +562,33 @@ def eval_(
     from rich.console import Console
     from rich.table import Table
 
-    from sb3_robosoccer.results import check_out_dir, summarize, write_csv
+    from sb3_robosoccer.results import check_out_dir, episodes_for_csv, summarize, timing_table, write_csv
 
     if stochastic and policy is not PolicyKind.model and policy is not PolicyKind.untrained:
         raise CliError("--stochastic goes with --policy model or untrained")
     out = out or Path("results") / "eval" / domain.name
-    names = ["episodes.csv", "summary.csv"] + (["trajectories.csv"] if trajectories else [])
+    names = ["episodes.csv", "summary.csv", "timing.csv"] + (["trajectories.csv"] if trajectories else [])
     check_out_dir(out, names, force)
     chosen = _choose_policy(
-        policy, model, domain, planning_ms, planner_seed, planner_option, deterministic=not stochastic
+        policy,
+        model,
+        domain,
+        planning_ms,
+        planner_seed,
+        planner_option,
+        deterministic=not stochastic,
+        vecnormalize=vecnormalize,
     )
     episodes, paths = _run_with_progress([chosen], seeds, problems, trajectories, progress)
     summary = summarize(episodes)
+    timing = timing_table(episodes)
     out.mkdir(parents=True, exist_ok=True)
-    write_csv(episodes, out / "episodes.csv")
+    write_csv(episodes_for_csv(episodes), out / "episodes.csv")
     write_csv(summary, out / "summary.csv")
+    write_csv(timing, out / "timing.csv")
     if paths is not None:
         write_csv(paths, out / "trajectories.csv")
-    overall = summary[summary.seed == "all"]
+    overall = summary[summary.seed.isna()]
     table = Table(title=f"{chosen[0].name} on {domain.name}: {len(seeds)} seeds x {problems} problems")
     for column in ("metric", "mean", "std", "95% CI"):
         table.add_column(column, justify="left" if column == "metric" else "right")
@@ -456,15 +597,25 @@ def eval_(
             row.metric, _fmt(row.mean), _fmt(row.std), f"{_fmt(row.ci95_low)} .. {_fmt(row.ci95_high)}"
         )
     Console().print(table)
+    _echo_timing(timing)
     typer.echo(f"wrote {', '.join(str(out / n) for n in names)}")
 
 
-@app.command("compare-baseline")
+def _echo_timing(timing: Any) -> None:
+    for row in timing.itertuples():
+        typer.echo(
+            f"decision time, {row.policy}: {row.decision_ms_per_agent_step:.4g} ms per agent-step "
+            f"({row.policy_calls} batched calls over {row.agent_steps} agent-steps)"
+        )
+
+
+@app.command("compare-baseline", short_help="A policy and the baseline on the same problems.")
 @reports_errors
 def compare_baseline(
     domain: DomainOpt = "large",  # type: ignore[assignment]
     model: ModelOpt = None,
     policy: PolicyOpt = PolicyKind.model,
+    vecnormalize: VecNormalizeOpt = None,
     planning_ms: PlanningMsOpt = None,
     planner_seed: PlannerSeedOpt = 0,
     planner_option: PlannerOptionOpt = None,
@@ -485,34 +636,40 @@ def compare_baseline(
     from sb3_robosoccer.results import (
         HIGHER_IS_BETTER,
         check_out_dir,
+        episodes_for_csv,
         paired_differences,
         summarize,
+        timing_table,
         write_csv,
     )
 
     if policy is PolicyKind.baseline:
         raise CliError("--policy baseline: the baseline is what the policy is compared with; choose another")
     out = out or Path("results") / "compare" / domain.name
-    names = ["episodes.csv", "paired.csv", "summary.csv"]
+    names = ["episodes.csv", "paired.csv", "summary.csv", "timing.csv"]
     check_out_dir(out, names, force)
-    trained = _choose_policy(policy, model, domain, planning_ms, planner_seed, planner_option)
+    trained = _choose_policy(
+        policy, model, domain, planning_ms, planner_seed, planner_option, vecnormalize=vecnormalize
+    )
     baseline = make_policy("baseline", None, domain)
     episodes, _ = _run_with_progress([trained, baseline], seeds, problems, False, progress)
     name = trained[0].name
     paired = paired_differences(episodes, name, "baseline")
     diff_summary = summarize(paired.assign(policy=f"{name} - baseline"))
     summary = summarize(episodes)
+    timing = timing_table(episodes)
     out.mkdir(parents=True, exist_ok=True)
-    write_csv(episodes, out / "episodes.csv")
+    write_csv(episodes_for_csv(episodes), out / "episodes.csv")
     write_csv(paired, out / "paired.csv")
     write_csv(pd.concat([summary, diff_summary], ignore_index=True), out / "summary.csv")
+    write_csv(timing, out / "timing.csv")
     table = Table(
         title=f"{name} vs baseline on {domain.name}: {len(seeds)} seeds x {problems} problems, paired"
     )
     for column in ("metric", name, "baseline", "difference (95% CI)", "better"):
         table.add_column(column, justify="left" if column in ("metric", "better") else "right")
-    overall = summary[summary.seed == "all"].set_index(["policy", "metric"])
-    for row in diff_summary[diff_summary.seed == "all"].itertuples():
+    overall = summary[summary.seed.isna()].set_index(["policy", "metric"])
+    for row in diff_summary[diff_summary.seed.isna()].itertuples():
         if row.ci95_low > 0 or row.ci95_high < 0:
             better = name if (row.mean > 0) == HIGHER_IS_BETTER[row.metric] else "baseline"
         else:
@@ -525,6 +682,7 @@ def compare_baseline(
             better,
         )
     Console().print(table)
+    _echo_timing(timing)
     typer.echo(f"wrote {', '.join(str(out / n) for n in names)}")
 
 
@@ -537,7 +695,7 @@ def _domain_list(value: str) -> list[str]:
     return names
 
 
-@app.command()
+@app.command(short_help="Evaluate every checkpoint of runs; draw the curves.")
 @reports_errors
 def curves(
     run_dirs: Annotated[list[Path], typer.Argument(help="Run folders of robosoccer train (several: bands).")],
@@ -569,7 +727,7 @@ def curves(
     typer.echo(f"wrote {', '.join(str(out / f) for f in files)}")
 
 
-@app.command()
+@app.command(short_help="The paper's protocol end to end: train, evaluate, plot.")
 @reports_errors
 def reproduce(
     out: Annotated[Path, typer.Option("--out", "-o", help="Folder for runs, CSVs and figures.")] = Path(
@@ -577,7 +735,7 @@ def reproduce(
     ),
     config: Annotated[str, typer.Option(help="Training config (the paper's by default).")] = "paper",
     training_seeds: Annotated[
-        SeedList, typer.Option(parser=_seeds, metavar="S1,S2,...", help="Training seeds.")
+        SeedList, typer.Option(parser=_training_seeds, metavar="S1,S2,...", help="Training seeds.")
     ] = "10,11,12",  # type: ignore[assignment]
     seeds: SeedsOpt = "10,11,12",  # type: ignore[assignment]
     problems: ProblemsOpt = 100,
@@ -592,7 +750,7 @@ def reproduce(
     from sb3_robosoccer.results import check_out_dir
 
     torch.set_num_threads(int(os.environ.get("ROBOSOCCER_TORCH_THREADS", "1")))
-    check_out_dir(out, ["curves.csv", "episodes.csv", "summary.csv"], force)
+    check_out_dir(out, ["curves.csv", "episodes.csv", "summary.csv", "timing.csv"], force)
     start = time.perf_counter()
     files = run_protocol(
         out,
@@ -608,7 +766,7 @@ def reproduce(
     )
 
 
-@app.command()
+@app.command(short_help="Measure throughput, scaling, planners and memory.")
 @reports_errors
 def bench(
     out: Annotated[Path, typer.Option("--out", "-o", help="Folder for the CSVs and plots.")] = Path(
@@ -669,3 +827,7 @@ def bench(
         progress=lambda msg: typer.echo(msg, err=True),
     )
     typer.echo("wrote " + ", ".join(str(p) for p in files.values()))
+
+
+if __name__ == "__main__":  # python -m sb3_robosoccer.cli
+    app(prog_name="robosoccer")

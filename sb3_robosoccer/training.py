@@ -50,7 +50,7 @@ from stable_baselines3.common.vec_env import VecEnv
 from sb3_robosoccer.config import ConfigError, apply_overrides, build_config, plain, read_yaml
 from sb3_robosoccer.domains import DomainConfig, DomainError, domain_to_dict, load_domain
 from sb3_robosoccer.envs.vec_env import make_vec_env
-from sb3_robosoccer.fileio import atomic_path
+from sb3_robosoccer.fileio import atomic_path, check_folder
 from sb3_robosoccer.reinforce import BatchMeanREINFORCE
 
 __all__ = [
@@ -101,7 +101,9 @@ class TrainConfig:
     :param hyperparams: constructor arguments of the algorithm (``learning_rate``, ...)
     :param policy_kwargs: arguments of the policy; ``activation_fn`` and
         ``optimizer_class`` by name (``tanh``, ``relu``; ``adam``, ``adamw``, ``sgd``)
-    :param device: torch device (``"cpu"``: the small MLPs are fastest there)
+    :param device: torch device (``"cpu"``: the small MLPs are fastest there); one this
+        torch does not have (``cuda`` on a CPU build) is an error, and ``auto`` is
+        recorded in ``config.yaml`` as the device chosen
     :param torch_threads: torch's CPU threads during the run (1: the small MLPs train
         several times faster on one thread than on two here)
     :param max_wall_time_s: stop at the first training-step boundary after this many
@@ -157,12 +159,17 @@ _MINIMA = {
     "max_wall_time_s": (0, False),
     "torch_threads": (1, True),
 }
+#: Upper bounds: SB3 seeds numpy's legacy generator, which takes 32 bits.
+_MAXIMA = {"seed": 2**32 - 1}
 
 
 def _validate(config: TrainConfig, source: str) -> TrainConfig:
     def err(key: str, message: str) -> ConfigError:
-        return ConfigError(f"{source}: {key}: {message}")
+        return ConfigError(f"{source}: {key}: {message}", key=key)
 
+    for key, maximum in _MAXIMA.items():
+        if getattr(config, key) > maximum:
+            raise err(key, f"must be <= {maximum}, got {getattr(config, key)}")
     try:
         config.domain_config()
     except DomainError as exc:
@@ -176,6 +183,7 @@ def _validate(config: TrainConfig, source: str) -> TrainConfig:
             isinstance(value, bool) or not isinstance(value, (int, float)) or not value > 0
         ):
             raise err("hyperparams.learning_rate", f"must be a number > 0, got {value!r}")
+    _check_device(config.device, err)
     if config.policy not in config.algorithm_class.policy_aliases:
         raise err("policy", f"must be one of {', '.join(config.algorithm_class.policy_aliases)}")
     for key, table in (("activation_fn", _ACTIVATIONS), ("optimizer_class", _OPTIMIZERS)):
@@ -184,12 +192,29 @@ def _validate(config: TrainConfig, source: str) -> TrainConfig:
     return config
 
 
+def _check_device(device: str, err: Callable[[str, str], ConfigError]) -> None:
+    """The device exists here: SB3 would fall back to the CPU without a word."""
+    if device == "auto":  # SB3's: CUDA if there is one
+        return
+    try:
+        kind = th.device(device).type
+    except (RuntimeError, TypeError, ValueError):
+        raise err("device", f"not a torch device: {device!r} (cpu, cuda, cuda:0, auto)") from None
+    if kind == "cuda" and not th.cuda.is_available():
+        raise err("device", f"{device!r}, but this torch ({th.__version__}) sees no CUDA device; use cpu")
+    if kind == "mps" and not (getattr(th.backends, "mps", None) and th.backends.mps.is_available()):
+        raise err("device", f"{device!r}, but this torch sees no MPS device; use cpu")
+    if kind not in ("cpu", "cuda", "mps"):
+        raise err("device", f"{device!r}: training runs on cpu, cuda or mps")
+
+
 def parse_train_config(data: Any, source: str) -> TrainConfig:
     """Validate a mapping into a :class:`TrainConfig` (one-line :class:`ConfigError`)."""
     if isinstance(data, Mapping) and "algorithm" in data and data["algorithm"] not in ALGORITHMS:
         raise ConfigError(
             f"{source}: algorithm: unknown algorithm {data['algorithm']!r} "
-            f"(expected one of {', '.join(ALGORITHMS)})"
+            f"(expected one of {', '.join(ALGORITHMS)})",
+            key="algorithm",
         )
     return _validate(build_config(TrainConfig, data, source, _MINIMA), source)
 
@@ -199,8 +224,31 @@ def builtin_train_config(name: str) -> Path:
     return Path(str(resources.files("sb3_robosoccer.configs").joinpath("train", f"{name}.yaml")))
 
 
+def _override_for(key: str | None, overrides: Sequence[str]) -> str | None:
+    """The last ``--set`` item that set ``key``, a key above it or one below it."""
+    if key is None:
+        return None
+    for item in reversed(overrides):
+        set_key = item.partition("=")[0].strip()
+        if key == "domain" and set_key.split(".")[0] in ("domain", "domain_overrides"):
+            return item  # the domain is validated whole
+        if set_key == key or set_key.startswith(key + ".") or key.startswith(set_key + "."):
+            return item
+    return None
+
+
+def builtin_train_configs() -> list[str]:
+    """The names of the shipped training configs, sorted."""
+    folder = resources.files("sb3_robosoccer.configs").joinpath("train")
+    return sorted(p.name[: -len(".yaml")] for p in folder.iterdir() if p.name.endswith(".yaml"))
+
+
 def load_train_config(path: str | Path, overrides: Sequence[str] = ()) -> TrainConfig:
-    """Read, override (``key.sub=value``) and validate a training config file."""
+    """Read, override (``key.sub=value``) and validate a training config file.
+
+    An error about a key an override set names the override (``--set bogus=1: bogus:
+    unknown key``), not the file.
+    """
     data = read_yaml(path)
     if data is None:
         data = {}
@@ -208,7 +256,14 @@ def load_train_config(path: str | Path, overrides: Sequence[str] = ()) -> TrainC
         raise ConfigError(f"{path}: (top level): must be a mapping, got {type(data).__name__}")
     if overrides:
         data = apply_overrides(data, overrides)
-    return parse_train_config(data, str(path))
+    try:
+        return parse_train_config(data, str(path))
+    except ConfigError as exc:
+        item = _override_for(exc.key, overrides)
+        prefix = f"{path}: "
+        if item is None or not str(exc).startswith(prefix):
+            raise
+        raise ConfigError(f"--set {item}: {str(exc)[len(prefix) :]}", key=exc.key) from None
 
 
 # -- model ----------------------------------------------------------------------------------
@@ -424,6 +479,28 @@ class TrainResult:
     wall_time_s: float
 
 
+#: What a run folder holds (the module docstring); anything else is someone else's.
+RUN_FILES = ("config.yaml", "model.zip", "checkpoints", "progress.csv")
+
+
+def _foreign_files(run_dir: Path) -> list[str]:
+    """Names in ``run_dir`` that a training run does not write (results, say), sorted."""
+    if not run_dir.is_dir():
+        return []
+    return sorted(
+        p.name
+        for p in run_dir.iterdir()
+        if p.name not in RUN_FILES and not p.name.startswith(("events.out.tfevents.", "."))
+    )
+
+
+def _log_last_step(model: BaseAlgorithm, step: int) -> None:
+    """Write what the last update logged, whatever ``log_interval``: SB3 dumps before an
+    update, so a run's last update (a whole short run) would never reach the logs."""
+    if getattr(model.logger, "name_to_value", None) and getattr(model, "ep_info_buffer", None) is not None:
+        model.dump_logs(step)
+
+
 def _write_yaml(path: Path, data: Any) -> None:
     with atomic_path(path) as tmp:
         tmp.write_text(yaml.safe_dump(data, sort_keys=False), encoding="utf-8")
@@ -446,10 +523,12 @@ def train(
     :param force: start over in a folder that already holds a finished run
     :param progress: called after every training step with (step, target, stats)
     :param verbose: also log to stdout (SB3's table)
-    :raises ConfigError: a bad config, a finished run without ``force``, nothing to resume
+    :raises ConfigError: a bad config, a finished run or a folder holding other files (results)
+        without ``force``, nothing to resume
+    :raises NotAFolderError: ``run_dir`` or a folder above it is a file
     :raises TrainingInterrupted: Ctrl-C; a checkpoint was written
     """
-    run_dir = Path(run_dir)
+    run_dir = check_folder(run_dir)
     # Before any model is built: torch's orthogonal init (a QR) differs with the thread
     # count, so the same seed gives the same weights only with the same threads.
     config_threads = config.torch_threads if config is not None else None
@@ -471,16 +550,29 @@ def train(
             raise ConfigError(
                 f"{run_dir}: holds an unfinished run; continue it with --resume {run_dir}, or pass --force"
             )
+        foreign = _foreign_files(run_dir)
+        if foreign and not force:
+            raise ConfigError(
+                f"{run_dir}: holds files that are not a training run's ({', '.join(foreign)}); "
+                "choose another folder, or pass --force to write beside them"
+            )
+        # The model first: a config that cannot build one leaves the folder as it was.
+        try:
+            model = build_model(config, build_env(config))
+        except (TypeError, ValueError, AssertionError) as exc:  # SB3 checks its arguments so
+            raise ConfigError(f"cannot build the {config.algorithm} model: {exc}") from None
+        # Recorded in the saved model, so evaluation can rebuild the observations.
+        model.robosoccer_observation = config.domain_config().observation.layout()
         if run_dir.exists() and force:
             for old in [*run_dir.glob("checkpoints/step_*"), *run_dir.glob("events.out.tfevents.*")]:
                 old.unlink()
             (run_dir / "progress.csv").unlink(missing_ok=True)
             (run_dir / "model.zip").unlink(missing_ok=True)
         run_dir.mkdir(parents=True, exist_ok=True)
-        _write_yaml(run_dir / "config.yaml", config.resolved())
-        model = build_model(config, build_env(config))
-        # Recorded in the saved model, so evaluation can rebuild the observations.
-        model.robosoccer_observation = config.domain_config().observation.layout()
+        resolved = config.resolved()
+        if config.device == "auto":  # what it ran on, not what SB3 was asked to choose
+            resolved["device"] = str(model.device)
+        _write_yaml(run_dir / "config.yaml", resolved)
         start = 0
         _save_checkpoint(model, run_dir, 0)  # the untrained policy: learning curves start here
     th.set_num_threads(config.torch_threads)  # (again: a resumed run reads its config above)
@@ -503,12 +595,17 @@ def train(
                 )
             except _EndOfRun:
                 pass
+            except TrainingInterrupted:
+                _log_last_step(model, callback.step)
+                model.logger.close()
+                raise
     # learn() ends after the last update, before the next rollout: count it.
     if callback.step < callback.target:
         callback.step += 1
         callback.last_checkpoint = _save_checkpoint(model, run_dir, callback.step)
         if progress is not None:
             progress(callback.step, config.training_steps, callback._stats())
+    _log_last_step(model, callback.step)
     with atomic_path(run_dir / "model.zip") as tmp:
         model.save(tmp)
     model.logger.close()

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import re
 import signal
 from pathlib import Path
 
@@ -294,3 +295,114 @@ def test_an_unfinished_run_is_not_overwritten(tmp_path):
     (tmp_path / "model.zip").unlink()
     with pytest.raises(ConfigError, match="unfinished run.*--resume"):
         train(config, tmp_path)
+
+
+def test_seed_out_of_range_names_the_option_and_writes_nothing(tmp_path):
+    out = tmp_path / "x"
+    result = runner.invoke(app, ["train", "--seed", str(2**32), "--out", str(out), "--no-progress"])
+    assert result.exit_code == 2 and "'--seed'" in result.output and "4294967295" in result.output
+    assert len(result.output.strip().splitlines()) == 1 and not out.exists()
+    result = runner.invoke(app, ["reproduce", "--training-seeds", f"10,{2**32}", "--out", str(out)])
+    assert result.exit_code == 2 and "'--training-seeds': 4294967296 is out of range" in result.output
+    assert not out.exists()
+    with pytest.raises(ConfigError, match=r"run.yaml: seed: must be <= 4294967295"):
+        parse_train_config({**TINY, "seed": 2**32}, "run.yaml")
+    assert parse_train_config({**TINY, "seed": 2**32 - 1}, "run.yaml").seed == 2**32 - 1
+
+
+def test_a_config_the_algorithm_rejects_leaves_no_config_behind(tmp_path):
+    config = parse_train_config({**TINY, "hyperparams": {"n_steps": 0}}, "tiny")
+    with pytest.raises(ConfigError, match="cannot build the batch_mean_reinforce model: n_steps"):
+        train(config, tmp_path / "run")
+    assert not (tmp_path / "run").exists()
+
+
+def test_a_bad_override_is_named_not_the_file(tmp_path):
+    cfg = tmp_path / "tiny.yaml"
+    cfg.write_text(yaml.safe_dump(TINY))
+    for item, message in [
+        ("bogus=1", "bogus: unknown key"),
+        ("hyperparams.learning_rate=-1", "hyperparams.learning_rate: must be a number > 0"),
+        ("domain_overrides.n_agents=-2", "n_agents: must be >= 1"),
+        ("seed=4294967296", "seed: must be <= 4294967295"),
+    ]:
+        with pytest.raises(ConfigError) as info:
+            load_train_config(cfg, [item])
+        assert str(info.value).startswith(f"--set {item}: ") and message in str(info.value)
+        assert str(cfg) not in str(info.value)
+    # a bad key of the file itself still names the file, whatever else is overridden
+    cfg.write_text(yaml.safe_dump({**TINY, "lerning_rate": 1}))
+    with pytest.raises(ConfigError, match=rf"^{re.escape(str(cfg))}: lerning_rate: unknown key"):
+        load_train_config(cfg, ["seed=4"])
+    result = runner.invoke(app, ["train", "--config", "paper", "--set", "bogus=1", "--no-progress"])
+    assert result.exit_code == 1 and result.output.startswith("error: --set bogus=1: bogus: unknown key")
+
+
+@pytest.mark.parametrize("where", ["some_file", "some_file/sub"])
+def test_train_out_on_a_file_is_one_line(tmp_path, where):
+    (tmp_path / "some_file").write_text("keep")
+    out = tmp_path / where
+    result = runner.invoke(
+        app, ["train", "--config", "paper", "--steps", "1", "--out", str(out), "--no-progress"]
+    )
+    assert result.exit_code == 1, result.output
+    assert "is a file, not a folder" in result.output and len(result.output.strip().splitlines()) == 1
+    assert (tmp_path / "some_file").read_text() == "keep"
+
+
+def test_train_does_not_write_into_a_results_folder_without_force(tmp_path):
+    (tmp_path / "episodes.csv").write_text("domain\nsimple\n")
+    config = parse_train_config({**TINY, "training_steps": 1}, "tiny")
+    with pytest.raises(ConfigError, match=r"not a training run's \(episodes.csv\).*--force"):
+        train(config, tmp_path)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["episodes.csv"]
+    result = runner.invoke(app, ["train", "--config", "paper", "--steps", "1", "--out", str(tmp_path)])
+    assert result.exit_code == 1 and "episodes.csv" in result.output and "--force" in result.output
+    train(config, tmp_path, force=True)  # beside them, and they are kept
+    assert (tmp_path / "model.zip").exists() and (tmp_path / "episodes.csv").read_text() == "domain\nsimple\n"
+
+
+def test_a_device_this_torch_lacks_is_an_error(monkeypatch, tmp_path):
+    monkeypatch.setattr(th.cuda, "is_available", lambda: False)
+    with pytest.raises(ConfigError, match=r"run.yaml: device: 'cuda', but this torch .* sees no CUDA device"):
+        parse_train_config({**TINY, "device": "cuda"}, "run.yaml")
+    with pytest.raises(ConfigError, match="device: not a torch device: 'gpu'"):
+        parse_train_config({**TINY, "device": "gpu"}, "run.yaml")
+    out = tmp_path / "run"
+    result = runner.invoke(app, ["train", "--set", "device=cuda", "--out", str(out), "--no-progress"])
+    assert result.exit_code == 1 and result.output.startswith("error: --set device=cuda: device: 'cuda'")
+    assert not out.exists()
+    # auto is recorded as the device it chose
+    train(parse_train_config({**TINY, "training_steps": 1, "device": "auto"}, "tiny"), out)
+    assert yaml.safe_load((out / "config.yaml").read_text())["device"] == "cpu"
+
+
+def test_verbose_prints_sb3_log_tables(tmp_path):
+    cfg = tmp_path / "tiny.yaml"
+    cfg.write_text(yaml.safe_dump({**TINY, "training_steps": 2}))
+    args = ["train", "--config", str(cfg), "--no-progress"]
+    quiet = runner.invoke(app, [*args, "--out", str(tmp_path / "a")])
+    loud = runner.invoke(app, [*args, "--out", str(tmp_path / "b"), "--verbose"])
+    assert quiet.exit_code == loud.exit_code == 0, loud.output
+    assert "train/" not in quiet.output and "total_timesteps" not in quiet.output
+    assert "loss" in loud.output and "total_timesteps" in loud.output
+
+
+def test_a_run_shorter_than_the_log_interval_still_logs_its_last_step(tmp_path):
+    import pandas as pd
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    config = parse_train_config({**TINY, "training_steps": 2, "log_interval": 10}, "tiny")
+    train(config, tmp_path)
+    progress = pd.read_csv(tmp_path / "progress.csv")
+    assert len(progress) == 1 and progress["time/total_timesteps"].iloc[-1] == 2 * 2 * 2
+    assert np.isfinite(progress["train/loss"].iloc[-1])
+    (events,) = tmp_path.glob("events.out.tfevents.*")
+    accumulator = EventAccumulator(str(events))
+    accumulator.Reload()
+    assert "train/loss" in accumulator.Tags()["scalars"]
+    # a longer run logs every log_interval steps and its last one, with the last update's loss
+    config = parse_train_config({**TINY, "training_steps": 5, "log_interval": 2}, "tiny")
+    train(config, tmp_path / "long")
+    progress = pd.read_csv(tmp_path / "long" / "progress.csv")
+    assert progress["time/total_timesteps"].tolist() == [8, 16, 20]
