@@ -70,8 +70,14 @@ class ObservationConfig:
 
     :param mode: ``"paper"``: the paper's features ``[x_a, y_a, x_t, y_t] + N x [x_o, y_o,
         r_o, d_o]`` (4 + 4N numbers); ``"relative"``: egocentric features (see
-        :mod:`sb3_robosoccer.observation`)
-    :param n_closest: N, the number of closest obstacle entities observed
+        :mod:`sb3_robosoccer.observation`); ``"entities"``: the agent's own features and
+        every entity of the domain (opponents, teammates in play, all targets) in padded
+        slots with a mask, for set and graph policies
+    :param n_closest: N, the number of closest obstacle entities observed (``paper``,
+        ``relative``; and the entities the paper reward sums over, in every mode)
+    :param max_entities: ``entities`` mode, the number of entity slots (``None``: every
+        entity of the domain, ``n_obstacles + n_agents - 1 + n_targets``); more entities
+        than slots keep the closest, fewer are padding
     :param sensing_radius: metres; an entity whose centre is farther than this from the
         agent is not seen: its slot is padding, as when fewer than N entities exist
         (``None``: the whole field is seen)
@@ -89,8 +95,9 @@ class ObservationConfig:
     their reported positions (:mod:`sb3_robosoccer.observation`).
     """
 
-    mode: Literal["paper", "relative"] = "paper"
+    mode: Literal["paper", "relative", "entities"] = "paper"
     n_closest: int = 10
+    max_entities: int | None = None
     sensing_radius: float | None = None
     noise_std: float = 0.0
     dropout: float = 0.0
@@ -99,6 +106,8 @@ class ObservationConfig:
         """The settings that fix the observation vector's layout and meaning (what a model
         records of its training domain); partial observability is the domain's, not the
         model's."""
+        if self.mode == "entities":
+            return {"mode": self.mode, "max_entities": self.max_entities}
         return {"mode": self.mode, "n_closest": self.n_closest}
 
     @property
@@ -191,6 +200,24 @@ class DomainConfig:
     reward: RewardConfig = dataclasses.field(default_factory=RewardConfig)
 
     @property
+    def n_entities(self) -> int:
+        """Entities an agent can observe: opponents, teammates, targets."""
+        return self.n_obstacles + self.n_agents - 1 + self.n_targets
+
+    @property
+    def entity_slots(self) -> int:
+        """``entities`` mode's slots: ``observation.max_entities``, or every entity."""
+        return self.observation.max_entities or self.n_entities
+
+    def observation_layout(self) -> dict[str, Any]:
+        """:meth:`ObservationConfig.layout` with the slots resolved for this domain: what
+        a model records of the domain it was trained on."""
+        layout = self.observation.layout()
+        if self.observation.mode == "entities":
+            layout["max_entities"] = self.entity_slots
+        return layout
+
+    @property
     def motion_mix(self) -> dict[str, float]:
         """The obstacle motions and their fractions, in :data:`OBSTACLE_MOTIONS` order."""
         mix = {self.obstacle_motion: 1.0} if isinstance(self.obstacle_motion, str) else self.obstacle_motion
@@ -232,6 +259,7 @@ _MINIMA: dict[str, tuple[float, bool]] = {
     "obstacle_radius": (0, False),
     "target_radius": (0, False),
     "observation.n_closest": (1, True),
+    "observation.max_entities": (1, True),
     "observation.sensing_radius": (0, False),
     "observation.noise_std": (0, True),
     "observation.dropout": (0, True),

@@ -192,11 +192,13 @@ def domain_for_model(domain: str | DomainConfig, model: Any) -> DomainConfig:
     if recorded:
         wanted = config.replace(observation=recorded)
         # Only the layout is the model's; partial observability stays the domain's.
-        if config.observation.layout() not in (wanted.observation.layout(), ObservationConfig().layout()):
+        if config.observation.layout() != ObservationConfig().layout() and (
+            config.observation_layout() != wanted.observation_layout()
+        ):
             raise ValueError(
                 f"domain {config.name!r} asks for observations with "
-                f"{_describe_observation(config.observation.layout())}, but the model was trained with "
-                f"{_describe_observation(wanted.observation.layout())}: drop the domain's observation "
+                f"{_describe_observation(config.observation_layout())}, but the model was trained with "
+                f"{_describe_observation(wanted.observation_layout())}: drop the domain's observation "
                 "section (the model's settings are used) or evaluate a model trained with those"
             )
         config = wanted
@@ -548,7 +550,7 @@ def make_policy(
 
         train_config = load_train_config(builtin_train_config("default"))
         model = build_model(train_config, build_env(train_config))
-        model.robosoccer_observation = train_config.domain_config().observation.layout()
+        model.robosoccer_observation = train_config.domain_config().observation_layout()
         policy = ModelPolicy(model, "untrained", deterministic)
         return policy, domain_for_model(config, model), no_file
     if kind != "model":

@@ -62,6 +62,10 @@ REWARD_PAPER = 0
 REWARD_SCORE = 1
 OBS_PAPER = 0
 OBS_RELATIVE = 1
+OBS_ENTITIES = 2
+#: ``entities`` mode: the agent's own features, and the features of one entity slot.
+ENTITY_OWN = 13
+ENTITY_SLOT = 13
 # Opponent motions (the order of ``domains.OBSTACLE_MOTIONS``).
 MOTION_STATIC = 0
 MOTION_CHASE = 1
@@ -555,6 +559,48 @@ def _seen(d: float, sensing: float, dropout: float, seed: int, problem: int, t: 
     return dropout <= 0 or _uniform(seed, problem, t, STREAM_OBS_DROPOUT, a, e) >= dropout
 
 
+@njit(cache=True, inline="always")
+def _own_entities(
+    o: np.ndarray,
+    b: int,
+    a: int,
+    x: float,
+    y: float,
+    ra: float,
+    agent_speed: np.ndarray,
+    ent_pos: np.ndarray,
+    ent_vel: np.ndarray,
+    O: int,
+    A: int,
+    current_idx: np.ndarray,
+    next_idx: np.ndarray,
+    s: float,
+    vscale: float,
+) -> None:
+    """``entities`` mode's own features of agent ``a`` into ``o[2:13]`` (``o[:2]``, its
+    centred position, is written by the caller): step length, radius, velocity, then the
+    current and the next target, each relative with its distance, and whether there is a
+    next one."""
+    o[2] = agent_speed[b, a] * s
+    o[3] = ra * s
+    o[4] = ent_vel[b, O + a, 0] * vscale
+    o[5] = ent_vel[b, O + a, 1] * vscale
+    t = O + A + current_idx[b, a]
+    rx, ry = ent_pos[b, t, 0] - x, ent_pos[b, t, 1] - y
+    o[6] = rx * s
+    o[7] = ry * s
+    o[8] = math.hypot(rx, ry) * s
+    if next_idx[b, a] >= 0:
+        t = O + A + next_idx[b, a]
+        rx, ry = ent_pos[b, t, 0] - x, ent_pos[b, t, 1] - y
+        o[9] = rx * s
+        o[10] = ry * s
+        o[11] = math.hypot(rx, ry) * s
+        o[12] = 1.0
+    else:
+        o[9] = o[10] = o[11] = o[12] = 0.0
+
+
 @njit(cache=True)
 def _observe_world(
     b: int,
@@ -580,22 +626,42 @@ def _observe_world(
     seeds: np.ndarray,
     problems: np.ndarray,
     steps: np.ndarray,
+    ent_vel: np.ndarray,
+    n_obstacles: int,
+    current_idx: np.ndarray,
+    next_idx: np.ndarray,
+    vscale: float,
     out: np.ndarray,
     best_i_s: np.ndarray,
     best_d_s: np.ndarray,
 ) -> None:
     """World ``b`` of :func:`observe_worlds`; ``best_i_s`` and ``best_d_s`` (B, N) are
-    scratch rows, one per world."""
+    scratch rows, one per world. ``entities`` mode also reads ``ent_vel`` (B, E, 2), the
+    entities' last displacements, ``n_obstacles`` and the agents' current and next
+    target indices (B, A; -1: none), and scales velocities by ``vscale``."""
     E = dist.shape[2]
     N = n_closest
     n = min(N, E)
     best_i, best_d = best_i_s[b], best_d_s[b]
-    own = 4 if mode == OBS_PAPER else 7
-    width = 4 if mode == OBS_PAPER else 5
+    own = 4 if mode == OBS_PAPER else 7 if mode == OBS_RELATIVE else ENTITY_OWN
+    width = 4 if mode == OBS_PAPER else 5 if mode == OBS_RELATIVE else ENTITY_SLOT
     partial = sensing >= 0 or noise_std > 0 or dropout > 0
+    O = n_obstacles
+    A = agent_pos.shape[1]
     for r in range(rows.shape[0]):
         a = rows[r]
-        if partial:
+        if mode == OBS_ENTITIES:  # every entity, its current target included, closest first
+            count = 0
+            current = O + A + current_idx[b, a]
+            for e in range(E):
+                if not (valid[b, a, e] or e == current):
+                    continue
+                if partial and not _seen(
+                    dist[b, a, e], sensing, dropout, seeds[b], problems[b], steps[b], a, e
+                ):
+                    continue
+                count = _insert(best_d, best_i, count, n, dist[b, a, e], e)
+        elif partial:
             count = 0
             for e in range(E):
                 seen = _seen(dist[b, a, e], sensing, dropout, seeds[b], problems[b], steps[b], a, e)
@@ -619,6 +685,10 @@ def _observe_world(
         if mode == OBS_PAPER:
             o[2] = (target[b, a, 0] - cx) * s
             o[3] = (target[b, a, 1] - cy) * s
+        elif mode == OBS_ENTITIES:
+            _own_entities(
+                o, b, a, x, y, ra, agent_speed, ent_pos, ent_vel, O, A, current_idx, next_idx, s, vscale
+            )
         else:
             rx, ry = target[b, a, 0] - x, target[b, a, 1] - y
             o[2] = rx * s
@@ -635,12 +705,37 @@ def _observe_world(
                     key = a * E + e
                     px += noise_std * _normal(seeds[b], problems[b], steps[b], STREAM_OBS_NOISE, key, 0)
                     py += noise_std * _normal(seeds[b], problems[b], steps[b], STREAM_OBS_NOISE, key, 1)
+                    px = min(max(px, 0.0), 2.0 * cx)  # a sensor knows the field
+                    py = min(max(py, 0.0), 2.0 * cy)
                     d = math.sqrt((px - x) ** 2 + (py - y) ** 2)
                 if mode == OBS_PAPER:
                     o[base] = (px - cx) * s
                     o[base + 1] = (py - cy) * s
                     o[base + 2] = re * s
                     o[base + 3] = d * s
+                elif mode == OBS_ENTITIES:
+                    o[base] = (px - x) * s
+                    o[base + 1] = (py - y) * s
+                    o[base + 2] = d * s
+                    o[base + 3] = (d - re - ra) * s
+                    o[base + 4] = re * s
+                    o[base + 5] = ent_vel[b, e, 0] * vscale
+                    o[base + 6] = ent_vel[b, e, 1] * vscale
+                    m = e - O - A
+                    kind = (
+                        0
+                        if e < O
+                        else 1
+                        if e < O + A
+                        else 2
+                        if m == current_idx[b, a]
+                        else 3
+                        if m == next_idx[b, a]
+                        else 4
+                    )
+                    for f in range(5):
+                        o[base + 7 + f] = 1.0 if f == kind else 0.0
+                    o[base + 12] = 1.0
                 else:
                     o[base] = (px - x) * s
                     o[base + 1] = (py - y) * s
@@ -651,6 +746,8 @@ def _observe_world(
                 for f in range(width):
                     o[base + f] = 0.0
                 o[base + 3] = diag
+                if mode == OBS_ENTITIES:
+                    o[base + 2] = diag
 
 
 @njit(cache=True)

@@ -22,6 +22,22 @@ centre, radius 0 (every real entity has a positive radius, so ``r_o == 0`` marks
 with ``(dx, dy) = (p - p_a) s``, ``gap_o = (d_o - r_o - r_a) s`` (negative in collision)
 and ``filled_o`` 1 for a real entity; an empty slot is ``[0, 0, 0, D, 0]``.
 
+``mode: entities`` (13 + 13 S numbers, S = ``observation.max_entities`` or every entity
+of the domain: ``n_obstacles + n_agents - 1 + n_targets``), for set and graph policies::
+
+    [x_a, y_a, v_a, r_a, vx_a, vy_a, dx_t, dy_t, d_t, dx_n, dy_n, d_n, has_next]
+    + S x [dx, dy, d, gap, r, vx, vy, opponent, teammate, current, next, other, mask]
+
+own: the centred position, step length and radius (times ``s``), the agent's velocity
+(its last displacement), its current target and its next one relative to it with their
+distances (``has_next`` 0 and zeros for the last target). Slots: every entity, the
+current target included: opponents (with their velocity, ``obstacle_vel``), teammates in
+play (velocity from ``agent_history``), targets (velocity 0); relative position,
+centre distance ``d``, gap ``d - r - r_a`` (negative in collision), radius, velocity,
+a one-hot kind and ``mask`` 1. Velocities are field-scaled metres per second (``10 s``
+per step). Slots go closest first (the S closest when there are more entities); an
+empty slot is zeros with ``d = gap = D`` and ``mask`` 0.
+
 **Partial observability** (``observation.sensing_radius``, ``noise_std``, ``dropout``;
 :class:`~sb3_robosoccer.domains.ObservationConfig`), the same in every mode: an entity
 farther than the sensing radius, or dropped this step, is not seen, and the slots are
@@ -44,8 +60,10 @@ from sb3_robosoccer.world import Entities, WorldState
 
 __all__ = ["observation_bounds", "observation_size", "observe", "target_offset"]
 
-_OWN = {"paper": 4, "relative": 7}
-_SLOT = {"paper": 4, "relative": 5}
+_OWN = {"paper": 4, "relative": 7, "entities": kernels.ENTITY_OWN}
+_SLOT = {"paper": 4, "relative": 5, "entities": kernels.ENTITY_SLOT}
+#: ``entities`` mode: velocities are reported in field-scaled metres per second.
+_STEPS_PER_SECOND = 10.0
 
 
 def _scale(config: DomainConfig) -> tuple[float, np.ndarray, float]:
@@ -58,8 +76,11 @@ def _scale(config: DomainConfig) -> tuple[float, np.ndarray, float]:
 
 def observation_size(config: DomainConfig) -> int:
     """Length of one agent's observation vector."""
-    mode = config.observation.mode
-    return _OWN[mode] + _SLOT[mode] * config.observation.n_closest
+    return _OWN[config.observation.mode] + _SLOT[config.observation.mode] * _slots(config)
+
+
+def _slots(config: DomainConfig) -> int:
+    return config.entity_slots if config.observation.mode == "entities" else config.observation.n_closest
 
 
 def observation_bounds(config: DomainConfig) -> tuple[np.ndarray, np.ndarray]:
@@ -68,10 +89,19 @@ def observation_bounds(config: DomainConfig) -> tuple[np.ndarray, np.ndarray]:
     f = config.field
     xh, yh = 1.0, f.width * s / 2
     r_max = max(config.obstacle_radius[1], config.agent_radius[1], config.target_radius) * s
-    N = config.observation.n_closest
-    if config.observation.mode == "paper":
+    N = _slots(config)
+    mode = config.observation.mode
+    if mode == "paper":
         own_lo, own_hi = [-xh, -yh, -xh, -yh], [xh, yh, xh, yh]
         slot_lo, slot_hi = [-xh, -yh, 0.0, 0.0], [xh, yh, r_max, diag]
+    elif mode == "entities":
+        ra, va = config.agent_radius[1] * s, config.agent_speed[1] * s
+        vb = va * max(1.0, config.obstacle_speed[1]) * _STEPS_PER_SECOND
+        rel_lo, rel_hi = [-2 * xh, -2 * yh, 0.0], [2 * xh, 2 * yh, diag]
+        own_lo = [-xh, -yh, 0.0, 0.0, -vb, -vb, *rel_lo, *rel_lo, 0.0]
+        own_hi = [xh, yh, va, ra, vb, vb, *rel_hi, *rel_hi, 1.0]
+        slot_lo = [-2 * xh, -2 * yh, 0.0, -(r_max + ra), 0.0, -vb, -vb] + [0.0] * 6
+        slot_hi = [2 * xh, 2 * yh, diag, diag, r_max, vb, vb] + [1.0] * 6
     else:
         ra, va = config.agent_radius[1] * s, config.agent_speed[1] * s
         own_lo, own_hi = [-xh, -yh, -2 * xh, -2 * yh, 0.0, 0.0, 0.0], [xh, yh, 2 * xh, 2 * yh, diag, ra, va]
@@ -80,6 +110,24 @@ def observation_bounds(config: DomainConfig) -> tuple[np.ndarray, np.ndarray]:
     low = np.array(own_lo + slot_lo * N, dtype=np.float32)
     high = np.array(own_hi + slot_hi * N, dtype=np.float32)
     return low, high
+
+
+_MODES = {"paper": kernels.OBS_PAPER, "relative": kernels.OBS_RELATIVE, "entities": kernels.OBS_ENTITIES}
+
+
+def _entity_motion(state: WorldState) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``entities`` mode's inputs: (B, E, 2) every entity's last displacement (opponents:
+    ``obstacle_vel``; agents: from ``agent_history``; targets: 0), and (B, A) each
+    agent's current target index (its last once done) and next one (-1: none)."""
+    B, A = state.agent_radius.shape
+    M = state.target_pos.shape[1]
+    agent_vel = state.agent_pos - state.agent_history[:, 0]
+    ent_vel = np.concatenate([state.obstacle_vel, agent_vel, np.zeros((B, M, 2))], axis=1)
+    p = state.agent_progress
+    nxt = np.minimum(p + 1, M - 1)[..., None]
+    following = np.take_along_axis(state.agent_targets, nxt, axis=-1)[..., 0]
+    following = np.where(p + 1 < M, following, -1)
+    return ent_vel, state.current_target, following
 
 
 def observe(
@@ -98,12 +146,20 @@ def observe(
     B, A_all = state.agent_radius.shape
     rows = np.arange(A_all)[agents]
     obs = config.observation
-    N = obs.n_closest
+    N = _slots(config)
     nearest = entities.nearest
     if nearest is None or nearest.shape[-1] != N:
         nearest = np.full((B, A_all, 1), -2, dtype=np.int64)
     out = np.empty((B, rows.size, observation_size(config)), dtype=np.float32)
     c = np.ascontiguousarray
+    if obs.mode == "entities":
+        ent_vel, current, following = _entity_motion(state)
+    else:  # not read
+        ent_vel, current, following = (
+            np.zeros((1, 1, 2)),
+            np.zeros((1, 1), np.int64),
+            np.zeros((1, 1), np.int64),
+        )
     kernels.over_worlds(kernels.observe_worlds, kernels.observe_worlds_parallel, B)(
         c(entities.pos),
         c(entities.radius),
@@ -115,8 +171,8 @@ def observe(
         c(state.agent_radius),
         c(state.agent_speed),
         c(state.current_target_pos),
-        kernels.OBS_PAPER if config.observation.mode == "paper" else kernels.OBS_RELATIVE,
-        int(config.observation.n_closest),
+        _MODES[obs.mode],
+        int(N),
         float(s),
         float(centre[0]),
         float(centre[1]),
@@ -127,6 +183,11 @@ def observe(
         c(state.seed),
         c(state.problem),
         c(state.t),
+        c(ent_vel),
+        int(state.obstacle_radius.shape[1]),
+        c(current),
+        c(following),
+        float(s * _STEPS_PER_SECOND),
         out,
         np.empty((B, N), dtype=np.int64),
         np.empty((B, N)),

@@ -562,7 +562,7 @@ def train(
         except (TypeError, ValueError, AssertionError) as exc:  # SB3 checks its arguments so
             raise ConfigError(f"cannot build the {config.algorithm} model: {exc}") from None
         # Recorded in the saved model, so evaluation can rebuild the observations.
-        model.robosoccer_observation = config.domain_config().observation.layout()
+        model.robosoccer_observation = config.domain_config().observation_layout()
         if run_dir.exists() and force:
             for old in [*run_dir.glob("checkpoints/step_*"), *run_dir.glob("events.out.tfevents.*")]:
                 old.unlink()
