@@ -290,7 +290,8 @@ def evaluate(
     :param chunk_size: worlds per chunk (default :data:`CHUNK_WORLDS`, with trajectories
         :data:`TRAJECTORY_CHUNK_WORLDS`); the results do not depend on it
     :return: columns ``domain, seed, problem, policy, n_agents, n_targets, n_obstacles,
-        obstacle_motion, observation_mode, observation_n_closest, observation_sensing_radius,
+        obstacle_motion, observation_mode, observation_n_closest, observation_max_entities,
+        observation_sensing_radius,
         observation_noise_std, observation_dropout, collisions,
         targets_reached, targets_assigned, score, success, steps, path_length,
         min_clearance, decision_ms``, and ``attrs["timing"]`` (module docstring); with

@@ -30,6 +30,7 @@ EPISODE_COLUMNS = [
     "obstacle_motion",
     "observation_mode",
     "observation_n_closest",
+    "observation_max_entities",
     "observation_sensing_radius",
     "observation_noise_std",
     "observation_dropout",

@@ -40,12 +40,12 @@ def test_layout_kinds_and_features_by_hand():
     world = scene()
     assert observation_size(world.config) == OWN + SLOT * 5  # 1 opponent + 1 teammate + 3 targets
     own, slots = split(observe(world.config, world.state, world.entities())[0, 0])
-    np.testing.assert_allclose(own, [(2 - 4.5) * S, 0, 0.2 * S, 0.1 * S, 0, 0, 3 * S, 0, 3 * S, 4 * S, 0, 4 * S, 1],
-                               rtol=1e-6, atol=1e-7)  # fmt: skip
+    expected = [(2 - 4.5) * S, 0, 0.2 * S, 0.1 * S, 0, 0, 3 * S, 0, 3 * S, 4 * S, 0, 4 * S, 1]
+    np.testing.assert_allclose(own, expected, rtol=1e-6, atol=1e-7)
     kinds = [KINDS[int(np.argmax(s[7:12]))] for s in slots]
     assert kinds == ["opponent", "teammate", "current", "next", "other"]  # closest first, ties by index
-    np.testing.assert_allclose(slots[0, :7], [0, S, S, (1 - 0.3 - 0.1) * S, 0.3 * S, 0.1 * 10 * S, 0], rtol=1e-6,
-                               atol=1e-7)  # fmt: skip
+    expected = [0, S, S, (1 - 0.3 - 0.1) * S, 0.3 * S, 0.1 * 10 * S, 0]
+    np.testing.assert_allclose(slots[0, :7], expected, rtol=1e-6, atol=1e-7)
     assert (slots[:, 12] == 1).all()
 
 
