@@ -51,6 +51,7 @@ from sb3_robosoccer.config import ConfigError, apply_overrides, build_config, pl
 from sb3_robosoccer.domains import DomainConfig, DomainError, domain_to_dict, load_domain
 from sb3_robosoccer.envs.vec_env import make_vec_env
 from sb3_robosoccer.fileio import atomic_path, check_folder
+from sb3_robosoccer.policies import EXTRACTORS
 from sb3_robosoccer.reinforce import BatchMeanREINFORCE
 
 __all__ = [
@@ -99,8 +100,11 @@ class TrainConfig:
     :param log_interval: write the logs every this many training steps
     :param policy: the policy alias (``"MlpPolicy"``)
     :param hyperparams: constructor arguments of the algorithm (``learning_rate``, ...)
-    :param policy_kwargs: arguments of the policy; ``activation_fn`` and
-        ``optimizer_class`` by name (``tanh``, ``relu``; ``adam``, ``adamw``, ``sgd``)
+    :param policy_kwargs: arguments of the policy; ``activation_fn``,
+        ``optimizer_class`` and ``features_extractor_class`` by name (``tanh``, ``relu``;
+        ``adam``, ``adamw``, ``sgd``; ``deepsets``, ``attention``, ``graph``: the set and
+        graph extractors of :mod:`sb3_robosoccer.policies`, with the ``entities``
+        observation mode), ``features_extractor_kwargs`` as a mapping
     :param device: torch device (``"cpu"``: the small MLPs are fastest there); one this
         torch does not have (``cuda`` on a CPU build) is an error, and ``auto`` is
         recorded in ``config.yaml`` as the device chosen
@@ -186,7 +190,12 @@ def _validate(config: TrainConfig, source: str) -> TrainConfig:
     _check_device(config.device, err)
     if config.policy not in config.algorithm_class.policy_aliases:
         raise err("policy", f"must be one of {', '.join(config.algorithm_class.policy_aliases)}")
-    for key, table in (("activation_fn", _ACTIVATIONS), ("optimizer_class", _OPTIMIZERS)):
+    tables = (
+        ("activation_fn", _ACTIVATIONS),
+        ("optimizer_class", _OPTIMIZERS),
+        ("features_extractor_class", EXTRACTORS),
+    )
+    for key, table in tables:
         if key in config.policy_kwargs and config.policy_kwargs[key] not in table:
             raise err(f"policy_kwargs.{key}", f"must be one of {', '.join(table)}")
     return config
@@ -273,6 +282,8 @@ def _policy_kwargs(config: TrainConfig) -> dict[str, Any]:
         kwargs["activation_fn"] = _ACTIVATIONS[kwargs["activation_fn"]]
     if "optimizer_class" in kwargs:
         kwargs["optimizer_class"] = _OPTIMIZERS[kwargs["optimizer_class"]]
+    if "features_extractor_class" in kwargs:
+        kwargs["features_extractor_class"] = EXTRACTORS[kwargs["features_extractor_class"]]
     return kwargs
 
 

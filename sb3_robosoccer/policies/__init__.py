@@ -1,0 +1,38 @@
+"""Policies and features extractors over this package's observations.
+
+The features extractors of :mod:`sb3_robosoccer.policies.extractors` read the
+``entities`` observation mode and plug into any SB3 policy through ``policy_kwargs``::
+
+    from stable_baselines3 import PPO
+    from sb3_robosoccer.policies import EntityAttentionExtractor
+
+    model = PPO("MlpPolicy", env, policy_kwargs={"features_extractor_class": EntityAttentionExtractor})
+
+A train config names them (``policy_kwargs: {features_extractor_class: attention}``;
+:data:`EXTRACTORS`). The MLP policies of the learner stay in
+:mod:`sb3_robosoccer.reinforce.policies`.
+"""
+
+from __future__ import annotations
+
+from sb3_robosoccer.policies.extractors import (
+    DeepSetsExtractor,
+    EntityAttentionExtractor,
+    EntityGraphExtractor,
+    split_entities,
+)
+
+__all__ = [
+    "EXTRACTORS",
+    "DeepSetsExtractor",
+    "EntityAttentionExtractor",
+    "EntityGraphExtractor",
+    "split_entities",
+]
+
+#: Features extractors by the names a train config uses.
+EXTRACTORS = {
+    "deepsets": DeepSetsExtractor,
+    "attention": EntityAttentionExtractor,
+    "graph": EntityGraphExtractor,
+}
