@@ -15,7 +15,7 @@ from sb3_robosoccer.domains import DomainConfig, load_domain
 from sb3_robosoccer.observation import target_offset
 from sb3_robosoccer.world import WorldState
 
-__all__ = ["TargetToTargetPolicy", "baseline_actions"]
+__all__ = ["TargetToTargetPolicy", "baseline_actions", "pursuit_actions"]
 
 
 def _unit(vec: np.ndarray) -> np.ndarray:
@@ -26,6 +26,19 @@ def _unit(vec: np.ndarray) -> np.ndarray:
 def baseline_actions(state: WorldState) -> np.ndarray:
     """(B, A, 2) unit actions toward every agent's current target (zero once there)."""
     return _unit(state.current_target_pos - state.agent_pos)
+
+
+def pursuit_actions(state: WorldState) -> np.ndarray:
+    """(B, O, 2) actions of every opponent straight at its agent's current position.
+
+    The straight-line rule for external opponents (``obstacle_control: external``): a full
+    step toward the agent, never past it, so that with the paper's chase settings it moves
+    them as the built-in ``chase`` does (to rounding).
+    """
+    rows = np.arange(state.n_worlds)[:, None]
+    offset = state.agent_pos[rows, np.maximum(state.obstacle_chases, 0)] - state.obstacle_pos
+    dist = np.sqrt(offset[..., 0] ** 2 + offset[..., 1] ** 2)
+    return offset / np.maximum(np.maximum(dist, state.obstacle_step), 1e-12)[..., None]
 
 
 class TargetToTargetPolicy:

@@ -120,6 +120,10 @@ class RewardConfig:
     :param target_bonus: score mode, reward per target reached
     :param collision_penalty: score mode, penalty per step in collision
     :param progress_weight: score mode, reward per step length of progress to the target
+    :param pursuit_contact: external opponents (``obstacle_control: external``), reward
+        per step that ends in contact with their agent
+    :param pursuit_progress: external opponents, reward per own step length of distance
+        closed to their agent (:func:`sb3_robosoccer.world.pursuit_rewards`)
     """
 
     mode: Literal["paper", "score"] = "paper"
@@ -129,6 +133,8 @@ class RewardConfig:
     target_bonus: float = 10.0
     collision_penalty: float = 1.0
     progress_weight: float = 1.0
+    pursuit_contact: float = 1.0
+    pursuit_progress: float = 0.1
 
 
 @dataclass(frozen=True)
@@ -157,6 +163,10 @@ class DomainConfig:
         of a moving opponent's heading, every step (the paper: 0)
     :param obstacle_lead_steps: an interceptor's largest lead, in steps
     :param obstacle_patrol_points: the number of points of a patrol's loop
+    :param obstacle_control: ``"builtin"`` (the motions above) or ``"external"``: the
+        opponents are a second team of agents, moved by actions given with each step
+        (:mod:`sb3_robosoccer.world`; the PettingZoo env makes them agents); every
+        opponent must move (no ``static`` in ``obstacle_motion``)
     :param horizon: T, steps before the episode is truncated (one step is 0.1 s)
     :param field: the playing field
     :param agent_radius: ``[lo, hi]``, each agent's collision radius drawn uniformly
@@ -178,6 +188,7 @@ class DomainConfig:
     obstacle_noise: float = 0.0
     obstacle_lead_steps: float = 20.0
     obstacle_patrol_points: int = 4
+    obstacle_control: Literal["builtin", "external"] = "builtin"
     horizon: int = 200
     field: FieldConfig = dataclasses.field(default_factory=FieldConfig)
     agent_radius: Range = (0.09, 0.15)
@@ -244,6 +255,8 @@ _MINIMA: dict[str, tuple[float, bool]] = {
     "reward.target_bonus": (0, True),
     "reward.collision_penalty": (0, True),
     "reward.progress_weight": (0, True),
+    "reward.pursuit_contact": (0, True),
+    "reward.pursuit_progress": (0, True),
 }
 
 
@@ -262,6 +275,10 @@ def parse_domain(data: Mapping[str, Any], source: str = "<domain>") -> DomainCon
     if 2 * f.spawn_margin >= min(f.length, f.width):
         raise DomainError(f"{source}: field.spawn_margin: leaves no room to spawn inside the field")
     _check_motion(config.obstacle_motion, source)
+    if config.obstacle_control == "external" and "static" in config.motion_mix:
+        raise DomainError(
+            f"{source}: obstacle_control: external opponents must move; obstacle_motion has static ones"
+        )
     if config.observation.dropout >= 1:
         raise DomainError(f"{source}: observation.dropout: must be < 1, got {config.observation.dropout}")
     if config.obstacle_turn_rate is not None and config.obstacle_turn_rate > 180:

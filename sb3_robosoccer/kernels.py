@@ -50,6 +50,9 @@ MOTION_STATIC = 0
 MOTION_CHASE = 1
 MOTION_INTERCEPT = 2
 MOTION_PATROL = 3
+# Not drawn by problem generation: ``obstacle_control: external`` turns every mover into
+# one, moved by an action given with the step (opponents as agents).
+MOTION_EXTERNAL = 4
 # Streams of the counter-based random numbers (:func:`_uniform`), one per use.
 STREAM_OBSTACLE_HEADING = 1
 STREAM_OBS_NOISE = 2
@@ -215,6 +218,36 @@ def _write_valid(
 
 
 @njit(cache=True, inline="always")
+def _move_external(
+    b: int,
+    o: int,
+    in_play: np.ndarray,
+    obstacle_pos: np.ndarray,
+    obstacle_chases: np.ndarray,
+    step: float,
+    obstacle_actions: np.ndarray,
+    length: float,
+    width: float,
+    new_obstacle_pos: np.ndarray,
+    new_obstacle_vel: np.ndarray,
+) -> None:
+    """An externally controlled opponent: its action, radially clipped, times its step
+    length (as an agent's move), clipped to the field; it stands still once its agent is
+    done (as a chaser does)."""
+    ox, oy = obstacle_pos[b, o, 0], obstacle_pos[b, o, 1]
+    nx, ny = ox, oy
+    if in_play[obstacle_chases[b, o]]:
+        ux, uy = obstacle_actions[b, o, 0], obstacle_actions[b, o, 1]
+        scale = step / max(1.0, math.sqrt(ux * ux + uy * uy))
+        nx = min(max(ox + ux * scale, 0.0), length)
+        ny = min(max(oy + uy * scale, 0.0), width)
+    new_obstacle_pos[b, o, 0] = nx
+    new_obstacle_pos[b, o, 1] = ny
+    new_obstacle_vel[b, o, 0] = nx - ox
+    new_obstacle_vel[b, o, 1] = ny - oy
+
+
+@njit(cache=True, inline="always")
 def _move_obstacles(
     b: int,
     agent_pos: np.ndarray,
@@ -239,6 +272,7 @@ def _move_obstacles(
     seed: int,
     problem: int,
     t: int,
+    obstacle_actions: np.ndarray,
     new_obstacle_pos: np.ndarray,
     new_obstacle_vel: np.ndarray,
     new_waypoint: np.ndarray,
@@ -259,6 +293,10 @@ def _move_obstacles(
         kind = obstacle_kind[b, o]
         step = obstacle_step[b, o]
         new_waypoint[b, o] = waypoint[b, o]
+        if kind == MOTION_EXTERNAL:
+            _move_external(b, o, in_play, obstacle_pos, obstacle_chases, step, obstacle_actions, length,
+                           width, new_obstacle_pos, new_obstacle_vel)  # fmt: skip
+            continue
         moving = kind != MOTION_STATIC
         ax, ay = ox, oy
         if kind == MOTION_CHASE or kind == MOTION_INTERCEPT:
@@ -342,6 +380,7 @@ def step_worlds(
     noise: float,
     lead: float,
     actions: np.ndarray,
+    obstacle_actions: np.ndarray,
     observed: np.ndarray,
     length: float,
     width: float,
@@ -375,7 +414,8 @@ def step_worlds(
     """One step of every world (``SPEC.md``; :func:`sb3_robosoccer.world.transition`).
 
     Inputs are the state's arrays, the opponents' rules (``delay`` .. ``lead``, see
-    :func:`_move_obstacles`), the (B, A, 2) actions and ``observed`` (A,), the
+    :func:`_move_obstacles`), the (B, A, 2) actions, the (B, O, 2) actions of external
+    opponents (read only for those; any shape (B, O, 2) otherwise) and ``observed`` (A,), the
     agents whose rewards and next observations are wanted; outputs are written into the
     arrays after ``progress_weight``: the next positions, progress, agent position
     history, opponent velocities and patrol points, the entities of
@@ -426,7 +466,7 @@ def step_worlds(
         _move_obstacles(
             b, agent_pos, agent_history, in_play, obstacle_pos, obstacle_kind, obstacle_chases,
             obstacle_step, obstacle_vel, waypoints, waypoint, delay, turn, turn_cos, turn_sin,
-            turn_reach, noise, lead, length, width, seeds[b], problems[b], steps[b],
+            turn_reach, noise, lead, length, width, seeds[b], problems[b], steps[b], obstacle_actions,
             new_obstacle_pos, new_obstacle_vel, new_waypoint,
         )  # fmt: skip
         _write_entities(

@@ -32,6 +32,18 @@ The agent's own features and its current target are exact. The noise and the dro
 a step are fixed by the episode's seed and problem, the step, the agent and the entity
 (counter-based, :func:`sb3_robosoccer.kernels._uniform`): the same episode observes the
 same, whatever else runs in the batch.
+
+**Opponents' observations** (``obstacle_control: external``, opponents as agents:
+:func:`observe_opponents`), egocentric like ``relative``, 13 + 4A numbers::
+
+    [x_o, y_o, r_o, s_o]
+    + [dx_c, dy_c, vx_c, vy_c, r_c, gap_c, in_play_c, dx_ct, dy_ct]
+    + A x [dx_j, dy_j, r_j, in_play_j]
+
+with the opponent's centre, radius and step length, then its agent ``c`` (offset, last
+displacement, radius, ``gap = |p_c - p_o| - r_c - r_o``, whether it is in play, the
+offset of its current target), then every agent in index order; all lengths times
+``s``, offsets from the opponent. Opponents see the whole field, without noise.
 """
 
 from __future__ import annotations
@@ -42,7 +54,15 @@ from sb3_robosoccer import kernels
 from sb3_robosoccer.domains import DomainConfig
 from sb3_robosoccer.world import Entities, WorldState
 
-__all__ = ["observation_bounds", "observation_size", "observe", "target_offset"]
+__all__ = [
+    "observation_bounds",
+    "observation_size",
+    "observe",
+    "observe_opponents",
+    "opponent_observation_bounds",
+    "opponent_observation_size",
+    "target_offset",
+]
 
 _OWN = {"paper": 4, "relative": 7}
 _SLOT = {"paper": 4, "relative": 5}
@@ -138,3 +158,58 @@ def target_offset(config: DomainConfig, obs: np.ndarray) -> np.ndarray:
     if config.observation.mode == "paper":
         return obs[..., 2:4] - obs[..., 0:2]
     return obs[..., 2:4]
+
+
+def opponent_observation_size(config: DomainConfig) -> int:
+    """Length of one opponent's observation vector (module docstring)."""
+    return 13 + 4 * config.n_agents
+
+
+def opponent_observation_bounds(config: DomainConfig) -> tuple[np.ndarray, np.ndarray]:
+    """Tight (low, high) float32 bounds of one opponent's observation."""
+    s, _, diag = _scale(config)
+    f = config.field
+    xh, yh = 1.0, f.width * s / 2
+    ro, ra, va = config.obstacle_radius[1] * s, config.agent_radius[1] * s, config.agent_speed[1] * s
+    so = config.obstacle_speed[1] * va
+    own_lo, own_hi = [-xh, -yh, 0.0, 0.0], [xh, yh, ro, so]
+    c_lo = [-2 * xh, -2 * yh, -va, -va, 0.0, -(ro + ra), 0.0, -2 * xh, -2 * yh]
+    c_hi = [2 * xh, 2 * yh, va, va, ra, diag, 1.0, 2 * xh, 2 * yh]
+    j_lo, j_hi = [-2 * xh, -2 * yh, 0.0, 0.0], [2 * xh, 2 * yh, ra, 1.0]
+    A = config.n_agents
+    low = np.array(own_lo + c_lo + j_lo * A, dtype=np.float32)
+    high = np.array(own_hi + c_hi + j_hi * A, dtype=np.float32)
+    return low, high
+
+
+def observe_opponents(config: DomainConfig, state: WorldState) -> np.ndarray:
+    """(B, O, 13 + 4A) float32 observations of every opponent (module docstring)."""
+    s, centre, _ = _scale(config)
+    B, O = state.obstacle_radius.shape
+    A = state.agent_radius.shape[1]
+    rows = np.arange(B)[:, None]
+    c = np.maximum(state.obstacle_chases, 0)
+    p_o = state.obstacle_pos
+    in_play = ~state.done
+    offset = state.agent_pos[:, None] - p_o[:, :, None]  # (B, O, A, 2)
+    p_c = state.agent_pos[rows, c]
+    vel = (state.agent_pos - state.agent_history[:, 0])[rows, c]
+    r_c = state.agent_radius[rows, c]
+    gap = np.linalg.norm(p_c - p_o, axis=-1) - r_c - state.obstacle_radius
+    target = state.current_target_pos[rows, c] - p_o
+    out = np.empty((B, O, opponent_observation_size(config)))
+    out[..., 0:2] = (p_o - centre) * s
+    out[..., 2] = state.obstacle_radius * s
+    out[..., 3] = state.obstacle_step * s
+    out[..., 4:6] = (p_c - p_o) * s
+    out[..., 6:8] = vel * s
+    out[..., 8] = r_c * s
+    out[..., 9] = gap * s
+    out[..., 10] = in_play[rows, c]
+    out[..., 11:13] = target * s
+    agents = np.empty((B, O, A, 4))
+    agents[..., 0:2] = offset * s
+    agents[..., 2] = state.agent_radius[:, None] * s
+    agents[..., 3] = in_play[:, None]
+    out[..., 13:] = agents.reshape(B, O, 4 * A)
+    return out.astype(np.float32)

@@ -50,6 +50,15 @@ it by its own step length, never past it:
   ``p_o + (aim - p_o) * min(s_o, d) / d``.
 - Opponents are clipped to the field (a no-op for the paper's chase, which moves toward
   a point inside it).
+- ``external`` (``obstacle_control: external``; opponents as agents, a second team in
+  :class:`~sb3_robosoccer.envs.RoboSoccerParallelEnv`): problems are drawn as usual, then
+  every opponent becomes external (a static one is an error of the domain). It keeps
+  its drawn step length and its agent (a patrol, which has none, is assigned agent
+  ``o mod A``), and moves by an action given with the step (``transition``'s
+  ``obstacle_actions``, (B, O, 2)): ``s_o * u / max(1, |u|)``, radially clipped as an
+  agent's move, without turn limit or heading noise, clipped to the field. Like a
+  chaser it stands still once its agent is done. Its reward (pursuit) is
+  :func:`pursuit_rewards`.
 
 ``obstacle_vel`` holds each opponent's last displacement (what a planner or an
 observation may read as its velocity), ``agent_history`` the agents' earlier positions.
@@ -71,7 +80,16 @@ from sb3_robosoccer import kernels
 from sb3_robosoccer.domains import DomainConfig, load_domain
 from sb3_robosoccer.problems import generate_problems
 
-__all__ = ["Entities", "StepEvents", "World", "WorldState", "entity_distances", "gather", "transition"]
+__all__ = [
+    "Entities",
+    "StepEvents",
+    "World",
+    "WorldState",
+    "entity_distances",
+    "gather",
+    "pursuit_rewards",
+    "transition",
+]
 
 
 def gather(values: np.ndarray, idx: np.ndarray) -> np.ndarray:
@@ -294,8 +312,44 @@ def _history(history: np.ndarray, H: int) -> np.ndarray:
     return np.concatenate([history, pad], axis=1)
 
 
+# What the kernel reads as the opponents' actions when none are external (never indexed).
+_NO_OBSTACLE_ACTIONS = np.zeros((0, 0, 2))
+
+
+def pursuit_rewards(
+    config: DomainConfig, state: WorldState, next_state: WorldState, in_play: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """The external opponents' rewards for one step, and their contacts: (B, O) each.
+
+    An opponent pursues its agent (``obstacle_chases``): ``reward.pursuit_contact`` for a
+    step that ends in contact with it (``|p_o - p_c| < r_o + r_c``, the agent's collision
+    rule) while the agent was in play, plus ``reward.pursuit_progress`` times the distance
+    it closed in the step, in units of its own step length (a dense signal toward the
+    contact). Zero once the agent is done.
+
+    :param state: the state before the step
+    :param next_state: the state after it
+    :param in_play: (B, A) the agents in play during the step (``StepEvents.in_play``)
+    """
+    chased = np.maximum(state.obstacle_chases, 0)
+    rows = np.arange(state.n_worlds)[:, None]
+    live = in_play[rows, chased]
+    reach = next_state.obstacle_radius + state.agent_radius[rows, chased]
+    before = np.linalg.norm(state.obstacle_pos - state.agent_pos[rows, chased], axis=-1)
+    after = np.linalg.norm(next_state.obstacle_pos - next_state.agent_pos[rows, chased], axis=-1)
+    contact = live & (after < reach)
+    step = np.maximum(state.obstacle_step, 1e-12)
+    rc = config.reward
+    reward = rc.pursuit_contact * contact + rc.pursuit_progress * (before - after) / step
+    return np.where(live, reward, 0.0), contact
+
+
 def transition(
-    config: DomainConfig, state: WorldState, actions: np.ndarray, observed: slice = slice(None)
+    config: DomainConfig,
+    state: WorldState,
+    actions: np.ndarray,
+    observed: slice = slice(None),
+    obstacle_actions: np.ndarray | None = None,
 ) -> tuple[WorldState, StepEvents, Entities]:
     """One step of every world; returns the next state, the events and the entities.
 
@@ -310,6 +364,8 @@ def transition(
         N closest entities are selected once, for the paper reward and the observation;
         the other agents' rewards are NaN. Selection is the most expensive part of a
         step, so naming fewer agents makes it cheaper; nothing else depends on it.
+    :param obstacle_actions: (B, O, 2) finite actions of the external opponents
+        (``obstacle_control: external``; required there, ignored otherwise)
     :raises ValueError: an action is NaN or infinite, or the shape is wrong
     """
     actions = np.ascontiguousarray(actions, dtype=np.float64)
@@ -318,6 +374,20 @@ def transition(
         raise ValueError(f"actions must have shape {(B, A, 2)}, got {actions.shape}")
     if not np.isfinite(actions).all():
         raise ValueError("actions must be finite: got NaN or infinite values")
+    O = state.obstacle_radius.shape[1]
+    if config.obstacle_control == "external":
+        if obstacle_actions is None:
+            raise ValueError(
+                f"domain {config.name!r} has external opponents (obstacle_control: external): "
+                "pass obstacle_actions (B, O, 2)"
+            )
+        obstacle_actions = np.ascontiguousarray(obstacle_actions, dtype=np.float64)
+        if obstacle_actions.shape != (B, O, 2):
+            raise ValueError(f"obstacle_actions must have shape {(B, O, 2)}, got {obstacle_actions.shape}")
+        if not np.isfinite(obstacle_actions).all():
+            raise ValueError("obstacle_actions must be finite: got NaN or infinite values")
+    else:
+        obstacle_actions = _NO_OBSTACLE_ACTIONS
     f, rc = config.field, config.reward
     new_pos = np.empty_like(state.agent_pos)
     history = _history(state.agent_history, config.obstacle_delay + 1)
@@ -344,6 +414,7 @@ def transition(
         float(config.obstacle_noise),
         float(config.obstacle_lead_steps),
         actions,
+        obstacle_actions,
         mask,
         float(f.length),
         float(f.width),
@@ -410,6 +481,12 @@ class World:
         """A fresh state holding problems ``(seeds[i], problems[i])``."""
         arrays = generate_problems(self.config, seeds, problems)
         B, A = arrays["agent_radius"].shape
+        if self.config.obstacle_control == "external":  # opponents as agents (module docstring)
+            O = arrays["obstacle_kind"].shape[1]
+            arrays["obstacle_chases"] = np.where(
+                arrays["obstacle_chases"] >= 0, arrays["obstacle_chases"], np.arange(O) % A
+            )
+            arrays["obstacle_kind"] = np.full_like(arrays["obstacle_kind"], kernels.MOTION_EXTERNAL)
         return WorldState(
             **arrays,
             agent_progress=np.zeros((B, A), dtype=np.int64),
@@ -454,14 +531,20 @@ class World:
         assert self.state is not None, "call reset() first"
         return self.state.copy()
 
-    def step(self, actions: np.ndarray, observed: slice = slice(None)) -> StepEvents:
+    def step(
+        self, actions: np.ndarray, observed: slice = slice(None), obstacle_actions: np.ndarray | None = None
+    ) -> StepEvents:
         """Advance every world by one step with actions of shape (B, A, 2).
 
         :param observed: the agents whose rewards and next observations will be read
             (:func:`transition`); the others' rewards are NaN
+        :param obstacle_actions: (B, O, 2) the external opponents' actions (only with
+            ``obstacle_control: external``)
         """
         assert self.state is not None, "call reset() first"
-        self.state, events, self._entities = transition(self.config, self.state, actions, observed)
+        self.state, events, self._entities = transition(
+            self.config, self.state, actions, observed, obstacle_actions
+        )
         return events
 
     def entities(self) -> Entities:
@@ -471,11 +554,15 @@ class World:
             self._entities = entity_distances(self.config, self.state)
         return self._entities
 
-    def score_actions(self, actions: np.ndarray, observed: slice = slice(None)) -> np.ndarray:
+    def score_actions(
+        self, actions: np.ndarray, observed: slice = slice(None), obstacle_actions: np.ndarray | None = None
+    ) -> np.ndarray:
         """Rewards of K candidate joint actions from the current state, not committed.
 
         :param actions: (B, K, A, 2): for every world, K joint actions
         :param observed: the agents whose rewards are wanted (NaN for the others)
+        :param obstacle_actions: (B, K, O, 2) the external opponents' actions that go with
+            them (only with ``obstacle_control: external``)
         :return: (B, K, A) the reward every agent would get
         """
         assert self.state is not None, "call reset() first"
@@ -484,5 +571,9 @@ class World:
         if actions.ndim != 4 or actions.shape[0] != B or actions.shape[2:] != (A, 2):
             raise ValueError(f"actions must have shape ({B}, K, {A}, 2), got {actions.shape}")
         K = actions.shape[1]
-        _, events, _ = transition(self.config, self.state.repeat(K), actions.reshape(B * K, A, 2), observed)
+        if obstacle_actions is not None:
+            obstacle_actions = np.asarray(obstacle_actions, dtype=np.float64).reshape(B * K, -1, 2)
+        _, events, _ = transition(
+            self.config, self.state.repeat(K), actions.reshape(B * K, A, 2), observed, obstacle_actions
+        )
         return events.reward.reshape(B, K, A)
