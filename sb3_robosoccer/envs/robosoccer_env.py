@@ -280,5 +280,7 @@ def register_envs() -> None:
             gym.register(
                 id=env_id,
                 entry_point="sb3_robosoccer.envs.robosoccer_env:RoboSoccerEnv",
+                # gymnasium.make_vec(id, n, vectorization_mode="vector_entry_point"): batched
+                vector_entry_point="sb3_robosoccer.envs.gym_vector_env:RoboSoccerVectorEnv",
                 kwargs={"domain": domain},
             )

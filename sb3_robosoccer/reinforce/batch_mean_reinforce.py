@@ -337,17 +337,23 @@ class BatchMeanREINFORCE(OnPolicyAlgorithm):
             return np.clip(actions, self.action_space.low, self.action_space.high)  # type: ignore[attr-defined]
         return actions
 
-    def score_candidates(self, env: VecEnv, actions: np.ndarray) -> np.ndarray:
+    def score_candidates(
+        self, env: VecEnv, actions: np.ndarray, chosen: np.ndarray | None = None
+    ) -> np.ndarray:
         """Rewards of K candidate actions per env from the envs' current states.
 
         Prefers the VecEnv's own batched ``score_actions`` (one call); otherwise calls
-        each env's ``score_actions`` through ``env_method``.
+        each env's ``score_actions`` through ``env_method``. A VecEnv whose
+        ``scores_with_chosen`` is true (the team VecEnv) also gets ``chosen``.
 
         :param actions: (n_envs, K, act_dim) the actions as the envs receive them
+        :param chosen: (n_envs,) the index of the candidate each env will play
         :return: (n_envs, K)
         """
         batched = getattr(env, "score_actions", None)
-        if callable(batched):
+        if callable(batched) and chosen is not None and getattr(env, "scores_with_chosen", False):
+            rewards = np.asarray(batched(actions, chosen=chosen), dtype=np.float64)
+        elif callable(batched):
             rewards = np.asarray(batched(actions), dtype=np.float64)
         else:
             rewards = np.stack(
@@ -391,8 +397,10 @@ class BatchMeanREINFORCE(OnPolicyAlgorithm):
                 obs_tensor = obs_as_tensor(self._last_obs, self.device)  # type: ignore[arg-type]
                 samples = self.sample_actions(obs_tensor).cpu().numpy()  # (n_envs, K, act_dim)
             candidates = self._env_actions(samples)
-            rewards = self.score_candidates(env, candidates)
+            # Drawn before scoring, so that an env that scores with the teammates' actions
+            # as they will be played (the team VecEnv) can be told which they are.
             chosen = self._choice_rng.integers(K, size=n_envs)
+            rewards = self.score_candidates(env, candidates, chosen)
             actions = candidates[rows, chosen]
 
             new_obs, _, dones, infos = env.step(actions)

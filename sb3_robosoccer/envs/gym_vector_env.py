@@ -1,0 +1,166 @@
+"""Gymnasium's vector API over the batched world: ``gymnasium.make_vec(..., "vector_entry_point")``.
+
+``gymnasium.make_vec("sb3_robosoccer:RoboSoccerLarge-v0", num_envs=64,
+vectorization_mode="vector_entry_point")`` returns a :class:`RoboSoccerVectorEnv`: 64
+worlds stepped as one array operation, each sub-environment the same as a
+:class:`~sb3_robosoccer.RoboSoccerEnv` (agent 0 controlled, teammates on the baseline).
+
+**Autoreset: Gymnasium's default, next step** (``metadata["autoreset_mode"] ==
+AutoresetMode.NEXT_STEP``; https://farama.org/Vector-Autoreset-Mode). The step in which
+a sub-environment's episode ends returns that episode's last observation, reward and
+``terminated`` / ``truncated``. The *next* ``step`` resets it instead of stepping it: its
+action is ignored, and it returns the first observation of a new problem (drawn from the
+sub-environment's generator, as a plain ``reset()`` of the single env would), reward 0,
+``terminated = truncated = False``, and the reset's info (``seed``, ``problem``).
+Transitions, rewards, flags and problems equal those of
+``gymnasium.make_vec(id, num_envs, vectorization_mode="sync")`` step for step.
+
+``reset(seed=s)`` seeds sub-environment ``i`` with ``s + i`` (a list gives one seed each,
+as in ``SyncVectorEnv``); ``options={"problem": i}`` goes to every sub-environment.
+``infos`` is a dict of arrays with Gymnasium's ``_key`` masks: the step's
+``targets_reached``, ``collisions``, the team's, ``clearance`` for the sub-environments
+that stepped, ``seed`` and ``problem`` for all.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+from gymnasium.utils import seeding
+from gymnasium.vector import AutoresetMode
+from gymnasium.vector.utils import batch_space
+
+from sb3_robosoccer.domains import DomainConfig, load_domain
+from sb3_robosoccer.envs.robosoccer_env import choose_problem, joint_action
+from sb3_robosoccer.observation import observation_bounds, observe
+from sb3_robosoccer.world import World
+
+__all__ = ["RoboSoccerVectorEnv"]
+
+_STEP_KEYS = (
+    "targets_reached",
+    "collisions",
+    "team_targets_reached",
+    "team_collisions",
+    "clearance",
+)
+
+
+class RoboSoccerVectorEnv(gym.vector.VectorEnv):
+    """``num_envs`` :class:`~sb3_robosoccer.RoboSoccerEnv` sub-environments in one batched world.
+
+    :param num_envs: the number of sub-environments (worlds)
+    :param domain: a domain name, YAML path or :class:`DomainConfig`
+    :param render_mode: ``None`` or ``"rgb_array"`` (``render()`` returns one image per world)
+    """
+
+    metadata = {
+        "render_modes": ["rgb_array"],
+        "render_fps": 10,
+        "autoreset_mode": AutoresetMode.NEXT_STEP,
+    }
+
+    def __init__(
+        self, num_envs: int = 1, domain: str | DomainConfig = "simple", render_mode: str | None = None
+    ) -> None:
+        if int(num_envs) < 1:
+            raise ValueError(f"num_envs must be >= 1, got {num_envs}")
+        if render_mode not in (None, "rgb_array"):
+            raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
+        self.num_envs = int(num_envs)
+        self.config = load_domain(domain)
+        self.world = World(self.config)
+        self.render_mode = render_mode
+        low, high = observation_bounds(self.config)
+        self.single_observation_space = spaces.Box(low, high, dtype=np.float32)
+        self.single_action_space = spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
+        self.observation_space = batch_space(self.single_observation_space, self.num_envs)
+        self.action_space = batch_space(self.single_action_space, self.num_envs)
+        self._rngs: list[np.random.Generator | None] = [None] * self.num_envs
+        self._problem_seeds = [0] * self.num_envs
+        self._autoreset = np.zeros(self.num_envs, dtype=bool)
+
+    def _draw(self, i: int, seed: int | None, options: dict[str, Any] | None) -> tuple[int, int]:
+        if seed is not None or self._rngs[i] is None:
+            self._rngs[i], _ = seeding.np_random(seed)
+        if seed is not None:
+            self._problem_seeds[i] = int(seed)
+        return choose_problem(self._rngs[i], options, self._problem_seeds[i])
+
+    def _observe(self) -> np.ndarray:
+        return observe(self.config, self.world.state, self.world.entities(), agents=slice(0, 1))[:, 0]
+
+    def reset(
+        self, *, seed: int | list[int | None] | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[np.ndarray, dict[str, Any]]:
+        if seed is None:
+            seeds: list[int | None] = [None] * self.num_envs
+        elif isinstance(seed, (int, np.integer)):
+            seeds = [int(seed) + i for i in range(self.num_envs)]
+        else:
+            seeds = list(seed)
+            if len(seeds) != self.num_envs:
+                raise ValueError(f"seed: a list needs num_envs={self.num_envs} seeds, got {len(seeds)}")
+        drawn = [self._draw(i, s, options) for i, s in enumerate(seeds)]
+        problem_seeds = np.array([d[0] for d in drawn], dtype=np.int64)
+        problems = np.array([d[1] for d in drawn], dtype=np.int64)
+        self.world.reset(problem_seeds, problems)
+        self._autoreset[:] = False
+        full = np.ones(self.num_envs, dtype=bool)
+        infos = {"seed": problem_seeds, "_seed": full, "problem": problems, "_problem": full.copy()}
+        return self._observe(), infos
+
+    def step(
+        self, actions: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
+        state = self.world.state
+        if state is None:
+            raise RuntimeError("call reset() before step()")
+        actions = np.asarray(actions, dtype=np.float64).reshape(self.num_envs, 2)
+        resetting = self._autoreset.copy()
+        # Every world steps (one array operation); those due for a reset are then replaced.
+        actions = np.where(resetting[:, None], 0.0, actions)
+        events = self.world.step(joint_action(state, actions), observed=slice(0, 1))
+        state = self.world.state
+        rewards = events.reward[:, 0].astype(np.float64)
+        terminated = state.done[:, 0].copy()
+        truncated = (state.t >= self.config.horizon) & ~terminated
+        stepped = ~resetting
+        columns = {
+            "targets_reached": events.reached[:, 0].astype(np.int64),
+            "collisions": events.collided[:, 0].astype(np.int64),
+            "team_targets_reached": events.reached.sum(axis=1),
+            "team_collisions": events.collided.sum(axis=1),
+            "clearance": events.clearance[:, 0].copy(),
+        }
+        if resetting.any():
+            index = np.flatnonzero(resetting)
+            drawn = [self._draw(int(i), None, None) for i in index]
+            self.world.reset_worlds(index, np.array([d[0] for d in drawn]), np.array([d[1] for d in drawn]))
+            rewards[index] = 0.0
+            terminated[index] = False
+            truncated[index] = False
+        obs = self._observe()
+        state = self.world.state
+        infos: dict[str, Any] = {}
+        for key in _STEP_KEYS:
+            infos[key] = np.where(stepped, columns[key], 0).astype(columns[key].dtype)
+            infos[f"_{key}"] = stepped.copy()
+        full = np.ones(self.num_envs, dtype=bool)
+        infos.update(seed=state.seed.copy(), _seed=full, problem=state.problem.copy(), _problem=full.copy())
+        self._autoreset = terminated | truncated
+        return obs, rewards, terminated, truncated, infos
+
+    def render(self) -> tuple[np.ndarray, ...] | None:
+        if self.render_mode is None:
+            gym.logger.warn("render() called without a render_mode; pass render_mode='rgb_array'")
+            return None
+        from sb3_robosoccer.rendering import render_rgb
+
+        return tuple(render_rgb(self.config, self.world.state, b) for b in range(self.num_envs))
+
+    def close_extras(self, **kwargs: Any) -> None:
+        self.world.state = None

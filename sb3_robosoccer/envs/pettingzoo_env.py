@@ -1,0 +1,329 @@
+"""The PettingZoo ``ParallelEnv``: every agent of one world, each with its own spaces.
+
+``from sb3_robosoccer import robosoccer_v0; env = robosoccer_v0.parallel_env(domain="large")``
+(:mod:`sb3_robosoccer.envs.robosoccer_v0`). It needs the ``team`` extra
+(``pip install "sb3-robosoccer[team]"``: PettingZoo).
+"""
+
+from __future__ import annotations
+
+import functools
+from typing import Any
+
+import numpy as np
+from gymnasium import spaces
+from gymnasium.utils import seeding
+from pettingzoo import ParallelEnv
+from pettingzoo.utils.wrappers import BaseParallelWrapper
+
+from sb3_robosoccer.domains import DomainConfig, load_domain
+from sb3_robosoccer.envs.robosoccer_env import choose_problem
+from sb3_robosoccer.observation import (
+    observation_bounds,
+    observe,
+    observe_opponents,
+    opponent_observation_bounds,
+)
+from sb3_robosoccer.world import World, pursuit_rewards
+
+__all__ = ["RoboSoccerParallelEnv", "agent_names", "make_supersuit_vec_env", "opponent_names"]
+
+
+def agent_names(config: DomainConfig) -> list[str]:
+    """``agent_0 .. agent_{A-1}``: the names of a domain's agents (world index order)."""
+    return [f"agent_{a}" for a in range(config.n_agents)]
+
+
+def opponent_names(config: DomainConfig) -> list[str]:
+    """``opponent_0 ..``: the opponents as agents (``obstacle_control: external``), else none."""
+    if config.obstacle_control != "external":
+        return []
+    return [f"opponent_{o}" for o in range(config.n_obstacles)]
+
+
+class RoboSoccerParallelEnv(ParallelEnv):
+    """
+    ## Description
+
+    One world of a domain (:mod:`sb3_robosoccer.world`), every agent controlled: agent
+    ``agent_i`` is agent ``i`` of the world, acting on its own observation (teammates in
+    play, opponents and the targets other than its current one are obstacle entities),
+    all acting at once. With ``obstacle_control: external`` in the domain the opponents
+    are a second team, ``opponent_0 .. opponent_{O-1}``, that pursues it.
+
+    ## Action Spaces
+
+    ``Box(-1, 1, (2,), float32)`` for every agent and opponent: the displacement as a
+    fraction of its step length, clipped radially (any finite vector is accepted).
+
+    ## Observation Spaces
+
+    An agent: the domain's observation (any mode, partial observability included;
+    :mod:`sb3_robosoccer.observation`). An opponent: the opponents' egocentric layout
+    (:func:`sb3_robosoccer.observation.observe_opponents`).
+
+    ## Rewards
+
+    An agent: the domain's reward (paper eq. 1 or the score reward). An opponent: the
+    pursuit reward (:func:`sb3_robosoccer.world.pursuit_rewards`): ``pursuit_contact``
+    per step that ends in contact with its agent, plus ``pursuit_progress`` per own step
+    length of distance closed.
+
+    ## Starting State
+
+    As :class:`~sb3_robosoccer.RoboSoccerEnv`: ``reset(seed=s, options={"problem": i})``
+    loads problem ``i`` of seed ``s``; a reset without ``"problem"`` draws one from the
+    env's generator. Other option keys are ignored (PettingZoo's API test passes some).
+
+    ## Episode End
+
+    An agent that reached all its targets is terminated and leaves ``agents`` (from then
+    on it neither moves nor counts as an obstacle); an opponent is terminated when its
+    agent is (it stands still from then on). Everyone still in play is truncated at the
+    horizon. The dicts a step returns hold the agents that were in ``agents`` before it.
+    ``infos[agent]``: ``targets_reached`` and ``collisions`` of the step (0 or 1),
+    ``clearance`` (metres), the episode's ``seed`` and ``problem``; an opponent's:
+    ``contact`` (0 or 1), ``seed``, ``problem``.
+
+    ## Arguments
+
+    - ``domain``: a domain name, YAML path or :class:`~sb3_robosoccer.domains.DomainConfig`.
+    - ``render_mode``: ``None`` or ``"rgb_array"``.
+
+    ## Version History
+
+    - v0: initial release.
+    """
+
+    metadata = {"name": "robosoccer_v0", "render_modes": ["rgb_array"], "render_fps": 10}
+
+    def __init__(self, domain: str | DomainConfig = "simple", render_mode: str | None = None) -> None:
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(
+                f"render_mode must be one of {self.metadata['render_modes']}, got {render_mode!r}"
+            )
+        self.config = load_domain(domain)
+        self.world = World(self.config)
+        self.render_mode = render_mode
+        self._team = agent_names(self.config)
+        self._opponents = opponent_names(self.config)
+        self.possible_agents = self._team + self._opponents
+        self.agents: list[str] = []
+        low, high = observation_bounds(self.config)
+        self._agent_obs_space = spaces.Box(low, high, dtype=np.float32)
+        self._opponent_obs_space: spaces.Box | None = None
+        if self._opponents:
+            low, high = opponent_observation_bounds(self.config)
+            self._opponent_obs_space = spaces.Box(low, high, dtype=np.float32)
+        self._action_spaces = {
+            name: spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32) for name in self.possible_agents
+        }
+        self._np_random: np.random.Generator | None = None
+        self._problem_seed = 0
+        self._episode: tuple[int, int] = (0, 0)
+        self._agent_trail: list[np.ndarray] = []
+        self._obstacle_trail: list[np.ndarray] = []
+
+    # -- spaces (cached: PettingZoo wants the same object every time) ---------------------
+    @functools.cache  # noqa: B019 - one entry per agent name, as PettingZoo recommends
+    def observation_space(self, agent: str) -> spaces.Box:
+        if agent in self._team:
+            return self._agent_obs_space
+        if agent in self._opponents:
+            assert self._opponent_obs_space is not None
+            return self._opponent_obs_space
+        raise KeyError(f"unknown agent {agent!r}: expected one of {', '.join(self.possible_agents)}")
+
+    def action_space(self, agent: str) -> spaces.Box:
+        try:
+            return self._action_spaces[agent]
+        except KeyError:
+            raise KeyError(
+                f"unknown agent {agent!r}: expected one of {', '.join(self.possible_agents)}"
+            ) from None
+
+    # -- PettingZoo API ---------------------------------------------------------------------
+    def reset(
+        self, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[dict[str, np.ndarray], dict[str, dict[str, Any]]]:
+        if seed is not None or self._np_random is None:
+            self._np_random, _ = seeding.np_random(seed)
+        if seed is not None:
+            self._problem_seed = int(seed)
+        wanted = {k: v for k, v in (options or {}).items() if k == "problem"}
+        problem_seed, problem = choose_problem(self._np_random, wanted, self._problem_seed)
+        self.world.reset(problem_seed, [problem])
+        self._episode = (problem_seed, problem)
+        self.agents = list(self.possible_agents)
+        state = self.world.state
+        assert state is not None
+        self._agent_trail = [state.agent_pos[0].copy()]
+        self._obstacle_trail = [state.obstacle_pos[0].copy()]
+        info = {"seed": problem_seed, "problem": problem}
+        return self._observations(self.agents), {name: dict(info) for name in self.agents}
+
+    def step(
+        self, actions: dict[str, np.ndarray]
+    ) -> tuple[
+        dict[str, np.ndarray],
+        dict[str, float],
+        dict[str, bool],
+        dict[str, bool],
+        dict[str, dict[str, Any]],
+    ]:
+        state = self.world.state
+        if state is None or not self.agents:
+            raise RuntimeError("call reset() before step(): no agent is in play")
+        unknown = set(actions) - set(self.possible_agents)
+        if unknown:
+            raise KeyError(
+                f"unknown agents {sorted(unknown)}: expected some of {', '.join(self.possible_agents)}"
+            )
+        A = self.config.n_agents
+        # An agent in play without an action holds still; an agent out of play is ignored.
+        joint = np.zeros((1, A, 2))
+        for a, name in enumerate(self._team):
+            if name in actions and name in self.agents:
+                joint[0, a] = np.asarray(actions[name], dtype=np.float64).reshape(2)
+        opponent_actions = None
+        if self._opponents:
+            opponent_actions = np.zeros((1, self.config.n_obstacles, 2))
+            for o, name in enumerate(self._opponents):
+                if name in actions and name in self.agents:
+                    opponent_actions[0, o] = np.asarray(actions[name], dtype=np.float64).reshape(2)
+        before = state
+        events = self.world.step(joint, obstacle_actions=opponent_actions)
+        state = self.world.state
+        self._agent_trail.append(state.agent_pos[0].copy())
+        self._obstacle_trail.append(state.obstacle_pos[0].copy())
+        live = list(self.agents)
+        done = state.done[0]
+        truncate = bool(state.t[0] >= self.config.horizon)
+        seed, problem = self._episode
+        rewards: dict[str, float] = {}
+        terminations: dict[str, bool] = {}
+        infos: dict[str, dict[str, Any]] = {}
+        for a, name in enumerate(self._team):
+            if name in live:
+                rewards[name] = float(events.reward[0, a])
+                terminations[name] = bool(done[a])
+                infos[name] = {
+                    "targets_reached": int(events.reached[0, a]),
+                    "collisions": int(events.collided[0, a]),
+                    "clearance": float(events.clearance[0, a]),
+                    "seed": seed,
+                    "problem": problem,
+                }
+        if self._opponents:
+            pursuit, contact = pursuit_rewards(self.config, before, state, events.in_play)
+            chased = state.obstacle_chases[0]
+            for o, name in enumerate(self._opponents):
+                if name in live:
+                    rewards[name] = float(pursuit[0, o])
+                    terminations[name] = bool(done[chased[o]])
+                    infos[name] = {"contact": int(contact[0, o]), "seed": seed, "problem": problem}
+        truncations = {name: truncate and not terminations[name] for name in live}
+        observations = self._observations(live)
+        self.agents = [name for name in live if not (terminations[name] or truncations[name])]
+        return observations, rewards, terminations, truncations, infos
+
+    def render(self) -> np.ndarray | None:
+        if self.render_mode is None:
+            import gymnasium as gym
+
+            gym.logger.warn("render() called without a render_mode; pass render_mode='rgb_array'")
+            return None
+        if self.world.state is None:
+            raise RuntimeError("call reset() before render()")
+        from sb3_robosoccer.rendering import render_rgb
+
+        return render_rgb(
+            self.config,
+            self.world.state,
+            0,
+            agent_trail=np.stack(self._agent_trail),
+            obstacle_trail=np.stack(self._obstacle_trail),
+        )
+
+    def close(self) -> None:
+        pass
+
+    def state(self) -> np.ndarray:
+        """The global state: every agent's observation, then every opponent's, flattened."""
+        return np.concatenate([self._observations(self.possible_agents)[n] for n in self.possible_agents])
+
+    # -- helpers ------------------------------------------------------------------------------
+    def _observations(self, names: list[str]) -> dict[str, np.ndarray]:
+        state = self.world.state
+        assert state is not None
+        out: dict[str, np.ndarray] = {}
+        team = observe(self.config, state, self.world.entities())[0]
+        for a, name in enumerate(self._team):
+            if name in names:
+                out[name] = team[a]
+        if self._opponents:
+            opponents = observe_opponents(self.config, state)[0]
+            for o, name in enumerate(self._opponents):
+                if name in names:
+                    out[name] = opponents[o]
+        return out
+
+
+def make_supersuit_vec_env(
+    domain: str | DomainConfig = "dynamic", n_envs: int = 8, seed: int | None = 0
+) -> Any:
+    """The ecosystem route to SB3: this ParallelEnv through SuperSuit, one slot per agent.
+
+    ``pettingzoo_env_to_vec_env_v1`` of the ParallelEnv (done agents kept in play as zero
+    observations with zero reward until the episode ends: SuperSuit's *black death*),
+    then ``concat_vec_envs_v1(..., n_envs, num_cpus=0, base_class="stable_baselines3")``.
+    Slot ``b * A + a`` is agent ``a`` of copy ``b``, as in the team VecEnv; each step is
+    a Python loop over the copies. Needs SuperSuit (the ``team`` extra).
+
+    SuperSuit 3.11's ``black_death_v3`` ends an episode only when every agent is
+    terminated *and* truncated in the same step (never, here); fixed upstream in
+    Farama-Foundation/SuperSuit#265 (not yet released), so this route uses the same
+    wrapper with the fix (terminated *or* truncated).
+    """
+    try:
+        import supersuit as ss
+    except ModuleNotFoundError as exc:
+        from sb3_robosoccer.planners import MissingExtraError
+
+        raise MissingExtraError('SuperSuit is not installed: pip install "sb3-robosoccer[team]"') from exc
+    venv = ss.pettingzoo_env_to_vec_env_v1(_BlackDeath(RoboSoccerParallelEnv(domain)))
+    venv = ss.concat_vec_envs_v1(venv, n_envs, num_cpus=0, base_class="stable_baselines3")
+    concat = venv.venv
+
+    def seed_copies(value: int | None = None) -> list[int | None]:
+        # SuperSuit's ConcatVecEnv has no seed() (SB3's seed=... would fail): a seeded
+        # reset gives copy b the seed value + b.
+        concat.reset(seed=value)
+        return [None if value is None else value + b for b in range(n_envs)]
+
+    concat.seed = seed_copies
+    if seed is not None:
+        venv.seed(seed)
+    return venv
+
+
+class _BlackDeath(BaseParallelWrapper):
+    """SuperSuit's ``black_death_v3`` with Farama-Foundation/SuperSuit#265 applied."""
+
+    def reset(self, seed: int | None = None, options: dict[str, Any] | None = None) -> Any:
+        obs, infos = self.env.reset(seed=seed, options=options)
+        self.agents = self.env.agents[:]
+        return obs, infos
+
+    def step(self, actions: dict[str, np.ndarray]) -> Any:
+        live = {name: actions[name] for name in self.env.agents}
+        obs, rewards, terms, truncs, infos = self.env.step(live)
+        dead = [name for name in self.agents if name not in obs]
+        obs = {**{n: np.zeros_like(self.observation_space(n).low) for n in dead}, **obs}
+        rewards = {**dict.fromkeys(dead, 0.0), **rewards}
+        infos = {**{n: {} for n in dead}, **infos}
+        over = all(terms[n] or truncs[n] for n in terms)
+        dones = dict.fromkeys(self.agents, over)
+        if over:
+            self.agents = []
+        return obs, rewards, dones, dict(dones), infos
