@@ -13,7 +13,9 @@ A *training step* is one iteration of the on-policy loop: one rollout, then its 
 For BatchMeanREINFORCE in branch mode that is one gradient update from ``n_steps``
 decisions of each of the ``n_envs`` worlds (the paper: ``n_steps = 1``, one Adam step per
 decision); for PPO one rollout of ``n_steps x n_envs`` env steps and its epochs. So
-``total_timesteps = training_steps * n_steps * n_envs``; in BatchMeanREINFORCE's episode
+``total_timesteps = training_steps * n_steps * n_envs`` (times the agents of a world with
+``team: true``, where every agent of every world is one of the learner's envs); in
+BatchMeanREINFORCE's episode
 mode, where a training step is K whole episodes, the run stops after ``training_steps``
 updates.
 
@@ -49,6 +51,7 @@ from stable_baselines3.common.vec_env import VecEnv
 
 from sb3_robosoccer.config import ConfigError, apply_overrides, build_config, plain, read_yaml
 from sb3_robosoccer.domains import DomainConfig, DomainError, domain_to_dict, load_domain
+from sb3_robosoccer.envs.team_vec_env import make_team_vec_env
 from sb3_robosoccer.envs.vec_env import make_vec_env
 from sb3_robosoccer.fileio import atomic_path
 from sb3_robosoccer.reinforce import BatchMeanREINFORCE
@@ -106,6 +109,10 @@ class TrainConfig:
         several times faster on one thread than on two here)
     :param max_wall_time_s: stop at the first training-step boundary after this many
         seconds of training (``None``: no limit), for comparisons at equal wall time
+    :param team: train every agent of every world at once, through the team VecEnv
+        (:func:`~sb3_robosoccer.envs.make_team_vec_env`; one shared policy): ``n_envs``
+        worlds give ``n_envs * n_agents`` slots, each a learner's env. ``False``: agent 0
+        of each world learns while its teammates follow the baseline
     """
 
     algorithm: Literal["batch_mean_reinforce", "ppo"] = "batch_mean_reinforce"
@@ -122,6 +129,7 @@ class TrainConfig:
     device: str = "cpu"
     max_wall_time_s: float | None = None
     torch_threads: int = 1
+    team: bool = False
 
     @property
     def algorithm_class(self) -> type[BaseAlgorithm]:
@@ -137,8 +145,13 @@ class TrainConfig:
         return int(self.hyperparams.get("n_steps", default))
 
     @property
+    def n_slots(self) -> int:
+        """The learner's envs: ``n_envs``, times the domain's agents with ``team``."""
+        return self.n_envs * (self.domain_config().n_agents if self.team else 1)
+
+    @property
     def total_timesteps(self) -> int:
-        return self.training_steps * self.n_steps * self.n_envs
+        return self.training_steps * self.n_steps * self.n_slots
 
     def resolved(self) -> dict[str, Any]:
         """Plain data with the domain inline: what ``config.yaml`` of a run holds."""
@@ -222,7 +235,10 @@ def _policy_kwargs(config: TrainConfig) -> dict[str, Any]:
 
 
 def build_env(config: TrainConfig) -> VecEnv:
-    """The batched VecEnv of the run's domain, seeded with the run's seed."""
+    """The batched VecEnv of the run's domain, seeded with the run's seed (``team``: the
+    team VecEnv, every agent a slot)."""
+    if config.team:
+        return make_team_vec_env(config.domain_config(), n_envs=config.n_envs, seed=config.seed)
     return make_vec_env(config.domain_config(), n_envs=config.n_envs, seed=config.seed)
 
 
@@ -486,7 +502,7 @@ def train(
     th.set_num_threads(config.torch_threads)  # (again: a resumed run reads its config above)
     model.set_logger(_logger(run_dir, verbose))
     callback = _RunCallback(run_dir, start, config.training_steps, config.checkpoint_every, progress)
-    remaining = (config.training_steps - start) * config.n_steps * config.n_envs
+    remaining = (config.training_steps - start) * config.n_steps * config.n_slots
     if getattr(model, "advantage", "branch") == "episode":  # variable-length steps: the callback stops it
         remaining = (config.training_steps - start) * 10**9
     began = time.perf_counter()

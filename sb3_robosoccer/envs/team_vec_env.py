@@ -270,30 +270,28 @@ class RoboSoccerTeamVecEnv(VecEnv):
         ``contact`` (opponents), and ``TimeLimit.truncated``; inert slots get ``{"inert":
         True}`` (module docstring). The episode's seed and problem are in ``reset_infos``.
 
-        Built from whole columns with one dict display per slot: the info list is a large
-        part of a step's cost at thousands of slots."""
-        flat_live = live.reshape(-1).tolist()
-        flat_trunc = truncated.reshape(-1).tolist()
+        Every slot gets a copy of the quiet info (nothing happened), then the few slots
+        where something did are patched: the info list is otherwise the largest cost of a
+        step after the world's kernel, at thousands of slots."""
         if self.team == "agents":
-            first = events.reached.reshape(-1).astype(np.int64).tolist()
-            second = events.collided.reshape(-1).astype(np.int64).tolist()
-            return [
-                {"targets_reached": r, "collisions": c, "TimeLimit.truncated": tr}
-                if alive
-                else {"inert": True, "TimeLimit.truncated": False}
-                for r, c, tr, alive in zip(first, second, flat_trunc, flat_live, strict=True)
-            ]
-        rows = np.arange(state.n_worlds)[:, None]
-        chased = state.obstacle_chases
-        reach = state.obstacle_radius + state.agent_radius[rows, chased]
-        gap = np.linalg.norm(state.obstacle_pos - state.agent_pos[rows, chased], axis=-1)
-        contact = (events.in_play[rows, chased] & (gap < reach)).reshape(-1).astype(np.int64).tolist()
-        return [
-            {"contact": c, "TimeLimit.truncated": tr}
-            if alive
-            else {"inert": True, "TimeLimit.truncated": False}
-            for c, tr, alive in zip(contact, flat_trunc, flat_live, strict=True)
-        ]
+            quiet: dict[str, Any] = {"targets_reached": 0, "collisions": 0, "TimeLimit.truncated": False}
+            events_of = {"targets_reached": events.reached, "collisions": events.collided}
+        else:
+            rows = np.arange(state.n_worlds)[:, None]
+            chased = state.obstacle_chases
+            reach = state.obstacle_radius + state.agent_radius[rows, chased]
+            gap = np.linalg.norm(state.obstacle_pos - state.agent_pos[rows, chased], axis=-1)
+            quiet = {"contact": 0, "TimeLimit.truncated": False}
+            events_of = {"contact": events.in_play[rows, chased] & (gap < reach)}
+        infos = list(map(dict.copy, [quiet] * self.num_envs))
+        for key, happened in events_of.items():
+            for i in np.flatnonzero(happened & live).tolist():
+                infos[i][key] = 1
+        for i in np.flatnonzero(truncated).tolist():
+            infos[i]["TimeLimit.truncated"] = True
+        for i in np.flatnonzero(~live).tolist():
+            infos[i] = {"inert": True, "TimeLimit.truncated": False}
+        return infos
 
     def close(self) -> None:
         self.world.state = None

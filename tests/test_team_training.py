@@ -1,0 +1,77 @@
+"""Team training (``team: true``): the team VecEnv behind ``robosoccer train``, and resume."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import yaml
+from typer.testing import CliRunner
+
+from sb3_robosoccer.cli import app
+from sb3_robosoccer.envs.team_vec_env import RoboSoccerTeamVecEnv
+from sb3_robosoccer.reinforce import BatchMeanREINFORCE
+from sb3_robosoccer.training import build_env, load_train_config, parse_train_config, train
+
+TINY_TEAM = {
+    "algorithm": "batch_mean_reinforce",
+    "domain": "dynamic",
+    "domain_overrides": {"observation": {"mode": "relative"}},
+    "team": True,
+    "n_envs": 2,
+    "training_steps": 4,
+    "seed": 3,
+    "checkpoint_every": 2,
+    "log_interval": 1,
+    "hyperparams": {"n_steps": 3, "learning_rate": 1e-3, "action_clipping": "radial"},
+    "policy_kwargs": {"net_arch": {"pi": [16], "vf": []}},
+}
+
+
+# The file in this checkout (an editable install elsewhere may resolve the package's
+# configs to another checkout).
+TEAM_YAML = Path(__file__).resolve().parents[1] / "configs" / "train" / "team.yaml"
+
+
+def test_the_shipped_team_config_trains_every_agent_through_the_team_vec_env():
+    config = load_train_config(TEAM_YAML)
+    assert config.team and config.n_slots == 48
+    assert config.total_timesteps == config.training_steps * config.n_steps * 48
+    env = build_env(config.__class__(**{**vars(config), "n_envs": 2}))
+    assert isinstance(env, RoboSoccerTeamVecEnv) and env.num_envs == 6
+
+
+def test_team_run_trains_resumes_and_counts_slots(tmp_path):
+    config = parse_train_config(TINY_TEAM, "tiny")
+    result = train(config, tmp_path / "run")
+    assert result.training_steps == 4 and result.num_timesteps == 4 * 3 * 6
+    model = BatchMeanREINFORCE.load(result.model_path, device="cpu")
+    assert model.robosoccer_observation == {"mode": "relative", "n_closest": 10}
+    saved = yaml.safe_load((tmp_path / "run" / "config.yaml").read_text())
+    assert saved["team"] is True
+    # interrupted after 2 steps (a checkpoint), resumed: the same weights
+    half = parse_train_config({**TINY_TEAM, "training_steps": 2}, "half")
+    train(half, tmp_path / "resumed")
+    data = yaml.safe_load((tmp_path / "resumed" / "config.yaml").read_text())
+    data["training_steps"] = 4
+    (tmp_path / "resumed" / "config.yaml").write_text(yaml.safe_dump(data))
+    (tmp_path / "resumed" / "model.zip").unlink()
+    resumed = train(None, tmp_path / "resumed", resume=True)
+    a = BatchMeanREINFORCE.load(resumed.model_path, device="cpu").policy.parameters()
+    b = model.policy.parameters()
+    assert all(np.array_equal(x.detach(), y.detach()) for x, y in zip(a, b, strict=True))
+
+
+def test_cli_trains_a_team_config_and_rejects_a_bad_team_value(tmp_path):
+    runner = CliRunner()
+    path = tmp_path / "team.yaml"
+    path.write_text(yaml.safe_dump(TINY_TEAM))
+    result = runner.invoke(
+        app, ["train", "--config", str(path), "--out", str(tmp_path / "r"), "--no-progress"]
+    )
+    assert result.exit_code == 0, result.output
+    assert (tmp_path / "r" / "model.zip").is_file()
+    bad = runner.invoke(
+        app, ["train", "--config", str(path), "--set", "team=maybe", "--out", str(tmp_path / "b")]
+    )
+    assert bad.exit_code != 0 and "team" in bad.output and len(bad.output.strip().splitlines()) == 1
