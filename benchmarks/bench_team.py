@@ -60,7 +60,8 @@ def main() -> None:
                     {"domain": domain, "worlds": B, "route": route, "agent_steps_per_s": round(value)}
                 )
             print(
-                f"{domain:8s} B={B:5d}  team {native:10.0f}/s  supersuit {ecosystem:8.0f}/s  x{native / ecosystem:.1f}"
+                f"{domain:8s} B={B:5d}  team {native:10.0f}/s  supersuit {ecosystem:8.0f}/s  "
+                f"x{native / ecosystem:.1f}"
             )
     frame = pd.DataFrame(rows)
     frame["machine"] = f"{platform.machine()} {os.cpu_count()} cores, python {platform.python_version()}"

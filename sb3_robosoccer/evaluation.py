@@ -167,11 +167,15 @@ def evaluate(
     problems: int = 100,
     trajectories: bool = False,
     progress: Callable[[int, int], None] | None = None,
+    opponents: Callable[[WorldState], np.ndarray] | None = None,
 ) -> pd.DataFrame | tuple[pd.DataFrame, pd.DataFrame]:
     """Run ``problems`` problems of every seed, all at once; one row per problem.
 
     :param trajectories: also return the long-format trajectories (module docstring)
     :param progress: called after every step with (step, horizon)
+    :param opponents: external opponents' actions ``state -> (B, O, 2)`` (a domain with
+        ``obstacle_control: external``; default: straight at their agents,
+        :func:`~sb3_robosoccer.baselines.pursuit_actions`; :mod:`sb3_robosoccer.teams`)
     :return: columns ``domain, seed, problem, policy, n_agents, n_targets, n_obstacles,
         obstacle_motion, collisions, targets_reached, targets_assigned, score, success,
         steps, path_length, min_clearance, decision_ms``; with ``trajectories``, the pair
@@ -184,7 +188,7 @@ def evaluate(
     index = np.tile(np.arange(problems), len(seeds))
     world = World(config)
     world.reset(seeds_arr, index)
-    return evaluate_state(policy, config, world.state, trajectories, progress)
+    return evaluate_state(policy, config, world.state, trajectories, progress, opponents)
 
 
 def evaluate_state(
@@ -193,9 +197,14 @@ def evaluate_state(
     state: WorldState,
     trajectories: bool = False,
     progress: Callable[[int, int], None] | None = None,
+    opponents: Callable[[WorldState], np.ndarray] | None = None,
 ) -> pd.DataFrame | tuple[pd.DataFrame, pd.DataFrame]:
     """:func:`evaluate` from a given start state (a batch of problems, hand-built or not)."""
     config = load_domain(domain)
+    if config.obstacle_control == "external" and opponents is None:
+        from sb3_robosoccer.baselines import pursuit_actions
+
+        opponents = pursuit_actions
     world = World(config)
     world.set_state(state)
     seeds_arr, index = world.state.seed, world.state.problem
@@ -217,7 +226,7 @@ def evaluate_state(
         actions = policy(obs, state)
         policy_time += time.perf_counter() - start
         agent_steps += int(in_play.sum())
-        events = world.step(actions)
+        events = world.step(actions, obstacle_actions=None if opponents is None else opponents(state))
         collisions += events.collided.sum(axis=1)
         path += events.step_length.sum(axis=1)
         gaps = np.where(events.in_play, events.clearance, np.inf).min(axis=1)

@@ -112,7 +112,13 @@ class TrainConfig:
     :param team: train every agent of every world at once, through the team VecEnv
         (:func:`~sb3_robosoccer.envs.make_team_vec_env`; one shared policy): ``n_envs``
         worlds give ``n_envs * n_agents`` slots, each a learner's env. ``False``: agent 0
-        of each world learns while its teammates follow the baseline
+        of each world learns while its teammates follow the baseline. ``"opponents"``
+        (a domain with ``obstacle_control: external``): the opponents learn, one slot per
+        opponent, with the opponents' observations and the pursuit reward
+    :param partner_model: the other team's model file while one team learns: the agents'
+        with ``team: opponents`` (``"default"``: the embedded default model), the external
+        opponents' with ``team: true``; ``None``: the straight-line rules
+        (:mod:`sb3_robosoccer.teams`)
     """
 
     algorithm: Literal["batch_mean_reinforce", "ppo"] = "batch_mean_reinforce"
@@ -129,7 +135,8 @@ class TrainConfig:
     device: str = "cpu"
     max_wall_time_s: float | None = None
     torch_threads: int = 1
-    team: bool = False
+    team: bool | Literal["opponents"] = False
+    partner_model: str | None = None
 
     @property
     def algorithm_class(self) -> type[BaseAlgorithm]:
@@ -147,6 +154,8 @@ class TrainConfig:
     @property
     def n_slots(self) -> int:
         """The learner's envs: ``n_envs``, times the domain's agents with ``team``."""
+        if self.team == "opponents":
+            return self.n_envs * self.domain_config().n_obstacles
         return self.n_envs * (self.domain_config().n_agents if self.team else 1)
 
     @property
@@ -177,9 +186,15 @@ def _validate(config: TrainConfig, source: str) -> TrainConfig:
         return ConfigError(f"{source}: {key}: {message}")
 
     try:
-        config.domain_config()
+        domain = config.domain_config()
     except DomainError as exc:
         raise err("domain", str(exc)) from None
+    if config.team == "opponents" and domain.obstacle_control != "external":
+        raise err("team", "opponents learn only in a domain with obstacle_control: external")
+    if config.partner_model is not None and not (
+        config.team == "opponents" or domain.obstacle_control == "external"
+    ):
+        raise err("partner_model", "needs team: opponents, or team: true with external opponents")
     params = inspect.signature(config.algorithm_class.__init__).parameters
     for key, value in config.hyperparams.items():
         if key not in params or key in _RESERVED:
@@ -238,7 +253,22 @@ def build_env(config: TrainConfig) -> VecEnv:
     """The batched VecEnv of the run's domain, seeded with the run's seed (``team``: the
     team VecEnv, every agent a slot)."""
     if config.team:
-        return make_team_vec_env(config.domain_config(), n_envs=config.n_envs, seed=config.seed)
+        domain, side = config.domain_config(), "opponents" if config.team == "opponents" else "agents"
+        partner = None
+        if config.partner_model is not None:
+            from sb3_robosoccer.teams import state_policy
+
+            partner = state_policy(
+                config.partner_model, domain, "agents" if side == "opponents" else "opponents"
+            )
+        return make_team_vec_env(
+            domain,
+            n_envs=config.n_envs,
+            seed=config.seed,
+            team=side,  # type: ignore[arg-type]
+            agent_policy=partner if side == "opponents" else None,
+            opponent_policy=partner if side == "agents" else None,
+        )
     return make_vec_env(config.domain_config(), n_envs=config.n_envs, seed=config.seed)
 
 

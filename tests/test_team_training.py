@@ -5,10 +5,12 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+import pytest
 import yaml
 from typer.testing import CliRunner
 
 from sb3_robosoccer.cli import app
+from sb3_robosoccer.config import ConfigError
 from sb3_robosoccer.envs.team_vec_env import RoboSoccerTeamVecEnv
 from sb3_robosoccer.reinforce import BatchMeanREINFORCE
 from sb3_robosoccer.training import build_env, load_train_config, parse_train_config, train
@@ -75,3 +77,53 @@ def test_cli_trains_a_team_config_and_rejects_a_bad_team_value(tmp_path):
         app, ["train", "--config", str(path), "--set", "team=maybe", "--out", str(tmp_path / "b")]
     )
     assert bad.exit_code != 0 and "team" in bad.output and len(bad.output.strip().splitlines()) == 1
+
+
+TINY_PURSUERS = {
+    "algorithm": "ppo",
+    "domain": "dynamic",
+    "domain_overrides": {"obstacle_control": "external"},
+    "team": "opponents",
+    "partner_model": "default",
+    "n_envs": 1,
+    "training_steps": 2,
+    "seed": 3,
+    "hyperparams": {"n_steps": 8, "batch_size": 40, "n_epochs": 1},
+    "policy_kwargs": {"net_arch": [16]},
+}
+
+
+def test_opponents_learn_against_the_default_model_and_are_evaluated_as_pursuers(tmp_path):
+    from sb3_robosoccer.domains import load_domain
+    from sb3_robosoccer.evaluation import BaselinePolicy, evaluate
+    from sb3_robosoccer.teams import state_policy
+
+    config = parse_train_config(TINY_PURSUERS, "pursuers")
+    assert config.n_slots == 10
+    result = train(config, tmp_path / "pursuers")
+    assert result.num_timesteps == 2 * 8 * 10
+    domain = load_domain("dynamic").replace(obstacle_control="external")
+    learned = state_policy(result.model_path, domain, "opponents")
+    episodes = evaluate(BaselinePolicy(), domain, seeds=(10,), problems=5, opponents=learned)
+    assert len(episodes) == 5 and (episodes.targets_reached >= 0).all()
+    with pytest.raises(ValueError, match="not an opponents' model"):
+        state_policy("default", domain, "opponents")
+
+
+def test_straight_line_pursuers_evaluate_like_the_builtin_chase():
+    from sb3_robosoccer.domains import load_domain
+    from sb3_robosoccer.evaluation import BaselinePolicy, evaluate
+
+    builtin = evaluate(BaselinePolicy(), "dynamic", seeds=(10,), problems=30)
+    external = evaluate(
+        BaselinePolicy(), load_domain("dynamic").replace(obstacle_control="external"), (10,), 30
+    )
+    for metric in ("targets_reached", "collisions", "steps"):
+        np.testing.assert_array_equal(builtin[metric], external[metric])
+
+
+def test_team_settings_are_checked():
+    with pytest.raises(ConfigError, match="team: opponents learn only"):
+        parse_train_config({**TINY_PURSUERS, "domain_overrides": {}}, "bad")
+    with pytest.raises(ConfigError, match="partner_model"):
+        parse_train_config({**TINY_TEAM, "partner_model": "x.zip"}, "bad")
