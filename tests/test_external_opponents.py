@@ -116,3 +116,22 @@ def test_opponent_observations_lie_in_their_bounds_and_read_right():
         obs[0, 0, 4:6], (state.agent_pos[0, c] - state.obstacle_pos[0, 0]) * s, rtol=1e-5
     )
     np.testing.assert_allclose(obs[0, 0, 2], state.obstacle_radius[0, 0] * s, rtol=1e-6)
+
+
+def test_single_agent_envs_run_external_opponents_straight_at_their_agents():
+    from sb3_robosoccer import RoboSoccerEnv, make_vec_env
+
+    builtin, ext = RoboSoccerEnv("dynamic"), RoboSoccerEnv(external())
+    a, _ = builtin.reset(seed=10, options={"problem": 2})
+    b, _ = ext.reset(seed=10, options={"problem": 2})
+    for _ in range(50):
+        np.testing.assert_allclose(a, b, atol=1e-6)
+        action = np.array([0.3, -0.8], dtype=np.float32)
+        np.testing.assert_allclose(
+            builtin.score_actions(np.ones((3, 2))), ext.score_actions(np.ones((3, 2))), rtol=1e-9
+        )
+        a, *_ = builtin.step(action)
+        b, *_ = ext.step(action)
+    venv = make_vec_env(external(), n_envs=2, seed=10)
+    venv.reset()
+    venv.step(np.zeros((2, 2), dtype=np.float32))

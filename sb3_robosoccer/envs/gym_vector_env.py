@@ -34,7 +34,7 @@ from gymnasium.vector import AutoresetMode
 from gymnasium.vector.utils import batch_space
 
 from sb3_robosoccer.domains import DomainConfig, load_domain
-from sb3_robosoccer.envs.robosoccer_env import choose_problem, joint_action
+from sb3_robosoccer.envs.robosoccer_env import choose_problem, joint_action, opponent_actions
 from sb3_robosoccer.observation import observation_bounds, observe
 from sb3_robosoccer.world import World
 
@@ -123,7 +123,11 @@ class RoboSoccerVectorEnv(gym.vector.VectorEnv):
         resetting = self._autoreset.copy()
         # Every world steps (one array operation); those due for a reset are then replaced.
         actions = np.where(resetting[:, None], 0.0, actions)
-        events = self.world.step(joint_action(state, actions), observed=slice(0, 1))
+        events = self.world.step(
+            joint_action(state, actions),
+            observed=slice(0, 1),
+            obstacle_actions=opponent_actions(self.config, state),
+        )
         state = self.world.state
         rewards = events.reward[:, 0].astype(np.float64)
         terminated = state.done[:, 0].copy()

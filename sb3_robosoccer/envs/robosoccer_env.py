@@ -8,7 +8,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from sb3_robosoccer.baselines import baseline_actions
+from sb3_robosoccer.baselines import baseline_actions, pursuit_actions
 from sb3_robosoccer.domains import DomainConfig, load_domain
 from sb3_robosoccer.observation import observation_bounds, observe
 from sb3_robosoccer.world import StepEvents, World, WorldState
@@ -18,6 +18,7 @@ __all__ = [
     "RoboSoccerEnv",
     "choose_problem",
     "joint_action",
+    "opponent_actions",
     "register_envs",
     "score_controlled",
     "step_infos",
@@ -47,11 +48,21 @@ def joint_action(state: WorldState, actions: np.ndarray) -> np.ndarray:
     return joint
 
 
+def opponent_actions(config: DomainConfig, state: WorldState) -> np.ndarray | None:
+    """External opponents' actions in the single-agent envs: straight at their agents
+    (:func:`~sb3_robosoccer.baselines.pursuit_actions`); ``None`` for built-in motions."""
+    return pursuit_actions(state) if config.obstacle_control == "external" else None
+
+
 def score_controlled(world: World, actions: np.ndarray) -> np.ndarray:
     """(B, K) rewards of agent 0 for K candidate actions (B, K, 2), teammates on the baseline."""
-    joint = np.repeat(baseline_actions(world.state)[:, None], actions.shape[1], axis=1)  # (B, K, A, 2)
+    K = actions.shape[1]
+    joint = np.repeat(baseline_actions(world.state)[:, None], K, axis=1)  # (B, K, A, 2)
     joint[:, :, 0] = actions
-    return world.score_actions(joint, observed=slice(0, 1))[..., 0]
+    opponents = opponent_actions(world.config, world.state)
+    if opponents is not None:
+        opponents = np.repeat(opponents[:, None], K, axis=1)
+    return world.score_actions(joint, observed=slice(0, 1), obstacle_actions=opponents)[..., 0]
 
 
 def step_infos(events: StepEvents, state: WorldState) -> list[dict[str, Any]]:
@@ -118,7 +129,10 @@ class RoboSoccerEnv(gym.Env[np.ndarray, np.ndarray]):
 
     In a domain with several agents (``dynamic``, ``large``) the env controls agent 0
     and its teammates follow the straight-line baseline; the teammates in play, the
-    opponents and the targets other than the current one are obstacle entities.
+    opponents and the targets other than the current one are obstacle entities. External
+    opponents (``obstacle_control: external``) go straight at their agents here
+    (:func:`~sb3_robosoccer.baselines.pursuit_actions`); the PettingZoo env and the team
+    VecEnv let them be controlled.
 
     ## Action Space
 
@@ -208,7 +222,9 @@ class RoboSoccerEnv(gym.Env[np.ndarray, np.ndarray]):
         if state is None:
             raise RuntimeError("call reset() before step()")
         actions = joint_action(state, np.asarray(action, dtype=np.float64).reshape(1, 2))
-        events = self.world.step(actions, observed=slice(0, 1))
+        events = self.world.step(
+            actions, observed=slice(0, 1), obstacle_actions=opponent_actions(self.config, state)
+        )
         state = self.world.state
         self._agent_trail.append(state.agent_pos[0].copy())
         self._obstacle_trail.append(state.obstacle_pos[0].copy())

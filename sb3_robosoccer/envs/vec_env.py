@@ -26,6 +26,7 @@ from sb3_robosoccer.envs.robosoccer_env import (
     RoboSoccerEnv,
     choose_problem,
     joint_action,
+    opponent_actions,
     score_controlled,
     step_infos,
 )
@@ -114,7 +115,11 @@ class RoboSoccerVecEnv(VecEnv):
             raise RuntimeError("call reset() before step()")
         actions = np.asarray(self._actions, dtype=np.float64).reshape(self.num_envs, 2)
         state = self.world.state
-        events = self.world.step(joint_action(state, actions), observed=slice(0, 1))
+        events = self.world.step(
+            joint_action(state, actions),
+            observed=slice(0, 1),
+            obstacle_actions=opponent_actions(self.config, state),
+        )
         state = self.world.state
         obs = self._observe()
         rewards = events.reward[:, 0].astype(np.float32)
