@@ -58,7 +58,7 @@ class OneLineErrors(TyperGroup):
                 message += f" (try '{ctx.command_path} --help')"
             typer.echo(f"error: {message}", err=True)
             sys.exit(exc.exit_code)
-        except click_exceptions.Abort:
+        except typer.Abort:  # (Typer >= 0.2x: its own class; before: click's)
             if not standalone:
                 raise
             typer.echo("aborted", err=True)

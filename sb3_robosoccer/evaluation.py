@@ -281,6 +281,7 @@ def evaluate(
     trajectories: bool = False,
     progress: Callable[[int, int], None] | None = None,
     chunk_size: int | None = None,
+    opponents: Callable[[WorldState], np.ndarray] | None = None,
 ) -> pd.DataFrame | tuple[pd.DataFrame, pd.DataFrame]:
     """Run ``problems`` problems of every seed, in chunks of worlds stepped together.
 
@@ -289,6 +290,9 @@ def evaluate(
         chunks (a chunk counts the horizon's steps, however early it ends)
     :param chunk_size: worlds per chunk (default :data:`CHUNK_WORLDS`, with trajectories
         :data:`TRAJECTORY_CHUNK_WORLDS`); the results do not depend on it
+    :param opponents: external opponents' actions ``state -> (B, O, 2)`` (a domain with
+        ``obstacle_control: external``; default: straight at their agents,
+        :func:`~sb3_robosoccer.baselines.pursuit_actions`; :mod:`sb3_robosoccer.teams`)
     :return: columns ``domain, seed, problem, policy, n_agents, n_targets, n_obstacles,
         obstacle_motion, observation_mode, observation_n_closest, observation_max_entities,
         observation_sensing_radius,
@@ -322,7 +326,7 @@ def evaluate(
                 progress(c * horizon + step, n_chunks * horizon)
 
         world.reset(seed_of[k // problems], k % problems)
-        result = evaluate_state(policy, config, world.state, trajectories, report)
+        result = evaluate_state(policy, config, world.state, trajectories, report, opponents)
         episodes, path = result if trajectories else (result, None)
         for key in timing:
             timing[key] += episodes.attrs["timing"][key]
@@ -354,12 +358,17 @@ def evaluate_state(
     state: WorldState,
     trajectories: bool = False,
     progress: Callable[[int, int], None] | None = None,
+    opponents: Callable[[WorldState], np.ndarray] | None = None,
 ) -> pd.DataFrame | tuple[pd.DataFrame, pd.DataFrame]:
     """:func:`evaluate` from a given start state (a batch of problems, hand-built or not).
 
     All worlds of ``state`` step together (no chunks).
     """
     config = load_domain(domain)
+    if config.obstacle_control == "external" and opponents is None:
+        from sb3_robosoccer.baselines import pursuit_actions
+
+        opponents = pursuit_actions
     world = World(config)
     world.set_state(state)
     seeds_arr, index = world.state.seed, world.state.problem
@@ -383,7 +392,7 @@ def evaluate_state(
         policy_time += time.perf_counter() - start
         policy_calls += 1
         agent_steps += int(in_play.sum())
-        events = world.step(actions)
+        events = world.step(actions, obstacle_actions=None if opponents is None else opponents(state))
         collisions += events.collided.sum(axis=1)
         path += events.step_length.sum(axis=1)
         gaps = np.where(events.in_play, events.clearance, np.inf).min(axis=1)

@@ -13,7 +13,9 @@ A *training step* is one iteration of the on-policy loop: one rollout, then its 
 For BatchMeanREINFORCE in branch mode that is one gradient update from ``n_steps``
 decisions of each of the ``n_envs`` worlds (the paper: ``n_steps = 1``, one Adam step per
 decision); for PPO one rollout of ``n_steps x n_envs`` env steps and its epochs. So
-``total_timesteps = training_steps * n_steps * n_envs``; in BatchMeanREINFORCE's episode
+``total_timesteps = training_steps * n_steps * n_envs`` (times the agents of a world with
+``team: true``, where every agent of every world is one of the learner's envs); in
+BatchMeanREINFORCE's episode
 mode, where a training step is K whole episodes, the run stops after ``training_steps``
 updates.
 
@@ -49,6 +51,7 @@ from stable_baselines3.common.vec_env import VecEnv
 
 from sb3_robosoccer.config import ConfigError, apply_overrides, build_config, plain, read_yaml
 from sb3_robosoccer.domains import DomainConfig, DomainError, domain_to_dict, load_domain
+from sb3_robosoccer.envs.team_vec_env import make_team_vec_env
 from sb3_robosoccer.envs.vec_env import make_vec_env
 from sb3_robosoccer.fileio import atomic_path, check_folder
 from sb3_robosoccer.policies import EXTRACTORS
@@ -112,6 +115,16 @@ class TrainConfig:
         several times faster on one thread than on two here)
     :param max_wall_time_s: stop at the first training-step boundary after this many
         seconds of training (``None``: no limit), for comparisons at equal wall time
+    :param team: train every agent of every world at once, through the team VecEnv
+        (:func:`~sb3_robosoccer.envs.make_team_vec_env`; one shared policy): ``n_envs``
+        worlds give ``n_envs * n_agents`` slots, each a learner's env. ``False``: agent 0
+        of each world learns while its teammates follow the baseline. ``"opponents"``
+        (a domain with ``obstacle_control: external``): the opponents learn, one slot per
+        opponent, with the opponents' observations and the pursuit reward
+    :param partner_model: the other team's model file while one team learns: the agents'
+        with ``team: opponents`` (``"default"``: the embedded default model), the external
+        opponents' with ``team: true``; ``None``: the straight-line rules
+        (:mod:`sb3_robosoccer.teams`)
     """
 
     algorithm: Literal["batch_mean_reinforce", "ppo"] = "batch_mean_reinforce"
@@ -128,6 +141,8 @@ class TrainConfig:
     device: str = "cpu"
     max_wall_time_s: float | None = None
     torch_threads: int = 1
+    team: bool | Literal["opponents"] = False
+    partner_model: str | None = None
 
     @property
     def algorithm_class(self) -> type[BaseAlgorithm]:
@@ -143,8 +158,15 @@ class TrainConfig:
         return int(self.hyperparams.get("n_steps", default))
 
     @property
+    def n_slots(self) -> int:
+        """The learner's envs: ``n_envs``, times the domain's agents with ``team``."""
+        if self.team == "opponents":
+            return self.n_envs * self.domain_config().n_obstacles
+        return self.n_envs * (self.domain_config().n_agents if self.team else 1)
+
+    @property
     def total_timesteps(self) -> int:
-        return self.training_steps * self.n_steps * self.n_envs
+        return self.training_steps * self.n_steps * self.n_slots
 
     def resolved(self) -> dict[str, Any]:
         """Plain data with the domain inline: what ``config.yaml`` of a run holds."""
@@ -175,9 +197,15 @@ def _validate(config: TrainConfig, source: str) -> TrainConfig:
         if getattr(config, key) > maximum:
             raise err(key, f"must be <= {maximum}, got {getattr(config, key)}")
     try:
-        config.domain_config()
+        domain = config.domain_config()
     except DomainError as exc:
         raise err("domain", str(exc)) from None
+    if config.team == "opponents" and domain.obstacle_control != "external":
+        raise err("team", "opponents learn only in a domain with obstacle_control: external")
+    if config.partner_model is not None and not (
+        config.team == "opponents" or domain.obstacle_control == "external"
+    ):
+        raise err("partner_model", "needs team: opponents, or team: true with external opponents")
     params = inspect.signature(config.algorithm_class.__init__).parameters
     for key, value in config.hyperparams.items():
         if key not in params or key in _RESERVED:
@@ -288,7 +316,25 @@ def _policy_kwargs(config: TrainConfig) -> dict[str, Any]:
 
 
 def build_env(config: TrainConfig) -> VecEnv:
-    """The batched VecEnv of the run's domain, seeded with the run's seed."""
+    """The batched VecEnv of the run's domain, seeded with the run's seed (``team``: the
+    team VecEnv, every agent a slot)."""
+    if config.team:
+        domain, side = config.domain_config(), "opponents" if config.team == "opponents" else "agents"
+        partner = None
+        if config.partner_model is not None:
+            from sb3_robosoccer.teams import state_policy
+
+            partner = state_policy(
+                config.partner_model, domain, "agents" if side == "opponents" else "opponents"
+            )
+        return make_team_vec_env(
+            domain,
+            n_envs=config.n_envs,
+            seed=config.seed,
+            team=side,  # type: ignore[arg-type]
+            agent_policy=partner if side == "opponents" else None,
+            opponent_policy=partner if side == "agents" else None,
+        )
     return make_vec_env(config.domain_config(), n_envs=config.n_envs, seed=config.seed)
 
 
@@ -589,7 +635,7 @@ def train(
     th.set_num_threads(config.torch_threads)  # (again: a resumed run reads its config above)
     model.set_logger(_logger(run_dir, verbose))
     callback = _RunCallback(run_dir, start, config.training_steps, config.checkpoint_every, progress)
-    remaining = (config.training_steps - start) * config.n_steps * config.n_envs
+    remaining = (config.training_steps - start) * config.n_steps * config.n_slots
     if getattr(model, "advantage", "branch") == "episode":  # variable-length steps: the callback stops it
         remaining = (config.training_steps - start) * 10**9
     began = time.perf_counter()
