@@ -13,6 +13,7 @@ from stable_baselines3.common.logger import configure
 from stable_baselines3.common.vec_env import VecEnvWrapper
 
 from sb3_robosoccer import RoboSoccerEnv
+from sb3_robosoccer.baselines import baseline_actions
 from sb3_robosoccer.domains import load_domain
 from sb3_robosoccer.reinforce import (
     BatchMeanPolicy,
@@ -408,3 +409,42 @@ def test_radial_clip():
     actions = np.array([[3.0, 4.0], [0.3, -0.4], [0.0, 0.0]], dtype=np.float32)
     np.testing.assert_allclose(radial_clip(actions), [[0.6, 0.8], [0.3, -0.4], [0.0, 0.0]], rtol=1e-6)
     assert radial_clip(actions).dtype == np.float32
+
+
+def test_multi_step_branch_scores_are_discounted_sums_of_the_rollout():
+    """score_actions over h steps equals stepping a copy h times by hand (hold)."""
+    from sb3_robosoccer import make_vec_env as make_native
+
+    venv = make_native("dynamic", n_envs=3, seed=4)
+    venv.reset()
+    cand = np.array([[[1.0, 0.0], [0.0, 1.0]]] * 3)
+    scores = venv.score_actions(cand, horizon=4, gamma=0.9, continuation="hold")
+    one = venv.score_actions(cand)
+    start = venv.get_state()
+    for k in range(2):
+        venv.set_state(start)
+        total = np.zeros(3)
+        for i in range(4):
+            joint = baseline_actions(venv.world.state)
+            joint[:, 0] = cand[:, k]
+            events = venv.world.step(joint, observed=slice(0, 1))
+            total += 0.9**i * events.reward[:, 0]
+            if i == 0:
+                np.testing.assert_allclose(events.reward[:, 0], one[:, k])
+        np.testing.assert_allclose(scores[:, k], total)
+    venv.set_state(start)
+
+
+def test_batch_mean_reinforce_learns_with_multi_step_branch_returns():
+    from sb3_robosoccer import make_vec_env as make_native
+
+    env = make_native(load_domain("simple").replace(observation={"mode": "relative"}), n_envs=8, seed=3)
+    model = BatchMeanREINFORCE(
+        "MlpPolicy", env, n_steps=4, branch_horizon=3, branch_continuation="baseline",
+        action_clipping="radial", normalize_advantage=True, seed=3,
+    )  # fmt: skip
+    before = [p.detach().clone() for p in model.policy.parameters()]
+    model.learn(total_timesteps=8 * 4 * 2)
+    assert any(not th.equal(a, b) for a, b in zip(before, model.policy.parameters(), strict=True))
+    with pytest.raises(ValueError, match="branch_horizon must be at least 1"):
+        BatchMeanREINFORCE("MlpPolicy", env, branch_horizon=0)

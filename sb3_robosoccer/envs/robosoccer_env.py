@@ -11,7 +11,7 @@ from gymnasium import spaces
 from sb3_robosoccer.baselines import baseline_actions, pursuit_actions
 from sb3_robosoccer.domains import DomainConfig, DomainError, load_domain
 from sb3_robosoccer.observation import observation_bounds, observe
-from sb3_robosoccer.world import StepEvents, World, WorldState
+from sb3_robosoccer.world import StepEvents, World, WorldState, transition
 
 __all__ = [
     "ENV_IDS",
@@ -74,15 +74,51 @@ def opponent_actions(config: DomainConfig, state: WorldState) -> np.ndarray | No
     return pursuit_actions(state) if config.obstacle_control == "external" else None
 
 
-def score_controlled(world: World, actions: np.ndarray) -> np.ndarray:
-    """(B, K) rewards of agent 0 for K candidate actions (B, K, 2), teammates on the baseline."""
-    K = actions.shape[1]
-    joint = np.repeat(baseline_actions(world.state)[:, None], K, axis=1)  # (B, K, A, 2)
-    joint[:, :, 0] = actions
-    opponents = opponent_actions(world.config, world.state)
-    if opponents is not None:
-        opponents = np.repeat(opponents[:, None], K, axis=1)
-    return world.score_actions(joint, observed=slice(0, 1), obstacle_actions=opponents)[..., 0]
+def score_controlled(
+    world: World,
+    actions: np.ndarray,
+    horizon: int = 1,
+    gamma: float = 1.0,
+    continuation: str = "hold",
+) -> np.ndarray:
+    """(B, K) scores of agent 0 for K candidate actions (B, K, 2), teammates on the baseline.
+
+    With ``horizon`` 1 the score is the step's reward. With h > 1 it is the discounted sum
+    ``sum_i gamma^i r_i`` of agent 0's rewards over h steps of a copy of every world per
+    candidate: the candidate action first, then ``continuation`` (``"hold"``: the same
+    action again, ``"baseline"``: straight at its current target); a copy stops counting
+    once its episode ends. Nothing is committed.
+    """
+    if horizon < 1 or continuation not in ("hold", "baseline"):
+        raise ValueError(
+            f"horizon must be >= 1 and continuation hold or baseline, got {horizon}, {continuation!r}"
+        )
+    B, K = actions.shape[:2]
+    if horizon == 1:
+        joint = np.repeat(baseline_actions(world.state)[:, None], K, axis=1)  # (B, K, A, 2)
+        joint[:, :, 0] = actions
+        opponents = opponent_actions(world.config, world.state)
+        if opponents is not None:
+            opponents = np.repeat(opponents[:, None], K, axis=1)
+        return world.score_actions(joint, observed=slice(0, 1), obstacle_actions=opponents)[..., 0]
+    state = world.state.repeat(K)
+    held = np.asarray(actions, dtype=np.float64).reshape(B * K, 2)
+    total, live, discount = np.zeros(B * K), np.ones(B * K, dtype=bool), 1.0
+    for i in range(horizon):
+        joint = baseline_actions(state)
+        if i == 0 or continuation == "hold":
+            joint[:, 0] = held
+        state, events, _ = transition(
+            world.config,
+            state,
+            joint,
+            observed=slice(0, 1),
+            obstacle_actions=opponent_actions(world.config, state),
+        )
+        total += np.where(live, discount * events.reward[:, 0], 0.0)
+        live &= ~(events.terminated | events.truncated)
+        discount *= gamma
+    return total.reshape(B, K)
 
 
 def step_infos(events: StepEvents, state: WorldState) -> list[dict[str, Any]]:
@@ -295,14 +331,20 @@ class RoboSoccerEnv(gym.Env[np.ndarray, np.ndarray]):
         self._agent_trail = [state.agent_pos[0].copy()]
         self._obstacle_trail = [state.obstacle_pos[0].copy()]
 
-    def score_actions(self, actions: np.ndarray) -> np.ndarray:
+    def score_actions(
+        self, actions: np.ndarray, horizon: int = 1, gamma: float = 1.0, continuation: str = "hold"
+    ) -> np.ndarray:
         """Rewards of K candidate actions of the controlled agent from the current state.
 
         Nothing is committed: the state stays as it is. Teammates take their baseline
         actions, as they would in :meth:`step`.
 
         :param actions: (K, 2) candidate actions
+        :param horizon: score over this many steps (:func:`score_controlled`)
+        :param gamma: their discount
+        :param continuation: ``"hold"`` or ``"baseline"`` after the first step
         :return: (K,) rewards, each the reward :meth:`step` would return for that action
+            (the discounted h-step sum with ``horizon`` h > 1)
         """
         if self.world.state is None:
             raise RuntimeError("call reset() before score_actions()")
@@ -311,7 +353,7 @@ class RoboSoccerEnv(gym.Env[np.ndarray, np.ndarray]):
             raise ValueError(f"actions must have shape (K, 2), got {actions.shape}")
         if not np.isfinite(actions).all():
             raise ValueError("actions must be finite: got NaN or infinite values")
-        return score_controlled(self.world, actions[None])[0]
+        return score_controlled(self.world, actions[None], horizon, gamma, continuation)[0]
 
     # -- helpers ------------------------------------------------------------------------
     def _observation(self) -> np.ndarray:

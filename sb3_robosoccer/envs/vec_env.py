@@ -190,10 +190,14 @@ class RoboSoccerVecEnv(VecEnv):
         return [False for _ in self._get_indices(indices)]
 
     # -- beyond the VecEnv API ------------------------------------------------------------------
-    def score_actions(self, actions: np.ndarray) -> np.ndarray:
+    def score_actions(
+        self, actions: np.ndarray, horizon: int = 1, gamma: float = 1.0, continuation: str = "hold"
+    ) -> np.ndarray:
         """Rewards of K candidate actions per sub-environment from the current states.
 
         :param actions: (n_envs, K, 2) candidate actions of every sub-environment
+        :param horizon: score over this many steps, ``gamma`` discounting, then
+            ``continuation`` (:func:`~sb3_robosoccer.envs.robosoccer_env.score_controlled`)
         :return: (n_envs, K) the reward each would get; nothing is committed
         """
         if self.world.state is None:
@@ -203,7 +207,7 @@ class RoboSoccerVecEnv(VecEnv):
             raise ValueError(f"actions must have shape ({self.num_envs}, K, 2), got {actions.shape}")
         if not np.isfinite(actions).all():
             raise ValueError("actions must be finite: got NaN or infinite values")
-        return score_controlled(self.world, actions)
+        return score_controlled(self.world, actions, horizon, gamma, continuation)
 
     def get_state(self, indices: VecEnvIndices = None) -> WorldState:
         """A copy of the states of the given sub-environments (all by default), batched."""

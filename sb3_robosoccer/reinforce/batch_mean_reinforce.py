@@ -29,6 +29,7 @@ SelfBatchMeanREINFORCE = TypeVar("SelfBatchMeanREINFORCE", bound="BatchMeanREINF
 
 ADVANTAGES = ("branch", "episode")
 ACTION_CLIPPINGS = ("component", "radial")
+BRANCH_CONTINUATIONS = ("hold", "baseline")
 
 
 def batch_mean_loss(log_prob: th.Tensor, advantages: th.Tensor) -> th.Tensor:
@@ -121,6 +122,16 @@ class BatchMeanREINFORCE(OnPolicyAlgorithm):
         ``"radial"`` passes the raw sample and the world clips it radially to length 1.
         ``predict`` follows it: with ``"radial"`` it returns the radially clipped action
         (inside the Box, and the move the world makes of the raw one)
+    :param branch_horizon: branch mode, the steps each of the K candidates is scored over
+        (1: the paper's one-step reward). With h > 1 a candidate's score is the
+        discounted (``gamma``) sum of the controlled agent's rewards over h steps from the
+        same state: the candidate, then ``branch_continuation``, teammates on the
+        baseline; a multi-step return without a value function, at the cost of h world
+        steps of n_envs x K copies per decision (the env's ``score_actions(actions,
+        horizon=h, gamma=..., continuation=...)``)
+    :param branch_continuation: what the controlled agent does after the candidate's
+        first step: ``"hold"`` repeats the candidate action, ``"baseline"`` goes straight
+        at its current target
     :param ent_coef: entropy bonus coefficient (0: the paper has none)
     :param max_grad_norm: clip the gradient to this norm; ``None`` (the paper) leaves it
     :param stats_window_size: episodes averaged by the ``rollout/`` logs
@@ -150,6 +161,8 @@ class BatchMeanREINFORCE(OnPolicyAlgorithm):
         advantage: Literal["branch", "episode"] = "branch",
         normalize_advantage: bool = False,
         action_clipping: Literal["component", "radial"] = "component",
+        branch_horizon: int = 1,
+        branch_continuation: Literal["hold", "baseline"] = "hold",
         ent_coef: float = 0.0,
         max_grad_norm: float | None = None,
         stats_window_size: int = 100,
@@ -168,6 +181,12 @@ class BatchMeanREINFORCE(OnPolicyAlgorithm):
             raise ValueError(f"n_action_samples (K) must be at least 2, got {n_action_samples}")
         if int(n_steps) < 1:
             raise ValueError(f"n_steps must be at least 1, got {n_steps}")
+        if int(branch_horizon) < 1:
+            raise ValueError(f"branch_horizon must be at least 1, got {branch_horizon}")
+        if branch_continuation not in BRANCH_CONTINUATIONS:
+            raise ValueError(
+                f"branch_continuation must be one of {BRANCH_CONTINUATIONS}, got {branch_continuation!r}"
+            )
         super().__init__(
             policy,
             env,
@@ -193,6 +212,8 @@ class BatchMeanREINFORCE(OnPolicyAlgorithm):
         self.advantage = advantage
         self.normalize_advantage = normalize_advantage
         self.action_clipping = action_clipping
+        self.branch_horizon = int(branch_horizon)
+        self.branch_continuation = branch_continuation
 
         # The paper's optimizer, unless the user chose another (on a copy: not the caller's dict).
         self.policy_kwargs = dict(self.policy_kwargs)
@@ -351,10 +372,18 @@ class BatchMeanREINFORCE(OnPolicyAlgorithm):
         :return: (n_envs, K)
         """
         batched = getattr(env, "score_actions", None)
+        multi = {}
+        if self.branch_horizon > 1:
+            if not callable(batched) or getattr(env, "scores_with_chosen", False):
+                raise ValueError(
+                    "branch_horizon > 1 needs a VecEnv whose score_actions takes horizon, gamma and "
+                    "continuation (sb3_robosoccer.make_vec_env)"
+                )
+            multi = dict(horizon=self.branch_horizon, gamma=self.gamma, continuation=self.branch_continuation)
         if callable(batched) and chosen is not None and getattr(env, "scores_with_chosen", False):
             rewards = np.asarray(batched(actions, chosen=chosen), dtype=np.float64)
         elif callable(batched):
-            rewards = np.asarray(batched(actions), dtype=np.float64)
+            rewards = np.asarray(batched(actions, **multi), dtype=np.float64)
         else:
             rewards = np.stack(
                 [
