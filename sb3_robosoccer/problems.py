@@ -37,7 +37,7 @@ import numpy as np
 from sb3_robosoccer import kernels
 from sb3_robosoccer.domains import OBSTACLE_MOTIONS, DomainConfig, DomainError
 
-__all__ = ["generate_problem", "generate_problems"]
+__all__ = ["generate_problem", "generate_problems", "largest_remainder", "motion_counts"]
 
 _BLOCK = 16
 _MAX_BLOCKS = 2000
@@ -141,15 +141,21 @@ def generate_problem(config: DomainConfig, seed: int, problem: int) -> dict[str,
     )
 
 
-def motion_counts(mix: dict[str, float], n: int) -> np.ndarray:
-    """How many of ``n`` obstacles move by each motion of ``OBSTACLE_MOTIONS``, by largest
-    remainder (ties in that order): ``{chase: 0.5, patrol: 0.5}`` of 5 gives 3 and 2."""
-    share = np.array([mix.get(m, 0.0) for m in OBSTACLE_MOTIONS]) * n
+def largest_remainder(shares: Sequence[float] | np.ndarray, n: int) -> np.ndarray:
+    """``n`` split by ``shares`` (fractions summing to 1) into integers: the floors, then
+    one more for the largest remainders (ties to the earlier share)."""
+    share = np.asarray(shares, dtype=np.float64) * n
     counts = np.floor(share + 1e-9).astype(np.int64)
     rest = share - counts
     for k in np.argsort(-rest, kind="stable")[: n - counts.sum()]:
         counts[k] += 1
     return counts
+
+
+def motion_counts(mix: dict[str, float], n: int) -> np.ndarray:
+    """How many of ``n`` obstacles move by each motion of ``OBSTACLE_MOTIONS``, by largest
+    remainder (ties in that order): ``{chase: 0.5, patrol: 0.5}`` of 5 gives 3 and 2."""
+    return largest_remainder([mix.get(m, 0.0) for m in OBSTACLE_MOTIONS], n)
 
 
 def generate_problems(

@@ -51,6 +51,7 @@ from stable_baselines3.common.vec_env import VecEnv
 
 from sb3_robosoccer.config import ConfigError, apply_overrides, build_config, plain, read_yaml
 from sb3_robosoccer.domains import DomainConfig, DomainError, domain_to_dict, load_domain
+from sb3_robosoccer.envs.multi_vec_env import common_layout, make_multi_vec_env
 from sb3_robosoccer.envs.team_vec_env import make_team_vec_env
 from sb3_robosoccer.envs.vec_env import make_vec_env
 from sb3_robosoccer.fileio import atomic_path, check_folder
@@ -95,7 +96,13 @@ class TrainConfig:
 
     :param algorithm: ``"batch_mean_reinforce"`` or ``"ppo"``
     :param domain: a domain name, the path to a domain YAML file, or a domain mapping
-    :param domain_overrides: changes to the domain (``{observation: {mode: relative}}``)
+    :param domain_overrides: changes to the domain (``{observation: {mode: relative}}``);
+        with ``domains``, to every one of them
+    :param domains: several domains to train one policy on, each with a weight
+        (``{simple: 1, dynamic: 1, agile: 2}``): ``n_envs`` worlds split among them by
+        weight, one observation layout padded to the largest
+        (:class:`~sb3_robosoccer.envs.multi_vec_env.MultiDomainVecEnv`); ``domain`` is
+        then unused
     :param n_envs: worlds stepped together (the native batched VecEnv)
     :param training_steps: training steps (one rollout and its update each; see the module)
     :param seed: seeds the algorithm (Python, numpy, torch) and the environments
@@ -130,6 +137,7 @@ class TrainConfig:
     algorithm: Literal["batch_mean_reinforce", "ppo"] = "batch_mean_reinforce"
     domain: str | dict[str, Any] = "simple"
     domain_overrides: dict[str, Any] = dataclasses.field(default_factory=dict)
+    domains: dict[str, Any] = dataclasses.field(default_factory=dict)
     n_envs: int = 1
     training_steps: int = 4000
     seed: int = 10
@@ -148,9 +156,21 @@ class TrainConfig:
     def algorithm_class(self) -> type[BaseAlgorithm]:
         return ALGORITHMS[self.algorithm]
 
+    def domain_configs(self) -> list[tuple[DomainConfig, float]]:
+        """The domains trained on and their weights, with ``domain_overrides`` applied and
+        (several domains) one observation layout
+        (:func:`~sb3_robosoccer.envs.multi_vec_env.common_layout`)."""
+        items = list(self.domains.items()) if self.domains else [(self.domain, 1.0)]
+        configs = [load_domain(d) for d, _ in items]
+        if self.domain_overrides:
+            configs = [c.replace(**self.domain_overrides) for c in configs]
+        if len(configs) > 1:
+            configs = common_layout(configs)
+        return list(zip(configs, [w for _, w in items], strict=True))
+
     def domain_config(self) -> DomainConfig:
-        base = load_domain(self.domain)
-        return base.replace(**self.domain_overrides) if self.domain_overrides else base
+        """The domain trained on (the first of ``domains``, with the shared layout)."""
+        return self.domain_configs()[0][0]
 
     @property
     def n_steps(self) -> int:
@@ -169,8 +189,11 @@ class TrainConfig:
         return self.training_steps * self.n_steps * self.n_slots
 
     def resolved(self) -> dict[str, Any]:
-        """Plain data with the domain inline: what ``config.yaml`` of a run holds."""
+        """Plain data with the domain inline: what ``config.yaml`` of a run holds (with
+        ``domains``, their names or paths and weights as given, and the overrides)."""
         data = plain(self)
+        if self.domains:
+            return data
         data["domain"] = domain_to_dict(self.domain_config())
         data["domain_overrides"] = {}
         return data
@@ -199,7 +222,14 @@ def _validate(config: TrainConfig, source: str) -> TrainConfig:
     try:
         domain = config.domain_config()
     except DomainError as exc:
-        raise err("domain", str(exc)) from None
+        raise err("domains" if config.domains else "domain", str(exc)) from None
+    for name, weight in config.domains.items():
+        if isinstance(weight, bool) or not isinstance(weight, (int, float)) or not weight > 0:
+            raise err(f"domains.{name}", f"must be a weight > 0, got {weight!r}")
+    if len(config.domains) > 1 and config.team:
+        raise err("domains", "several domains train one agent per world (team: false)")
+    if len(config.domains) > config.n_envs:
+        raise err("domains", f"{len(config.domains)} domains need n_envs >= {len(config.domains)}")
     if config.team == "opponents" and domain.obstacle_control != "external":
         raise err("team", "opponents learn only in a domain with obstacle_control: external")
     if config.partner_model is not None and not (
@@ -334,6 +364,11 @@ def build_env(config: TrainConfig) -> VecEnv:
             team=side,  # type: ignore[arg-type]
             agent_policy=partner if side == "opponents" else None,
             opponent_policy=partner if side == "agents" else None,
+        )
+    if len(config.domains) > 1:
+        configs, weights = zip(*config.domain_configs(), strict=True)
+        return make_multi_vec_env(
+            list(configs), n_envs=config.n_envs, seed=config.seed, weights=list(weights)
         )
     return make_vec_env(config.domain_config(), n_envs=config.n_envs, seed=config.seed)
 

@@ -18,6 +18,7 @@ from sb3_robosoccer.config import ConfigError
 from sb3_robosoccer.reinforce import BatchMeanREINFORCE
 from sb3_robosoccer.training import (
     TrainingInterrupted,
+    build_env,
     builtin_train_config,
     list_checkpoints,
     load_train_config,
@@ -406,3 +407,35 @@ def test_a_run_shorter_than_the_log_interval_still_logs_its_last_step(tmp_path):
     train(config, tmp_path / "long")
     progress = pd.read_csv(tmp_path / "long" / "progress.csv")
     assert progress["time/total_timesteps"].tolist() == [8, 16, 20]
+
+
+def test_a_config_can_train_one_policy_across_several_domains(tmp_path):
+    from stable_baselines3 import PPO
+
+    from sb3_robosoccer.domains import load_domain
+    from sb3_robosoccer.envs.multi_vec_env import MultiDomainVecEnv
+
+    data = {
+        "algorithm": "ppo",
+        "domains": {"simple": 1, "agile": 2},
+        "domain_overrides": {"observation": {"mode": "entities"}, "reward": {"mode": "score"}},
+        "n_envs": 6,
+        "training_steps": 2,
+        "checkpoint_every": 1,
+        "log_interval": 1,
+        "hyperparams": {"n_steps": 8, "batch_size": 24, "n_epochs": 1},
+        "policy_kwargs": {"features_extractor_class": "deepsets"},
+    }
+    config = parse_train_config(data, "multi.yaml")
+    env = build_env(config)
+    assert isinstance(env.venv, MultiDomainVecEnv)
+    assert [p.num_envs for p in env.venv.parts] == [2, 4]  # 6 worlds by weight 1 : 2
+    assert {c.entity_slots for c in env.venv.configs} == {load_domain("agile").n_entities}
+    result = train(config, tmp_path / "run")
+    model = PPO.load(result.model_path, device="cpu")
+    assert model.robosoccer_observation == {
+        "mode": "entities",
+        "max_entities": load_domain("agile").n_entities,
+    }
+    with pytest.raises(ConfigError, match="domains.agile: must be a weight > 0"):
+        parse_train_config({**data, "domains": {"simple": 1, "agile": 0}}, "multi.yaml")
