@@ -21,6 +21,9 @@ medians over repeated timed runs after a warm-up:
 - ``headroom`` (optional, about half an hour on two cores): the straight line, ORCA,
   RRT*, the true-model MPC and the embedded model on the 300 test problems of every
   built-in domain (:mod:`sb3_robosoccer.headroom`); cells run on every core, one each.
+- ``training`` (optional, minutes, every core): end-to-end training env-steps/s of
+  SB3 PPO and BatchMeanREINFORCE at 1024 worlds (``configs/train/*_scale.yaml``) and of
+  the multi-domain config.
 - ``protocol`` (optional, minutes): wall time of training the paper protocol and of
   ``robosoccer reproduce`` with fewer problems.
 """
@@ -291,6 +294,54 @@ def section_headroom(
     return table.to_dict("records")
 
 
+#: The configs of the ``training`` section: SB3 PPO and BatchMeanREINFORCE at 1024 worlds.
+TRAINING_CONFIGS = ("ppo_scale", "reinforce_scale", "multi")
+
+
+def section_training(repeats: int, configs: Sequence[str] = TRAINING_CONFIGS, steps: int = 6) -> list[dict]:
+    """End-to-end training throughput on every core: ``steps`` training steps of each
+    config through :func:`~sb3_robosoccer.training.train` (rollouts, updates, logs and
+    checkpoints), after one warm-up step (kernel compilation, torch's first calls);
+    env-steps/s is the config's env steps over the wall time, median of ``repeats``."""
+    import tempfile
+
+    import numba
+    import torch
+
+    from sb3_robosoccer.training import builtin_train_config, load_train_config, train
+
+    rows = []
+    for name in configs:
+        config = load_train_config(builtin_train_config(name))
+        with tempfile.TemporaryDirectory() as tmp:
+            warm = load_train_config(builtin_train_config(name), ["training_steps=1"])
+            train(warm, Path(tmp) / "warm", force=True)
+            walls = []
+            for r in range(repeats):
+                run = load_train_config(
+                    builtin_train_config(name), [f"training_steps={steps}", f"checkpoint_every={steps}"]
+                )
+                start = time.perf_counter()
+                train(run, Path(tmp) / f"run{r}", force=True)
+                walls.append(time.perf_counter() - start)
+        env_steps = steps * config.n_steps * config.n_slots
+        wall = statistics.median(walls)
+        rows.append(
+            dict(
+                config=name,
+                algorithm=config.algorithm,
+                n_envs=config.n_envs,
+                env_steps=env_steps,
+                wall_s=wall,
+                env_steps_per_s=env_steps / wall,
+                torch_threads=config.torch_threads,
+                numba_threads=numba.get_num_threads(),
+                torch_version=torch.__version__,
+            )
+        )
+    return rows
+
+
 def section_protocol(repeats: int) -> list[dict]:
     import tempfile
 
@@ -315,12 +366,18 @@ SECTIONS: dict[str, Callable[..., list[dict]]] = {
     "motions": section_motions,
     "planners": section_planners,
     "headroom": section_headroom,
+    "training": section_training,
     "protocol": section_protocol,
 }
 
 
+#: Sections that use every core (the others run pinned to one).
+ALL_CORES = ("headroom", "training")
+
+
 def _child(name: str, kwargs: dict[str, Any]) -> tuple[list[dict], int]:
-    _one_core()
+    if name not in ALL_CORES:
+        _one_core()
     rows = SECTIONS[name](**kwargs)
     peak_kib = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss  # KiB on Linux
     return rows, peak_kib

@@ -776,7 +776,7 @@ def bench(
         str,
         typer.Option(
             help="Comma-separated: env, scaling, motions, planners (minutes), headroom (half an hour), "
-            "protocol (minutes)."
+            "training (minutes, every core), protocol (minutes)."
         ),
     ] = "env,scaling",
     batch_sizes: Annotated[

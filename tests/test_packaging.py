@@ -95,5 +95,9 @@ def test_commands_share_defaults_and_names():
 def test_an_unknown_config_name_lists_the_built_in_ones(tmp_path):
     result = CliRunner().invoke(app, ["train", "--config", "sac", "--out", str(tmp_path / "r")])
     assert result.exit_code == 1
-    assert "'sac' is no built-in config (default, paper, ppo, pursuers, team)" in result.output
+    from sb3_robosoccer.training import builtin_train_configs
+
+    names = builtin_train_configs()
+    assert {"default", "paper", "ppo", "ppo_scale", "reinforce_scale", "multi", "team"} <= set(names)
+    assert f"'sac' is no built-in config ({', '.join(names)})" in result.output
     assert len(result.output.strip().splitlines()) == 1 and not (tmp_path / "r").exists()
