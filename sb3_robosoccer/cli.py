@@ -829,5 +829,115 @@ def bench(
     typer.echo("wrote " + ", ".join(str(p) for p in files.values()))
 
 
+class CountList(list):
+    """Counts parsed from one ``1,2,3`` option value (not a repeated option)."""
+
+
+def _counts(value: str | CountList) -> CountList:
+    """Typer parser for ``--agents 1,2,3`` and ``--opponents 5,10``: distinct counts >= 1."""
+    if isinstance(value, CountList):
+        return value
+    try:
+        counts = [int(part) for part in value.split(",")]
+    except ValueError:
+        raise typer.BadParameter(f"expected comma-separated positive integers, got {value!r}") from None
+    if min(counts) < 1 or len(set(counts)) != len(counts):
+        raise typer.BadParameter(f"expected distinct positive integers, got {value!r}")
+    return CountList(counts)
+
+
+@app.command("scaling", short_help="Train small, test big: policies on a grid of agent x opponent counts.")
+@reports_errors
+def scaling_(
+    policy: Annotated[
+        list[PolicyKind] | None,
+        typer.Option(
+            "--policy",
+            help="A policy to evaluate, repeatable (default: model); the baseline always runs, "
+            "as the reference.",
+        ),
+    ] = None,
+    model: Annotated[
+        list[Path] | None,
+        typer.Option(
+            "--model", help="A model file for --policy model, repeatable (default: the embedded model)."
+        ),
+    ] = None,
+    base: Annotated[
+        DomainConfig,
+        typer.Option(
+            "--base",
+            parser=domain_option,
+            metavar="|".join(BUILTIN_DOMAINS) + "|PATH",
+            help="The domain the grid's cells are built from (all but the counts).",
+        ),
+    ] = "agile",  # type: ignore[assignment]
+    agents: Annotated[
+        CountList, typer.Option(parser=_counts, metavar="N1,N2,...", help="Agent counts.")
+    ] = "1,2,3,5,8,11",  # type: ignore[assignment]
+    opponents: Annotated[
+        CountList, typer.Option(parser=_counts, metavar="N1,N2,...", help="Opponent counts.")
+    ] = "5,10,20,30,50",  # type: ignore[assignment]
+    extra: Annotated[
+        str, typer.Option(help="Comma-separated domains evaluated as cells of their own, or 'none'.")
+    ] = "crowd",
+    seeds: SeedsOpt = "10",  # type: ignore[assignment]
+    problems: ProblemsOpt = 30,
+    jobs: Annotated[int, typer.Option(min=1, help="Worker processes (results do not depend on it).")] = 1,
+    out: Annotated[Path, typer.Option("--out", "-o", help="Folder for the CSVs, maps and Markdown.")] = Path(
+        "results/scaling"
+    ),
+    force: ForceOpt = False,
+    progress: Annotated[bool, typer.Option(help="Show a progress bar.")] = True,
+) -> None:
+    """Evaluate policies trained small on a grid of agent x opponent counts (and the crowd
+    domain), on the same problems per cell; write scaling.csv, heat maps and scaling.md."""
+    from rich.console import Console
+    from rich.table import Table
+
+    from sb3_robosoccer.results import check_out_dir
+    from sb3_robosoccer.scaling import cell_text, run_scaling, scaling_files, scaling_policies, write_scaling
+
+    kinds = [p.value for p in (policy or [PolicyKind.model])]
+    if model and "model" not in kinds:
+        raise CliError("--model goes with --policy model (the default); drop one of them")
+    extras = [] if extra.strip() == "none" else _domain_list(extra)
+    specs = scaling_policies(kinds, model or [])
+    check_out_dir(out, scaling_files(specs), force)
+    with _progress_bar(progress, "scaling") as bar:
+        task = bar.add_task("scaling", total=None)
+        table, episodes = run_scaling(
+            specs,
+            base,
+            agents,
+            opponents,
+            extras,
+            seeds,
+            problems,
+            jobs=jobs,
+            progress=lambda done, total, _: bar.update(task, completed=done, total=total),
+        )
+    files = write_scaling(table, episodes, out, seeds, problems)
+    console = Console()
+    for label in dict.fromkeys(table.policy):
+        part = table[table.policy == label]
+        grid = part[part.in_grid]
+        columns = sorted(set(grid.opponents))
+        shown = Table(title=f"{label}: score (minus baseline), {len(seeds)} seed(s) x {problems} problems")
+        shown.add_column("agents \\ opponents", justify="right")
+        for c in columns:
+            shown.add_column(str(c), justify="right")
+        for a in sorted(set(grid.agents)):
+            by = grid[grid.agents == a].set_index("opponents")
+            shown.add_row(str(a), *(cell_text(by.loc[c]) for c in columns))
+        for row in part[~part.in_grid].itertuples():
+            shown.add_row(f"{row.domain} ({row.agents} x {row.opponents})", cell_text(row))
+        console.print(shown)
+    skipped = table[(table.status == "skipped") & (table.policy == "baseline")]
+    for row in skipped.itertuples():
+        typer.echo(f"skipped {row.domain}: {row.reason}", err=True)
+    typer.echo(f"wrote {', '.join(str(p) for p in files.values())}")
+
+
 if __name__ == "__main__":  # python -m sb3_robosoccer.cli
     app(prog_name="robosoccer")
