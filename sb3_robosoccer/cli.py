@@ -846,7 +846,7 @@ def _counts(value: str | CountList) -> CountList:
     return CountList(counts)
 
 
-@app.command("scaling", short_help="Train small, test big: policies on a grid of agent x opponent counts.")
+@app.command("scaling", short_help="Train small, test big: a grid of agent x opponent counts.")
 @reports_errors
 def scaling_(
     policy: Annotated[
