@@ -271,8 +271,8 @@ def run_scaling(
 ) -> tuple[pd.DataFrame, pd.DataFrame]:
     """Every policy on the same problems of every cell of :func:`scaling_grid`.
 
-    The policies are built on the base domain first, so a missing model file or a model
-    whose observations fit no domain fails before anything runs.
+    The policies are built on the first cell before anything runs, so a missing model file or a model
+    whose observations fit no domain fails at once.
 
     :param policies: from :func:`scaling_policies`; must include the baseline
     :param jobs: worker processes (1: in this process); the results do not depend on it
