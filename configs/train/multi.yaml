@@ -8,7 +8,7 @@ domain_overrides:
   observation: {mode: entities}
   reward: {mode: score}
 n_envs: 1024
-training_steps: 40
+training_steps: 300
 seed: 10
 checkpoint_every: 10
 log_interval: 1
@@ -23,4 +23,5 @@ hyperparams:
   ent_coef: 0.0
 policy_kwargs:
   features_extractor_class: deepsets
-  net_arch: [128, 128]
+  features_extractor_kwargs: {features_dim: 128, embed_dim: 32, hidden: 32}
+  net_arch: [128]

@@ -12,7 +12,7 @@ training_steps: 100
 seed: 10
 checkpoint_every: 25
 log_interval: 5
-torch_threads: 2
+torch_threads: 1
 policy: MlpPolicy
 hyperparams:
   n_steps: 32
