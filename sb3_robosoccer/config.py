@@ -5,7 +5,8 @@ dataclass declares the keys, their types and defaults; :func:`build_config` chec
 mapping against it and raises :class:`ConfigError` with a one-line message that names
 the source (a file) and the dotted key. Supported field types: ``int``, ``float``,
 ``bool``, ``str``, ``Literal[...]``, ranges ``tuple[float, float]``, nested dataclasses,
-``dict[str, Any]`` (a free mapping, checked by its user), ``X | None`` and ``str | dict``.
+``dict[str, Any]`` (a free mapping, checked by its user), lists ``list[X]``, ``X | None``
+and ``str | dict``.
 """
 
 from __future__ import annotations
@@ -93,6 +94,10 @@ def _check(value: Any, hint: Any, key: str, err: ErrorFactory, minima: Minima) -
         if lo > hi:
             raise err(key, f"range is inverted: lo {lo} > hi {hi}")
         return (lo, hi)
+    if origin is list:
+        if not isinstance(value, (list, tuple)):
+            raise err(key, f"must be a list, got {type(value).__name__}")
+        return [_check(v, args[0], f"{key}[{i}]", err, minima) for i, v in enumerate(value)]
     if origin is dict or hint is dict:
         if not isinstance(value, Mapping):
             raise err(key, f"must be a mapping, got {type(value).__name__}")

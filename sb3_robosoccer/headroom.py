@@ -13,17 +13,16 @@ least :data:`SEPARATION_POINTS` points and by at least :data:`SEPARATION_SHARE` 
 world's own transition forward), so its gain measures the room a domain leaves to
 planning, not what a fair competitor achieves.
 
-The cells (domain x policy) are independent: :func:`run_headroom` runs them in a pool
-of worker processes, each pinned to its own core, so the decision times stay those of
-one core. ``robosoccer bench --sections headroom --out results/headroom`` runs it and
-writes ``bench_headroom.csv`` (the table), ``headroom_episodes.csv`` (one row per
-problem and policy), ``headroom.png`` and ``headroom.md`` (the README's table).
+The cells (domain x policy) are independent: :func:`run_headroom` runs them through
+:func:`sb3_robosoccer.tasks.run_tasks`, by default in a pool of worker processes, each
+pinned to its own core, so the decision times stay those of one core.
+``robosoccer bench --sections headroom --out results/headroom`` runs it and writes
+``bench_headroom.csv`` (the table), ``headroom_episodes.csv`` (one row per problem and
+policy), ``headroom.png`` and ``headroom.md`` (the README's table).
 """
 
 from __future__ import annotations
 
-import multiprocessing
-import os
 import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
@@ -71,24 +70,6 @@ def _cell(domain: str, kind: str, seeds: Sequence[int], problems: int) -> pd.Dat
     return episodes
 
 
-def _pin(counter: Any) -> None:
-    """Pool initializer: one core per worker (round robin), one thread for numpy and torch."""
-    for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMBA_NUM_THREADS"):
-        os.environ[var] = "1"
-    if hasattr(os, "sched_setaffinity"):
-        with counter.get_lock():
-            index = counter.value
-            counter.value += 1
-        cores = list(range(os.cpu_count() or 1))  # not the parent's affinity: it may be one core
-        try:
-            os.sched_setaffinity(0, {cores[index % len(cores)]})
-        except OSError:
-            pass
-    import torch
-
-    torch.set_num_threads(1)
-
-
 def run_headroom(
     domains: Sequence[str],
     policies: Sequence[str] = HEADROOM_POLICIES,
@@ -96,24 +77,32 @@ def run_headroom(
     problems: int = 100,
     jobs: int | None = None,
     progress: Callable[[str], None] | None = None,
+    backend: str = "process",
 ) -> pd.DataFrame:
     """Every policy on the same problems of every domain; the episodes of all cells.
 
     :param jobs: worker processes, each pinned to one core (default: every core)
+    :param backend: how the cells run (:func:`sb3_robosoccer.tasks.run_tasks`): pinned
+        local processes (the default: one core each, so decision times are comparable),
+        ``"serial"`` or ``"ray"``
+    :raises RuntimeError: a cell failed
     """
+    from sb3_robosoccer.tasks import run_tasks
+
     cells = [(d, p) for d in domains for p in policies]
-    jobs = max(1, min(jobs or os.cpu_count() or 1, len(cells)))
-    ctx = multiprocessing.get_context("spawn")
-    counter = ctx.Value("i", 0)
-    frames = {}
-    with ctx.Pool(jobs, initializer=_pin, initargs=(counter,)) as pool:
-        pending = {cell: pool.apply_async(_cell, (*cell, list(seeds), problems)) for cell in cells}
-        for cell, result in pending.items():
-            frames[cell] = result.get()
-            if progress is not None:
-                wall = frames[cell].wall_s.iloc[0]
-                progress(f"headroom: {cell[0]} {cell[1]}: {wall:.0f} s")
-    return pd.concat([frames[cell] for cell in cells], ignore_index=True)
+
+    def report(result: Any) -> None:
+        if result.ok and progress is not None:
+            domain, policy = cells[result.index]
+            progress(f"headroom: {domain} {policy}: {result.value.wall_s.iloc[0]:.0f} s")
+
+    args = [(*cell, list(seeds), problems) for cell in cells]
+    results = run_tasks(_cell, args, backend, jobs=jobs, on_result=report)  # type: ignore[arg-type]
+    for result in results:
+        if not result.ok:
+            domain, policy = cells[result.index]
+            raise RuntimeError(f"headroom: {domain} {policy}: {result.error}")
+    return pd.concat([r.value for r in results], ignore_index=True)
 
 
 def headroom_table(episodes: pd.DataFrame, reference: str = "baseline") -> pd.DataFrame:
