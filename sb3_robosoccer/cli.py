@@ -641,3 +641,96 @@ def bench(
         progress=lambda msg: typer.echo(msg, err=True),
     )
     typer.echo("wrote " + ", ".join(str(p) for p in files.values()))
+
+
+class SweepBackend(str, Enum):
+    """Where a sweep's trials run: Ray if installed (auto), Ray, or serially in this process."""
+
+    auto = "auto"
+    ray = "ray"
+    serial = "serial"
+
+
+def _sweep_backend(backend: SweepBackend, address: str | None, count: str) -> str:
+    """The backend to use; says in one line when auto falls back to serial."""
+    from sb3_robosoccer.tasks import ray_available
+
+    if backend is SweepBackend.serial:
+        if address is not None:
+            raise CliError("--address goes with --backend ray or auto")
+        return "serial"
+    if backend is SweepBackend.auto and address is None and not ray_available():
+        typer.echo(
+            f'Ray is not installed (pip install "sb3-robosoccer[distributed]"): running {count} '
+            "serially in this process",
+            err=True,
+        )
+        return "serial"
+    return "ray"
+
+
+AddressOpt = Annotated[
+    str | None,
+    typer.Option(
+        help="A Ray cluster's address (HOST:PORT of `ray start --head`, or auto); default: a local Ray."
+    ),
+]
+
+
+@app.command()
+@reports_errors
+def sweep(
+    sweep_file: Annotated[
+        Path, typer.Argument(metavar="SWEEP.yaml", help="The sweep: config, seeds, grid, eval.")
+    ],
+    out: Annotated[Path, typer.Option("--out", "-o", help="The sweep's folder; a rerun into it resumes.")],
+    address: AddressOpt = None,
+    max_concurrent: Annotated[
+        int | None, typer.Option(min=1, help="At most this many trials at once (default: as many as fit).")
+    ] = None,
+    backend: Annotated[
+        SweepBackend, typer.Option(help="auto: Ray if installed, else serially in this process.")
+    ] = SweepBackend.auto,
+) -> None:
+    """Train and evaluate a config x grid x seeds on Ray; write trials.csv, summary.csv, sweep.png."""
+    from rich.console import Console
+    from rich.table import Table
+
+    from sb3_robosoccer.sweep import SweepInterrupted, expand_trials, load_sweep, run_sweep
+
+    spec = load_sweep(sweep_file)
+    n = len(expand_trials(spec))
+    chosen = _sweep_backend(backend, address, f"{n} trial{'s' * (n != 1)}")
+    try:
+        result = run_sweep(
+            spec,
+            out,
+            backend=chosen,
+            address=address,
+            max_concurrent=max_concurrent,
+            progress=lambda msg: typer.echo(msg, err=True),
+        )
+    except SweepInterrupted as exc:
+        typer.echo(
+            f"{exc}, recorded in {out / 'trials.csv'}; rerun the same command to continue",
+            err=True,
+        )
+        raise typer.Exit(130) from None
+    keys = list(spec.grid)
+    table = Table(title=f"sweep {sweep_file.name}: score over {len(spec.seeds)} seeds")
+    for column in [*keys, "domain", "n", "mean", "95% CI"]:
+        table.add_column(column, justify="left" if column in (*keys, "domain") else "right")
+    for row in result.summary[result.summary.metric == "score"].to_dict("records"):
+        table.add_row(
+            *(str(row[k]) for k in keys),
+            row["domain"],
+            str(row["n"]),
+            _fmt(row["mean"]),
+            f"{_fmt(row['ci95_low'])} .. {_fmt(row['ci95_high'])}",
+        )
+    Console().print(table)
+    typer.echo(f"ran {result.ran} trials; wrote {', '.join(str(p) for p in result.files.values())}")
+    if result.failed:
+        fail(
+            f"{result.failed} of {len(result.trials)} trials failed; their errors are in {out / 'trials.csv'}"
+        )

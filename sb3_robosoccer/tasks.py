@@ -30,7 +30,7 @@ from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
 from typing import Any, Literal
 
-__all__ = ["BACKENDS", "BackendError", "TaskResult", "ray_available", "ray_session", "run_tasks"]
+__all__ = ["BACKENDS", "BackendError", "TaskResult", "check_ray", "ray_available", "ray_session", "run_tasks"]
 
 Backend = Literal["serial", "process", "ray"]
 #: The ways :func:`run_tasks` can run tasks.
@@ -99,6 +99,16 @@ def _check_reachable(address: str, timeout: float = 5.0) -> None:
             pass
     except OSError as exc:
         raise BackendError(f"cannot reach a Ray cluster at {address}: {exc.strerror or exc}") from None
+
+
+def check_ray(address: str | None = None) -> None:
+    """Fail early, before anything is written, when Ray or its cluster is not there.
+
+    :raises BackendError: Ray is not installed, or nothing listens at ``address``
+    """
+    _import_ray()
+    if address is not None:
+        _check_reachable(address)
 
 
 @contextlib.contextmanager

@@ -1,0 +1,275 @@
+"""Sweeps: validation, trials and their run folders, resume, failures, Ctrl-C, serial = Ray."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import pandas as pd
+import pytest
+import yaml
+from typer.testing import CliRunner
+
+from sb3_robosoccer.cli import app
+from sb3_robosoccer.config import ConfigError
+from sb3_robosoccer.sweep import (
+    SweepInterrupted,
+    expand_trials,
+    load_sweep,
+    plot_sweep,
+    run_sweep,
+    summarize_sweep,
+)
+from sb3_robosoccer.tasks import run_tasks
+
+TINY = {
+    "algorithm": "batch_mean_reinforce",
+    "domain": "simple",
+    "n_envs": 2,
+    "training_steps": 3,
+    "seed": 3,
+    "checkpoint_every": 2,
+    "log_interval": 2,
+    "hyperparams": {"n_steps": 2, "learning_rate": 1e-3, "action_clipping": "radial"},
+    "policy_kwargs": {"net_arch": {"pi": [16], "vf": []}},
+}
+SWEEP = {
+    "config": "tiny.yaml",
+    "seeds": [1, 2],
+    "grid": {"hyperparams.learning_rate": [1e-3, 1e-2]},
+    "eval": {"domains": ["simple", "dynamic"], "seeds": [10], "problems": 3},
+    "retries": 1,
+}
+METRICS = [
+    "simple_score",
+    "simple_collisions",
+    "simple_path_length",
+    "dynamic_score",
+    "dynamic_targets_reached",
+]
+
+
+def write_sweep(folder: Path, **changes) -> Path:
+    (folder / "tiny.yaml").write_text(yaml.safe_dump(TINY))
+    path = folder / "sweep.yaml"
+    path.write_text(yaml.safe_dump({**SWEEP, **changes}))
+    return path
+
+
+def numbers(out: Path) -> pd.DataFrame:
+    return pd.read_csv(out / "trials.csv").set_index("trial")[METRICS]
+
+
+@pytest.fixture(scope="module")
+def serial_sweep(tmp_path_factory):
+    """The 2 x 2 sweep, run serially once (several tests read it; none writes into it)."""
+    folder = tmp_path_factory.mktemp("serial")
+    out = folder / "out"
+    result = run_sweep(load_sweep(write_sweep(folder)), out, backend="serial")
+    return folder, out, result
+
+
+def test_trials_are_grid_times_seeds(tmp_path):
+    spec = load_sweep(write_sweep(tmp_path))
+    trials = expand_trials(spec)
+    assert [t.name for t in trials] == [
+        "learning_rate=0.001_seed1",
+        "learning_rate=0.001_seed2",
+        "learning_rate=0.01_seed1",
+        "learning_rate=0.01_seed2",
+    ]
+    assert trials[2].overrides == ("hyperparams.learning_rate=0.01", "seed=1")
+    assert trials[2].config["hyperparams"]["learning_rate"] == 0.01 and trials[2].config["seed"] == 1
+
+
+def test_a_serial_sweep_writes_run_folders_tables_and_a_plot(serial_sweep):
+    folder, out, result = serial_sweep
+    trials = pd.read_csv(out / "trials.csv")
+    assert len(trials) == 4 and (trials.status == "ok").all() and result.ran == 4
+    assert list(trials.columns[:4]) == ["trial", "hyperparams.learning_rate", "seed", "overrides"]
+    assert trials.overrides[0] == "--set hyperparams.learning_rate=0.001"
+    for run_dir in trials.run_dir:  # each a run folder as robosoccer train writes it
+        for name in ("config.yaml", "model.zip", "progress.csv", "checkpoints/step_000003.zip"):
+            assert (out / run_dir / name).is_file()
+    assert (trials.train_s > 0).all() and trials.simple_score.notna().all()
+    episodes = pd.read_csv(out / "trials" / trials.trial[0] / "episodes.csv")
+    assert len(episodes) == 2 * 3 and set(episodes.domain) == {"simple", "dynamic"}
+    assert trials.simple_score[0] == pytest.approx(episodes[episodes.domain == "simple"].score.mean())
+    summary = pd.read_csv(out / "summary.csv")
+    assert len(summary) == 2 * 2 * 5 and (summary.n == 2).all()
+    row = summary[(summary["hyperparams.learning_rate"] == 0.01) & (summary.domain == "dynamic")]
+    scores = trials[trials["hyperparams.learning_rate"] == 0.01].dynamic_score
+    assert row[row.metric == "score"]["mean"].item() == pytest.approx(scores.mean(), abs=1e-6)
+    assert (out / "sweep.png").stat().st_size > 0
+
+
+def test_a_rerun_resumes_and_never_reruns_a_finished_trial(serial_sweep, tmp_path):
+    folder, out, _ = serial_sweep
+    copy = tmp_path / "out"
+    import shutil
+
+    shutil.copytree(out, copy)
+    before = numbers(copy)
+    mtime = (copy / "runs" / "learning_rate=0.001_seed1" / "model.zip").stat().st_mtime_ns
+    # One trial cut off in training: its model and record gone, its checkpoints there.
+    cut = copy / "runs" / "learning_rate=0.01_seed2"
+    (cut / "model.zip").unlink()
+    (copy / "trials" / "learning_rate=0.01_seed2" / "result.json").unlink()
+    messages = []
+    result = run_sweep(load_sweep(folder / "sweep.yaml"), copy, backend="serial", progress=messages.append)
+    assert result.ran == 1 and messages[0].startswith("3 of 4 trials finished already")
+    assert (copy / "runs" / "learning_rate=0.001_seed1" / "model.zip").stat().st_mtime_ns == mtime
+    pd.testing.assert_frame_equal(numbers(copy), before)  # resumed from a checkpoint: same numbers
+
+
+def test_a_failing_trial_is_retried_then_recorded_and_the_others_stay(tmp_path):
+    spec = load_sweep(write_sweep(tmp_path, seeds=[1], grid={"hyperparams.n_action_samples": [1, 4]}))
+    result = run_sweep(spec, tmp_path / "out", backend="serial")
+    trials = pd.read_csv(tmp_path / "out" / "trials.csv")
+    assert list(trials.status) == ["failed", "ok"] and result.failed == 1
+    assert trials.error[0] == "ValueError: n_action_samples (K) must be at least 2, got 1"
+    assert trials.simple_score.isna().tolist() == [True, False]
+    summary = pd.read_csv(tmp_path / "out" / "summary.csv")
+    assert summary.groupby("hyperparams.n_action_samples").n.max().tolist() == [0, 1]
+
+
+def test_ctrl_c_keeps_what_finished_and_a_rerun_continues(tmp_path):
+    spec = load_sweep(write_sweep(tmp_path))
+
+    def interrupt(message: str) -> None:
+        if "(1/4 done)" in message:
+            raise KeyboardInterrupt
+
+    with pytest.raises(SweepInterrupted, match="1 of 4 trials finished"):
+        run_sweep(spec, tmp_path / "out", backend="serial", progress=interrupt)
+    trials = pd.read_csv(tmp_path / "out" / "trials.csv")
+    assert list(trials.status) == ["ok", "pending", "pending", "pending"]
+    assert run_sweep(spec, tmp_path / "out", backend="serial").ran == 3
+
+
+def test_a_folder_of_another_sweep_is_refused(serial_sweep, tmp_path):
+    folder, out, _ = serial_sweep
+    other = load_sweep(write_sweep(tmp_path, eval={"domains": ["simple"], "seeds": [10], "problems": 4}))
+    before = (out / "trials.csv").read_bytes()
+    with pytest.raises(ConfigError, match="holds a sweep with another evaluation"):
+        run_sweep(other, out, backend="serial")
+    assert (out / "trials.csv").read_bytes() == before
+    (tmp_path / "junk").mkdir()
+    (tmp_path / "junk" / "notes.txt").write_text("mine")
+    with pytest.raises(ConfigError, match="holds no sweep.yaml"):
+        run_sweep(other, tmp_path / "junk", backend="serial")
+
+
+BAD = [
+    ("seeds: [1\n", "invalid YAML"),
+    ("sedes: [1]\n", "sedes: unknown key"),
+    ("config: tiny.yaml\nseeds: []\n", "seeds: must list at least one seed"),
+    ("config: tiny.yaml\ngrid: {hyperparams.lerning_rate: [1]}\n", "grid.hyperparams.lerning_rate: 1: "),
+    ("config: tiny.yaml\ngrid: {seed: [1, 2]}\n", "grid.seed: list training seeds under seeds:"),
+    ("config: tiny.yaml\ngrid: {hyperparams.learning_rate: 0.1}\n", "must be a non-empty list"),
+    ("config: nope.yaml\n", "config: nope.yaml: no such file"),
+    ("config: tiny.yaml\neval: {domains: [moon]}\n", "eval.domains: "),
+    ("config: tiny.yaml\neval: {problems: 0}\n", "eval.problems: must be >= 1"),
+    ("config: tiny.yaml\nretries: -1\n", "retries: must be >= 0"),
+]
+
+
+@pytest.mark.parametrize("text, message", BAD)
+def test_bad_sweep_files_are_one_line_errors(tmp_path, text, message):
+    (tmp_path / "tiny.yaml").write_text(yaml.safe_dump(TINY))
+    (tmp_path / "s.yaml").write_text(text)
+    with pytest.raises(ConfigError) as info:
+        load_sweep(tmp_path / "s.yaml")
+    assert str(info.value).startswith(str(tmp_path / "s.yaml")) and message in str(info.value)
+    assert "\n" not in str(info.value)
+
+
+def test_cli_sweep_serial_and_its_errors(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    write_sweep(tmp_path, seeds=[1], grid={"hyperparams.learning_rate": [1e-3]})
+    monkeypatch.setattr("sb3_robosoccer.tasks.ray_available", lambda: False)
+    result = CliRunner().invoke(app, ["sweep", "sweep.yaml", "--out", "out"])
+    assert result.exit_code == 0, result.output
+    assert 'Ray is not installed (pip install "sb3-robosoccer[distributed]"): running 1 trial serially' in (
+        result.stderr
+    )
+    assert "wrote" in result.stdout and (tmp_path / "out" / "sweep.png").is_file()
+    (tmp_path / "broken.yaml").write_text("grid: [\n")
+    for args, message in [
+        (["sweep", "broken.yaml", "--out", "o2"], "error: broken.yaml: invalid YAML"),
+        (["sweep", "sweep.yaml", "--out", "o3", "--backend", "serial", "--address", "x:1"], "--address goes"),
+        (["sweep", "missing.yaml", "--out", "o4"], "error: missing.yaml: no such file"),
+    ]:
+        result = CliRunner().invoke(app, args)
+        assert result.exit_code == 1 and message in result.stderr and "Traceback" not in result.output
+        assert len(result.stderr.strip().splitlines()) == 1
+
+
+def test_the_2d_plot(tmp_path):
+    trials = pd.DataFrame(
+        {
+            "a": ["1", "1", "2", "2"],
+            "b": ["x", "y", "x", "y"],
+            "status": ["ok", "ok", "ok", "failed"],
+            **{f"simple_{m}": [1.0, 2.0, 3.0, float("nan")] for m in ("score", "collisions")},
+        }
+    )
+    for m in ("targets_reached", "success", "path_length"):
+        trials[f"simple_{m}"] = 0.0
+    summary = summarize_sweep(trials, ["a", "b"], ["simple"])
+    assert summary[summary.metric == "score"].n.tolist() == [1, 1, 1, 0]
+    assert plot_sweep(summary, ["a", "b"], tmp_path / "p.png").stat().st_size > 0
+    with pytest.raises(ValueError, match="1-D or 2-D"):
+        plot_sweep(summary, [], tmp_path / "q.png")
+
+
+# -- on a real local Ray with 2 CPUs ----------------------------------------------------------
+def crash_once(marker: str, x: int) -> int:
+    """Kills its Ray worker the first time (a marker file remembers), then succeeds."""
+    if not os.path.exists(marker):
+        Path(marker).touch()
+        os._exit(3)
+    return x
+
+
+@pytest.fixture(scope="module")
+def local_ray():
+    ray = pytest.importorskip("ray")
+    here = str(Path(__file__).parent)  # workers import this module (crash_once) by name
+    path = os.pathsep.join(p for p in (here, os.environ.get("PYTHONPATH", "")) if p)
+    ray.init(
+        num_cpus=2,
+        include_dashboard=False,
+        log_to_driver=False,
+        logging_level="ERROR",
+        runtime_env={"env_vars": {"PYTHONPATH": path}},
+    )
+    yield ray
+    ray.shutdown()
+
+
+def test_ray_gives_the_serial_numbers(serial_sweep, local_ray, tmp_path):
+    folder, out, _ = serial_sweep
+    result = run_sweep(load_sweep(folder / "sweep.yaml"), tmp_path / "ray", backend="ray", max_concurrent=2)
+    assert result.ran == 4 and (result.trials.status == "ok").all()
+    pd.testing.assert_frame_equal(numbers(tmp_path / "ray"), numbers(out))
+    assert run_sweep(load_sweep(folder / "sweep.yaml"), tmp_path / "ray", backend="ray").ran == 0
+
+
+def test_ray_retries_a_dead_worker_and_records_one_that_keeps_failing(local_ray, tmp_path):
+    results = run_tasks(crash_once, [(str(tmp_path / "m"), 7), ("/", 8)], "ray", retries=1)
+    assert results[0].value == 7 and results[1].value == 8
+    from sb3_robosoccer.sweep import run_trial
+
+    bad = run_tasks(run_trial, [({"n_envs": 0}, str(tmp_path / "r"), "x", [], [10], 1)], "ray", retries=1)
+    assert bad[0].error.startswith("ConfigError: ") and "n_envs: must be >= 1" in bad[0].error
+
+
+def test_an_unreachable_address_is_one_line(tmp_path, monkeypatch):
+    pytest.importorskip("ray")
+    monkeypatch.chdir(tmp_path)
+    write_sweep(tmp_path, seeds=[1], grid={})
+    result = CliRunner().invoke(app, ["sweep", "sweep.yaml", "--out", "out", "--address", "127.0.0.1:9"])
+    assert result.exit_code == 1 and "Traceback" not in result.output
+    assert result.stderr.startswith("error: cannot reach a Ray cluster at 127.0.0.1:9")
+    assert not (tmp_path / "out").exists()
