@@ -554,6 +554,12 @@ def reproduce(
     seeds: SeedsOpt = "10,11,12",  # type: ignore[assignment]
     problems: ProblemsOpt = 100,
     force: ForceOpt = False,
+    backend: Annotated[
+        str, typer.Option(metavar="serial|ray", help="Train the seeds one after another, or as Ray tasks.")
+    ] = "serial",
+    address: Annotated[
+        str | None, typer.Option(help="--backend ray: a Ray cluster's address (default: a local Ray).")
+    ] = None,
 ) -> None:
     """The paper's protocol end to end: train 3 seeds, evaluate checkpoints on 3 domains, plot."""
     import time
@@ -563,6 +569,10 @@ def reproduce(
     from sb3_robosoccer.protocol import reproduce as run_protocol
     from sb3_robosoccer.results import check_out_dir
 
+    if backend not in ("serial", "ray"):
+        fail(f"--backend: expected serial or ray, got {backend!r}", code=2)
+    if address is not None and backend != "ray":
+        raise CliError("--address goes with --backend ray")
     torch.set_num_threads(int(os.environ.get("ROBOSOCCER_TORCH_THREADS", "1")))
     check_out_dir(out, ["curves.csv", "episodes.csv", "summary.csv"], force)
     start = time.perf_counter()
@@ -574,6 +584,8 @@ def reproduce(
         problems=problems,
         force=force,
         progress=lambda msg: typer.echo(msg, err=True),
+        backend=backend,
+        address=address,
     )
     typer.echo(
         f"reproduced in {time.perf_counter() - start:.0f} s: " + ", ".join(str(p) for p in files.values())

@@ -28,7 +28,7 @@ from sb3_robosoccer.evaluation import (
 )
 from sb3_robosoccer.models import load_model
 from sb3_robosoccer.results import summarize, write_csv
-from sb3_robosoccer.training import builtin_train_config, list_checkpoints, load_train_config, train
+from sb3_robosoccer.training import builtin_train_config, list_checkpoints, load_train_config
 
 __all__ = ["CURVE_METRICS", "checkpoint_curves", "reproduce"]
 
@@ -102,8 +102,15 @@ def reproduce(
     domains: Sequence[str] = ("simple", "dynamic", "large"),
     force: bool = False,
     progress: Progress | None = None,
+    backend: str = "serial",
+    address: str | None = None,
 ) -> dict[str, Path]:
     """The paper's protocol end to end; returns the files written, by name.
+
+    The trainings run through :func:`sb3_robosoccer.tasks.run_tasks`: one after another
+    in this process (``backend="serial"``), or as Ray tasks (``"ray"``, on the cluster at
+    ``address`` or a local Ray); a finished run of the same config is kept, an
+    unfinished one continues from its last checkpoint, ``force`` trains them anew.
 
     Writes ``OUT/runs/SEED/`` (the training runs), ``OUT/curves.csv`` and
     ``OUT/figure{2,3,4}_{domain}.png`` (learning curves against the baseline),
@@ -113,16 +120,25 @@ def reproduce(
     """
     from sb3_robosoccer import plotting, rendering
     from sb3_robosoccer.episode import record_episode
+    from sb3_robosoccer.sweep import train_run
+    from sb3_robosoccer.tasks import run_tasks
 
-    out = Path(out)
+    out = Path(out).resolve()  # Ray workers may run in another folder
     path = Path(config) if Path(config).exists() else builtin_train_config(str(config))
-    run_dirs = []
-    for seed in training_seeds:
-        run_dir = out / "runs" / f"seed{seed}"
-        result = train(load_train_config(path, [f"seed={seed}"]), run_dir, force=force)
-        if progress is not None:
-            progress(f"trained seed {seed} in {result.wall_time_s:.1f} s")
-        run_dirs.append(run_dir)
+    run_dirs = [out / "runs" / f"seed{seed}" for seed in training_seeds]
+    # The trainings are independent: run_tasks runs them here one after another, or on Ray.
+    configs = [load_train_config(path, [f"seed={seed}"]).resolved() for seed in training_seeds]
+
+    def report(result: Any) -> None:
+        seed = training_seeds[result.index]
+        if result.ok and progress is not None:
+            wall = result.value["train_s"]
+            progress(f"trained seed {seed} in {wall:.1f} s" if wall == wall else f"kept seed {seed}")
+
+    args = [(c, str(d), force) for c, d in zip(configs, run_dirs, strict=True)]
+    for result in run_tasks(train_run, args, backend, address=address, on_result=report):  # type: ignore[arg-type]
+        if not result.ok:
+            raise ConfigError(f"training seed {training_seeds[result.index]} failed: {result.error}")
     curves = checkpoint_curves(run_dirs, domains, seeds, problems, progress)
     files = {"curves": write_csv(curves, out / "curves.csv")}
     for number, domain in enumerate(domains, start=2):

@@ -273,3 +273,20 @@ def test_an_unreachable_address_is_one_line(tmp_path, monkeypatch):
     assert result.exit_code == 1 and "Traceback" not in result.output
     assert result.stderr.startswith("error: cannot reach a Ray cluster at 127.0.0.1:9")
     assert not (tmp_path / "out").exists()
+
+
+def test_reproduce_trains_its_seeds_through_the_same_path_on_ray(local_ray, tmp_path):
+    from sb3_robosoccer.protocol import reproduce
+
+    (tmp_path / "tiny.yaml").write_text(yaml.safe_dump(TINY))
+    kwargs = dict(
+        config=tmp_path / "tiny.yaml", training_seeds=(1, 2), seeds=(10,), problems=2, domains=("simple",)
+    )
+    reproduce(tmp_path / "serial", **kwargs)
+    files = reproduce(tmp_path / "ray", backend="ray", **kwargs)
+    assert files["figure1"].is_file() and (tmp_path / "ray" / "runs" / "seed2" / "model.zip").is_file()
+    columns = ["domain", "seed", "problem", "policy", "collisions", "targets_reached", "path_length"]
+    serial, ray = (pd.read_csv(tmp_path / d / "episodes.csv")[columns] for d in ("serial", "ray"))
+    pd.testing.assert_frame_equal(serial, ray)
+    result = CliRunner().invoke(app, ["reproduce", "--out", str(tmp_path / "x"), "--address", "h:1"])
+    assert result.exit_code == 1 and "--address goes with --backend ray" in result.stderr
