@@ -3,6 +3,7 @@
 A sweep file (YAML, validated into :class:`SweepConfig`)::
 
     config: paper               # a shipped train config (paper, default, ppo) or a path
+    set: {training_steps: 2000} # --set values of every trial (optional)
     seeds: [10, 11, 12]         # training seeds: every grid point is trained with each
     grid: {hyperparams.learning_rate: [8.0e-3, 1.0e-3]}   # --set key: values
     eval: {domains: [simple, dynamic], seeds: [10], problems: 100}
@@ -96,6 +97,7 @@ class SweepConfig:
 
     :param config: the base training config: ``paper``, ``default``, ``ppo`` or a path
         (relative to the working folder, else to the sweep file)
+    :param set: ``--set`` keys and values applied to the base config for every trial
     :param seeds: training seeds; every grid point is trained once with each
     :param grid: ``--set`` keys of the train config, each with a list of values; the
         trials are every combination (an empty grid: the base config alone)
@@ -105,6 +107,7 @@ class SweepConfig:
     """
 
     config: str = "default"
+    set: dict[str, Any] = dataclasses.field(default_factory=dict)
     seeds: list[int] = dataclasses.field(default_factory=lambda: [10])
     grid: dict[str, Any] = dataclasses.field(default_factory=dict)
     eval: SweepEval = dataclasses.field(default_factory=SweepEval)
@@ -164,6 +167,18 @@ def _check_seeds(seeds: list[int], key: str, source: str) -> None:
         raise ConfigError(f"{source}: {key}: must be distinct integers >= 0, got {seeds}")
 
 
+def _check_key(key: Any, where: str) -> None:
+    if not isinstance(key, str) or not re.fullmatch(r"[A-Za-z_]\w*(\.[A-Za-z_]\w*)*", key):
+        raise ConfigError(f"{where}: expected a dotted config key such as hyperparams.learning_rate")
+    if key == "seed":
+        raise ConfigError(f"{where}: list training seeds under seeds:")
+
+
+def _fixed_overrides(spec: SweepConfig) -> list[str]:
+    """The ``--set`` strings of the sweep's ``set:``, applied to the base of every trial."""
+    return [f"{key}={_yaml_value(value)}" for key, value in spec.set.items()]
+
+
 def parse_sweep(data: Any, source: str, sweep_file: Path | None = None) -> SweepConfig:
     """Validate a mapping into a :class:`SweepConfig`; also checks that the base config
     and every grid value give a valid train config (one-line :class:`ConfigError`)."""
@@ -184,19 +199,25 @@ def parse_sweep(data: Any, source: str, sweep_file: Path | None = None) -> Sweep
         load_train_config(path)
     except ConfigError as exc:
         raise ConfigError(f"{source}: config: {exc}") from None
+    fixed = _fixed_overrides(spec)
+    for key, value in spec.set.items():
+        _check_key(key, f"{source}: set.{key}")
+        try:
+            load_train_config(path, [f"{key}={_yaml_value(value)}"])
+        except ConfigError as exc:
+            raise ConfigError(f"{source}: set.{key}: {exc}") from None
     for key, values in spec.grid.items():
         where = f"{source}: grid.{key}"
-        if not isinstance(key, str) or not re.fullmatch(r"[A-Za-z_][\w]*(\.[A-Za-z_]\w*)*", key):
-            raise ConfigError(f"{where}: expected a dotted config key such as hyperparams.learning_rate")
-        if key == "seed":
-            raise ConfigError(f"{where}: list training seeds under seeds:, not in the grid")
+        _check_key(key, where)
+        if key in spec.set:
+            raise ConfigError(f"{where}: is also under set:; give it in one place")
         if not isinstance(values, list) or not values:
             raise ConfigError(f"{where}: must be a non-empty list of values, got {values!r}")
         if len({json.dumps(v, sort_keys=True) for v in values}) != len(values):
             raise ConfigError(f"{where}: lists a value twice")
         for value in values:
             try:
-                load_train_config(path, [f"{key}={_yaml_value(value)}"])
+                load_train_config(path, [*fixed, f"{key}={_yaml_value(value)}"])
             except ConfigError as exc:
                 raise ConfigError(f"{where}: {value!r}: {exc}") from None
     return dataclasses.replace(spec, config=str(path))
@@ -226,7 +247,8 @@ def expand_trials(spec: SweepConfig) -> list[Trial]:
     for combo in itertools.product(*(spec.grid[k] for k in keys)):
         values = dict(zip(keys, combo, strict=True))
         for seed in spec.seeds:
-            overrides = tuple(f"{k}={_yaml_value(v)}" for k, v in values.items()) + (f"seed={seed}",)
+            grid = [f"{k}={_yaml_value(v)}" for k, v in values.items()]
+            overrides = (*_fixed_overrides(spec), *grid, f"seed={seed}")
             config = load_train_config(path, overrides).resolved()
             parts = [
                 f"{k.rsplit('.', 1)[-1]}={_slug(json.dumps(v).strip(chr(34)))}" for k, v in values.items()
@@ -343,7 +365,7 @@ def _sweep_record(spec: SweepConfig) -> dict[str, Any]:
     from sb3_robosoccer.training import load_train_config
 
     record = {
-        "base": load_train_config(_resolve_config_path(spec.config, None)).resolved(),
+        "base": load_train_config(_resolve_config_path(spec.config, None), _fixed_overrides(spec)).resolved(),
         "eval": {
             "domains": [domain_to_dict(load_domain(d)) for d in spec.eval.domains],
             "seeds": list(spec.eval.seeds),
@@ -396,7 +418,7 @@ def _trials_table(spec: SweepConfig, trials: Sequence[Trial], records: Mapping[s
         row |= {key: _cell(value) for key, value in trial.values.items()}
         row |= {
             "seed": trial.seed,
-            "overrides": " ".join(f"--set {o}" for o in trial.overrides if not o.startswith("seed=")),
+            "overrides": " ".join(f"--set {o}" for o in trial.overrides[len(spec.set) : -1]),
             "run_dir": f"runs/{trial.name}",
             "status": record.get("status", "pending"),
             "error": record.get("error") or "",

@@ -70,7 +70,7 @@ def serial_sweep(tmp_path_factory):
 
 
 def test_trials_are_grid_times_seeds(tmp_path):
-    spec = load_sweep(write_sweep(tmp_path))
+    spec = load_sweep(write_sweep(tmp_path, set={"training_steps": 2}))
     trials = expand_trials(spec)
     assert [t.name for t in trials] == [
         "learning_rate=0.001_seed1",
@@ -78,8 +78,9 @@ def test_trials_are_grid_times_seeds(tmp_path):
         "learning_rate=0.01_seed1",
         "learning_rate=0.01_seed2",
     ]
-    assert trials[2].overrides == ("hyperparams.learning_rate=0.01", "seed=1")
-    assert trials[2].config["hyperparams"]["learning_rate"] == 0.01 and trials[2].config["seed"] == 1
+    assert trials[2].overrides == ("training_steps=2", "hyperparams.learning_rate=0.01", "seed=1")
+    config = trials[2].config
+    assert (config["hyperparams"]["learning_rate"], config["seed"], config["training_steps"]) == (0.01, 1, 2)
 
 
 def test_a_serial_sweep_writes_run_folders_tables_and_a_plot(serial_sweep):
@@ -171,6 +172,8 @@ BAD = [
     ("config: tiny.yaml\neval: {domains: [moon]}\n", "eval.domains: "),
     ("config: tiny.yaml\neval: {problems: 0}\n", "eval.problems: must be >= 1"),
     ("config: tiny.yaml\nretries: -1\n", "retries: must be >= 0"),
+    ("config: tiny.yaml\nset: {n_env: 2}\n", "set.n_env: "),
+    ("config: tiny.yaml\nset: {n_envs: 2}\ngrid: {n_envs: [1, 2]}\n", "grid.n_envs: is also under set:"),
 ]
 
 
