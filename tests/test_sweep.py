@@ -114,7 +114,8 @@ def test_a_rerun_resumes_and_never_reruns_a_finished_trial(serial_sweep, tmp_pat
     mtime = (copy / "runs" / "learning_rate=0.001_seed1" / "model.zip").stat().st_mtime_ns
     # One trial cut off in training: its model and record gone, its checkpoints there.
     cut = copy / "runs" / "learning_rate=0.01_seed2"
-    (cut / "model.zip").unlink()
+    for name in ("model.zip", "checkpoints/step_000003.zip", "checkpoints/step_000003.state.pkl"):
+        (cut / name).unlink()  # it resumes from step 2 and trains step 3 again
     (copy / "trials" / "learning_rate=0.01_seed2" / "result.json").unlink()
     messages = []
     result = run_sweep(load_sweep(folder / "sweep.yaml"), copy, backend="serial", progress=messages.append)
