@@ -42,11 +42,9 @@ from __future__ import annotations
 import contextlib
 import dataclasses
 import math
-import multiprocessing
 import re
 import time
 from collections.abc import Callable, Iterator, Sequence
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -312,16 +310,16 @@ def run_scaling(
             for k, (spec, cell) in enumerate(tasks):
                 frames.append(_cell(spec, cell, seeds, problems))
                 report(k, spec, cell, frames[-1])
-    else:
-        from sb3_robosoccer.headroom import _pin
+    else:  # pinned worker processes, through the one task runner (sb3_robosoccer.tasks)
+        from sb3_robosoccer.tasks import run_tasks
 
-        ctx = multiprocessing.get_context("spawn")
-        counter = ctx.Value("i", 0)
-        with ProcessPoolExecutor(jobs, mp_context=ctx, initializer=_pin, initargs=(counter,)) as pool:
-            pending = [pool.submit(_cell, spec, cell, seeds, problems) for spec, cell in tasks]
-            for k, ((spec, cell), future) in enumerate(zip(tasks, pending, strict=True)):
-                frames.append(future.result())
-                report(k, spec, cell, frames[-1])
+        args = [(spec, cell, seeds, problems) for spec, cell in tasks]
+        results = run_tasks(_cell, args, "process", jobs=jobs)
+        for k, ((spec, cell), result) in enumerate(zip(tasks, results, strict=True)):
+            if not result.ok:
+                raise RuntimeError(f"scaling: {cell.domain.name} {spec.label}: {result.error}")
+            frames.append(result.value)
+            report(k, spec, cell, frames[-1])
     episodes = pd.concat(frames, ignore_index=True) if frames else pd.DataFrame()
     return scaling_table(episodes, cells, policies, base_name=load_domain(base_domain).name), episodes
 
