@@ -130,7 +130,8 @@ def test_a_failing_trial_is_retried_then_recorded_and_the_others_stay(tmp_path):
     trials = pd.read_csv(tmp_path / "out" / "trials.csv")
     assert list(trials.status) == ["failed", "ok"] and result.failed == 1
     assert trials.error[0] == (
-        "ConfigError: cannot build the batch_mean_reinforce model: n_action_samples (K) must be at least 2, got 1"
+        "ConfigError: cannot build the batch_mean_reinforce model: "
+        "n_action_samples (K) must be at least 2, got 1"
     )
     assert trials.simple_score.isna().tolist() == [True, False]
     summary = pd.read_csv(tmp_path / "out" / "summary.csv")
