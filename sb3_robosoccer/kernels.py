@@ -367,9 +367,9 @@ def _move_obstacles(
                         ce, se = math.cos(eps), math.sin(eps)
                         ux, uy = ux * ce - uy * se, ux * se + uy * ce
                     px, py = obstacle_vel[b, o, 0], obstacle_vel[b, o, 1]
-                    if turn >= 0 and (px != 0 or py != 0):
+                    pn = math.sqrt(px * px + py * py)  # 0 also for a subnormal displacement
+                    if turn >= 0 and pn > 0:
                         # More than ``turn`` from the last heading: turn by ``turn``, toward it.
-                        pn = math.sqrt(px * px + py * py)
                         qx, qy = px / pn, py / pn
                         if qx * ux + qy * uy < turn_cos:
                             sign = 1.0 if qx * uy - qy * ux >= 0 else -1.0

@@ -240,3 +240,22 @@ def test_beyond_paper_domains_are_registered_envs_that_pass_check_env(env_id):
     obs, _ = env.reset(seed=3, options={"problem": 1})
     again, _ = env.reset(seed=3, options={"problem": 1})
     np.testing.assert_array_equal(obs, again)  # the seed fixes observation noise too
+
+
+def test_a_subnormal_last_displacement_counts_as_at_rest():
+    """A turn-limited chaser that crept a subnormal distance last step (its squared length
+    underflows to 0) turns freely instead of dividing by zero (found on agile at 1024
+    worlds by benchmarks/bench_threads.py)."""
+    state = one_chaser([1.0, 1.0], vel=(1e-170, 1e-170))
+    world = world_with(state, n_obstacles=1, obstacle_motion="chase", obstacle_turn_rate=30.0)
+    step(world)
+    np.testing.assert_allclose(world.state.obstacle_pos[0, 0], [1.0, 1.2])
+
+
+def test_agile_runs_long_episodes_of_pinned_agents():
+    world = World("agile")
+    world.reset(0, np.arange(64))
+    joint = np.tile([[1.0, 1.0]], (64, 3, 1))  # everyone runs into the top-right corner
+    for _ in range(200):
+        world.step(joint)
+    assert np.isfinite(world.state.obstacle_pos).all()
