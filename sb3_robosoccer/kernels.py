@@ -33,6 +33,7 @@ once).
 from __future__ import annotations
 
 import math
+import os
 from typing import Any
 
 import numba
@@ -85,10 +86,23 @@ _U53 = 1.0 / 9007199254740992.0  # 2 ** -53
 def over_worlds(serial: Any, parallel: Any, n_worlds: int) -> Any:
     """The kernel to run a batch of ``n_worlds`` with: ``parallel`` (over numba's
     threads) from :data:`PARALLEL_MIN_WORLDS` worlds on when numba has more than one
-    thread, else ``serial``. Both give the same numbers."""
-    if n_worlds >= PARALLEL_MIN_WORLDS and numba.get_num_threads() > 1:
+    thread and the process may run on more than one CPU, else ``serial``. Both give the
+    same numbers.
+
+    Several threads pinned to one CPU (``taskset``, a benchmark's child) wait for each
+    other's time slices: a step of 1024 worlds then takes 16 ms instead of 3. The same
+    happens, less, when another job keeps the other cores busy: there, set
+    ``NUMBA_NUM_THREADS=1`` (or ``numba.set_num_threads(1)``)."""
+    if n_worlds >= PARALLEL_MIN_WORLDS and numba.get_num_threads() > 1 and _cpus() > 1:
         return parallel
     return serial
+
+
+def _cpus() -> int:
+    """CPUs this process may run on (its affinity, where the platform tells)."""
+    if hasattr(os, "sched_getaffinity"):
+        return len(os.sched_getaffinity(0))
+    return os.cpu_count() or 1
 
 
 @njit(cache=True, inline="always")

@@ -168,3 +168,17 @@ def test_parallel_kernels_give_the_same_numbers_on_any_thread_count():
             numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
     for a, b in zip(*runs, strict=True):
         np.testing.assert_array_equal(a, b)
+
+
+def test_one_cpu_runs_the_serial_kernels(monkeypatch):
+    """Threads pinned to one CPU wait for each other's time slices: never go parallel there."""
+    import numba
+
+    from sb3_robosoccer import kernels
+
+    monkeypatch.setattr(numba, "get_num_threads", lambda: 2)
+    big = kernels.PARALLEL_MIN_WORLDS
+    monkeypatch.setattr(kernels, "_cpus", lambda: 2)
+    assert kernels.over_worlds("s", "p", big) == "p" and kernels.over_worlds("s", "p", big - 1) == "s"
+    monkeypatch.setattr(kernels, "_cpus", lambda: 1)
+    assert kernels.over_worlds("s", "p", big) == "s"
