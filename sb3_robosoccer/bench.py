@@ -22,8 +22,7 @@ medians over repeated timed runs after a warm-up:
   RRT*, the true-model MPC and the embedded model on the 300 test problems of every
   built-in domain (:mod:`sb3_robosoccer.headroom`); cells run on every core, one each.
 - ``training`` (optional, minutes, every core): end-to-end training env-steps/s of
-  SB3 PPO and BatchMeanREINFORCE at 1024 worlds (``configs/train/*_scale.yaml``) and of
-  the multi-domain config.
+  SB3 PPO and BatchMeanREINFORCE at 1024 worlds (``configs/train/*_scale.yaml``).
 - ``protocol`` (optional, minutes): wall time of training the paper protocol and of
   ``robosoccer reproduce`` with fewer problems.
 """
@@ -295,7 +294,7 @@ def section_headroom(
 
 
 #: The configs of the ``training`` section: SB3 PPO and BatchMeanREINFORCE at 1024 worlds.
-TRAINING_CONFIGS = ("ppo_scale", "reinforce_scale", "multi")
+TRAINING_CONFIGS = ("ppo_scale", "reinforce_scale")
 
 
 def section_training(repeats: int, configs: Sequence[str] = TRAINING_CONFIGS, steps: int = 6) -> list[dict]:
