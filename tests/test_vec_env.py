@@ -156,3 +156,20 @@ def test_make_vec_env_takes_registered_ids():
         DomainError, match=r"unknown domain 'CartPole-v1'.*registered env id \(RoboSoccer-v0, "
     ):
         make_vec_env("CartPole-v1", 2)
+
+
+def test_shared_attributes_of_the_batched_vec_envs():
+    """One get_attr/set_attr for the VecEnv and the team VecEnv: shared attributes only."""
+    import pytest
+
+    from sb3_robosoccer import make_team_vec_env
+    from sb3_robosoccer.envs.vec_env import RoboSoccerVecEnv
+
+    for venv, members in ((RoboSoccerVecEnv("simple", 2), "sub-environments"),
+                          (make_team_vec_env("dynamic", n_envs=2, seed=0), "slots")):  # fmt: skip
+        venv = getattr(venv, "venv", venv)
+        assert venv.get_attr("config", [0])[0].name in ("simple", "dynamic")
+        with pytest.raises(AttributeError, match=f"{members} share only config"):
+            venv.get_attr("world")
+        with pytest.raises(AttributeError, match=f"{members} have no settable attribute 'config'"):
+            venv.set_attr("config", None)

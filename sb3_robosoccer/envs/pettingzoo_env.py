@@ -17,7 +17,7 @@ from pettingzoo import ParallelEnv
 from pettingzoo.utils.wrappers import BaseParallelWrapper
 
 from sb3_robosoccer.domains import DomainConfig, load_domain
-from sb3_robosoccer.envs.robosoccer_env import choose_problem
+from sb3_robosoccer.envs.robosoccer_env import choose_problem, render_with_trails
 from sb3_robosoccer.observation import (
     observation_bounds,
     observe,
@@ -228,22 +228,7 @@ class RoboSoccerParallelEnv(ParallelEnv):
         return observations, rewards, terminations, truncations, infos
 
     def render(self) -> np.ndarray | None:
-        if self.render_mode is None:
-            import gymnasium as gym
-
-            gym.logger.warn("render() called without a render_mode; pass render_mode='rgb_array'")
-            return None
-        if self.world.state is None:
-            raise RuntimeError("call reset() before render()")
-        from sb3_robosoccer.rendering import render_rgb
-
-        return render_rgb(
-            self.config,
-            self.world.state,
-            0,
-            agent_trail=np.stack(self._agent_trail),
-            obstacle_trail=np.stack(self._obstacle_trail),
-        )
+        return render_with_trails(self)
 
     def close(self) -> None:
         pass

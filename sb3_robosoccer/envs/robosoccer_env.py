@@ -121,6 +121,27 @@ def score_controlled(
     return total.reshape(B, K)
 
 
+def render_with_trails(env: Any) -> np.ndarray | None:
+    """``render()`` of a one-world env (the Gymnasium env, the PettingZoo env): world 0 as
+    an RGB array with the positions the env recorded since its reset as trails
+    (``env._agent_trail``, ``env._obstacle_trail``); ``None``, with Gymnasium's warning,
+    without ``render_mode="rgb_array"``."""
+    if env.render_mode is None:
+        gym.logger.warn("render() called without a render_mode; pass render_mode='rgb_array'")
+        return None
+    if env.world.state is None:
+        raise RuntimeError("call reset() before render()")
+    from sb3_robosoccer.rendering import render_rgb
+
+    return render_rgb(
+        env.config,
+        env.world.state,
+        0,
+        agent_trail=np.stack(env._agent_trail),
+        obstacle_trail=np.stack(env._obstacle_trail),
+    )
+
+
 def step_infos(events: StepEvents, state: WorldState) -> list[dict[str, Any]]:
     """The ``info`` of every world after a step: agent 0's and the team's events.
 
@@ -301,20 +322,7 @@ class RoboSoccerEnv(gym.Env[np.ndarray, np.ndarray]):
         return self._observation(), float(events.reward[0, 0]), terminated, truncated, info
 
     def render(self) -> np.ndarray | None:
-        if self.render_mode is None:
-            gym.logger.warn("render() called without a render_mode; pass render_mode='rgb_array'")
-            return None
-        if self.world.state is None:
-            raise RuntimeError("call reset() before render()")
-        from sb3_robosoccer.rendering import render_rgb
-
-        return render_rgb(
-            self.config,
-            self.world.state,
-            0,
-            agent_trail=np.stack(self._agent_trail),
-            obstacle_trail=np.stack(self._obstacle_trail),
-        )
+        return render_with_trails(self)
 
     # -- state copy and restore, candidate actions (for BatchMeanREINFORCE) -----------
     def get_state(self) -> WorldState:

@@ -54,6 +54,7 @@ from stable_baselines3.common.vec_env.base_vec_env import VecEnvIndices, VecEnvS
 from sb3_robosoccer.baselines import baseline_actions, pursuit_actions
 from sb3_robosoccer.domains import DomainConfig, load_domain
 from sb3_robosoccer.envs.robosoccer_env import RoboSoccerEnv, choose_problem
+from sb3_robosoccer.envs.vec_env import SharedAttrs
 from sb3_robosoccer.observation import (
     observation_bounds,
     observe,
@@ -78,7 +79,7 @@ def _as_state_policy(policy: Any, default: StateActions) -> StateActions:
     raise TypeError(f"a team policy must be callable(state) or have act(state), got {type(policy).__name__}")
 
 
-class RoboSoccerTeamVecEnv(VecEnv):
+class RoboSoccerTeamVecEnv(SharedAttrs, VecEnv):
     """Every agent (or every opponent) of ``n_envs`` worlds as one slot (module docstring).
 
     :param domain: a domain name, YAML path or :class:`DomainConfig`
@@ -304,18 +305,7 @@ class RoboSoccerTeamVecEnv(VecEnv):
         images = [render_rgb(self.config, self.world.state, b) for b in range(self.n_worlds)]
         return [images[i // self.n_members] for i in range(self.num_envs)]
 
-    _SHARED_ATTRS = ("config", "render_mode", "observation_space", "action_space", "metadata", "spec")
-
-    def get_attr(self, attr_name: str, indices: VecEnvIndices = None) -> list[Any]:
-        if attr_name not in self._SHARED_ATTRS:
-            raise AttributeError(
-                f"RoboSoccerTeamVecEnv slots share only {', '.join(self._SHARED_ATTRS)}; "
-                f"no attribute {attr_name!r}"
-            )
-        return [getattr(self, attr_name) for _ in self._get_indices(indices)]
-
-    def set_attr(self, attr_name: str, value: Any, indices: VecEnvIndices = None) -> None:
-        raise AttributeError(f"RoboSoccerTeamVecEnv slots have no settable attribute {attr_name!r}")
+    _MEMBERS = "slots"
 
     def env_method(
         self, method_name: str, *method_args: Any, indices: VecEnvIndices = None, **method_kwargs: Any

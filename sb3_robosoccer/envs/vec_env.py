@@ -37,7 +37,29 @@ from sb3_robosoccer.world import World, WorldState
 __all__ = ["RoboSoccerVecEnv", "make_vec_env"]
 
 
-class RoboSoccerVecEnv(VecEnv):
+class SharedAttrs:
+    """``get_attr`` and ``set_attr`` of a batched VecEnv whose members are one world's
+    agents or worlds of one domain: they share the attributes :data:`SHARED_ATTRS`
+    (the VecEnv's own), and none can be set one by one."""
+
+    SHARED_ATTRS = ("config", "render_mode", "observation_space", "action_space", "metadata", "spec")
+    _MEMBERS = "members"
+
+    def get_attr(self, attr_name: str, indices: VecEnvIndices = None) -> list[Any]:
+        if attr_name not in self.SHARED_ATTRS:
+            raise AttributeError(
+                f"{type(self).__name__} {self._MEMBERS} share only {', '.join(self.SHARED_ATTRS)}; "
+                f"no attribute {attr_name!r}"
+            )
+        return [getattr(self, attr_name) for _ in self._get_indices(indices)]  # type: ignore[attr-defined]
+
+    def set_attr(self, attr_name: str, value: Any, indices: VecEnvIndices = None) -> None:
+        raise AttributeError(
+            f"{type(self).__name__} {self._MEMBERS} have no settable attribute {attr_name!r}"
+        )
+
+
+class RoboSoccerVecEnv(SharedAttrs, VecEnv):
     """``n_envs`` robosoccer envs in one batched world.
 
     :param domain: a domain name, YAML path or :class:`DomainConfig`, or a registered env
@@ -52,7 +74,7 @@ class RoboSoccerVecEnv(VecEnv):
     sub-environments share (``config``, ``render_mode``, spaces).
     """
 
-    _SHARED_ATTRS = ("config", "render_mode", "observation_space", "action_space", "metadata", "spec")
+    _MEMBERS = "sub-environments"
     spec = None  # no Gymnasium registry entry: the vector is built directly
 
     def __init__(
@@ -151,17 +173,6 @@ class RoboSoccerVecEnv(VecEnv):
         from sb3_robosoccer.rendering import render_rgb
 
         return [render_rgb(self.config, self.world.state, b) for b in range(self.num_envs)]
-
-    def get_attr(self, attr_name: str, indices: VecEnvIndices = None) -> list[Any]:
-        if attr_name not in self._SHARED_ATTRS:
-            raise AttributeError(
-                f"RoboSoccerVecEnv sub-environments share only {', '.join(self._SHARED_ATTRS)}; "
-                f"no attribute {attr_name!r}"
-            )
-        return [getattr(self, attr_name) for _ in self._get_indices(indices)]
-
-    def set_attr(self, attr_name: str, value: Any, indices: VecEnvIndices = None) -> None:
-        raise AttributeError(f"RoboSoccerVecEnv sub-environments have no settable attribute {attr_name!r}")
 
     def env_method(
         self, method_name: str, *method_args: Any, indices: VecEnvIndices = None, **method_kwargs: Any
