@@ -439,6 +439,7 @@ def _extract(model: Any) -> dict[str, Any]:
     from stable_baselines3.common.preprocessing import is_image_space
     from stable_baselines3.common.torch_layers import FlattenExtractor, MlpExtractor
 
+    from sb3_robosoccer.dagger import DAgger
     from sb3_robosoccer.reinforce import BatchMeanREINFORCE
 
     policy = _policy_of(model)
@@ -448,6 +449,8 @@ def _extract(model: Any) -> dict[str, Any]:
         if predict is BatchMeanREINFORCE.predict:
             if getattr(model, "action_clipping", "component") == "radial":
                 postprocess = "radial"
+        elif predict is DAgger.predict:
+            postprocess = "radial"
         elif predict is not BaseAlgorithm.predict:
             raise ValueError(
                 f"{type(model).__name__} overrides predict, which the fast path cannot reproduce: "

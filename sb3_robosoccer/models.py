@@ -22,6 +22,7 @@ from typing import Any
 from stable_baselines3 import PPO
 from stable_baselines3.common.base_class import BaseAlgorithm
 
+from sb3_robosoccer.dagger import DAgger
 from sb3_robosoccer.reinforce import BatchMeanREINFORCE
 
 __all__ = [
@@ -57,14 +58,17 @@ def _algorithm_of(path: Path) -> type[BaseAlgorithm]:
         raise ModelFileError(f"{path}: not a Stable-Baselines3 model file ({exc})") from None
     if "n_action_samples" in data:
         return BatchMeanREINFORCE
+    if "beta_decay" in data:
+        return DAgger
     policy = data.get("policy_class") if isinstance(data.get("policy_class"), dict) else {}
     module = str(policy.get("__module__", ""))
     if "clip_range" in data and module.startswith("sb3_contrib") and "recurrent" in module:
         raise ModelFileError(
             f"{path}: a RecurrentPPO model (sb3-contrib): its LSTM state is not carried here, "
-            "so it is not supported; evaluate a PPO or BatchMeanREINFORCE model"
+            "so it is not supported; evaluate a PPO, BatchMeanREINFORCE or DAgger model"
         )
-    if "clip_range" in data and module and not module.startswith("stable_baselines3."):
+    ours = module.startswith("sb3_robosoccer.")
+    if "clip_range" in data and module and not ours and not module.startswith("stable_baselines3."):
         raise ModelFileError(
             f"{path}: a PPO-like model whose policy comes from {module!r}: not supported "
             "(PPO with Stable-Baselines3's own policies, or BatchMeanREINFORCE)"
@@ -72,7 +76,7 @@ def _algorithm_of(path: Path) -> type[BaseAlgorithm]:
     if "clip_range" in data:
         return PPO
     raise ModelFileError(
-        f"{path}: a model of an algorithm this project does not run (not BatchMeanREINFORCE or PPO)"
+        f"{path}: a model of an algorithm this project does not run (not BatchMeanREINFORCE, PPO or DAgger)"
     )
 
 

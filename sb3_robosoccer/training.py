@@ -50,12 +50,13 @@ from stable_baselines3.common.logger import CSVOutputFormat, Logger, make_output
 from stable_baselines3.common.vec_env import VecEnv
 
 from sb3_robosoccer.config import ConfigError, apply_overrides, build_config, plain, read_yaml
+from sb3_robosoccer.dagger import DAgger
 from sb3_robosoccer.domains import DomainConfig, DomainError, domain_to_dict, load_domain
 from sb3_robosoccer.envs.multi_vec_env import common_layout, make_multi_vec_env
 from sb3_robosoccer.envs.team_vec_env import make_team_vec_env
 from sb3_robosoccer.envs.vec_env import make_vec_env
 from sb3_robosoccer.fileio import atomic_path, check_folder
-from sb3_robosoccer.policies import EXTRACTORS
+from sb3_robosoccer.policies import EXTRACTORS, POLICIES, TARGET_INDICES
 from sb3_robosoccer.reinforce import BatchMeanREINFORCE
 
 __all__ = [
@@ -69,7 +70,11 @@ __all__ = [
 ]
 
 #: Algorithms a config can name.
-ALGORITHMS: dict[str, type[BaseAlgorithm]] = {"batch_mean_reinforce": BatchMeanREINFORCE, "ppo": PPO}
+ALGORITHMS: dict[str, type[BaseAlgorithm]] = {
+    "batch_mean_reinforce": BatchMeanREINFORCE,
+    "ppo": PPO,
+    "dagger": DAgger,
+}
 
 _ACTIVATIONS = {"tanh": th.nn.Tanh, "relu": th.nn.ReLU, "elu": th.nn.ELU, "leaky_relu": th.nn.LeakyReLU}
 _OPTIMIZERS = {
@@ -94,7 +99,7 @@ class TrainingInterrupted(Exception):
 class TrainConfig:
     """A training run (``configs/train/*.yaml``).
 
-    :param algorithm: ``"batch_mean_reinforce"`` or ``"ppo"``
+    :param algorithm: ``"batch_mean_reinforce"``, ``"ppo"`` or ``"dagger"`` (imitation of the MPC)
     :param domain: a domain name, the path to a domain YAML file, or a domain mapping
     :param domain_overrides: changes to the domain (``{observation: {mode: relative}}``);
         with ``domains``, to every one of them
@@ -134,7 +139,7 @@ class TrainConfig:
         (:mod:`sb3_robosoccer.teams`)
     """
 
-    algorithm: Literal["batch_mean_reinforce", "ppo"] = "batch_mean_reinforce"
+    algorithm: Literal["batch_mean_reinforce", "ppo", "dagger"] = "batch_mean_reinforce"
     domain: str | dict[str, Any] = "simple"
     domain_overrides: dict[str, Any] = dataclasses.field(default_factory=dict)
     domains: dict[str, Any] = dataclasses.field(default_factory=dict)
@@ -246,8 +251,17 @@ def _validate(config: TrainConfig, source: str) -> TrainConfig:
         ):
             raise err("hyperparams.learning_rate", f"must be a number > 0, got {value!r}")
     _check_device(config.device, err)
-    if config.policy not in config.algorithm_class.policy_aliases:
-        raise err("policy", f"must be one of {', '.join(config.algorithm_class.policy_aliases)}")
+    if config.policy not in config.algorithm_class.policy_aliases and config.policy not in POLICIES:
+        allowed = [*config.algorithm_class.policy_aliases, *POLICIES]
+        raise err("policy", f"must be one of {', '.join(allowed)}")
+    if config.policy in POLICIES and "target_indices" not in config.policy_kwargs:
+        mode = config.domain_config().observation.mode
+        if mode not in TARGET_INDICES:
+            raise err(
+                "policy",
+                f"{config.policy} reads the target's offset from the observation: use the "
+                f"{' or '.join(TARGET_INDICES)} observation mode, not {mode!r}",
+            )
     tables = (
         ("activation_fn", _ACTIVATIONS),
         ("optimizer_class", _OPTIMIZERS),
@@ -342,6 +356,8 @@ def _policy_kwargs(config: TrainConfig) -> dict[str, Any]:
         kwargs["optimizer_class"] = _OPTIMIZERS[kwargs["optimizer_class"]]
     if "features_extractor_class" in kwargs:
         kwargs["features_extractor_class"] = EXTRACTORS[kwargs["features_extractor_class"]]
+    if config.policy in POLICIES:
+        kwargs.setdefault("target_indices", TARGET_INDICES[config.domain_config().observation.mode])
     return kwargs
 
 
@@ -376,7 +392,7 @@ def build_env(config: TrainConfig) -> VecEnv:
 def build_model(config: TrainConfig, env: VecEnv, tensorboard_log: str | None = None) -> BaseAlgorithm:
     """A fresh model of the configured algorithm on ``env``."""
     return config.algorithm_class(
-        config.policy,
+        POLICIES.get(config.policy, config.policy),
         env,
         seed=config.seed,
         device=config.device,
@@ -438,6 +454,8 @@ def _save_checkpoint(model: BaseAlgorithm, run_dir: Path, step: int) -> Path:
         "python_rng": random.getstate(),
         "generators": {k: v for k, v in vars(model).items() if isinstance(v, np.random.Generator)},
         "env": env_snapshot(model.get_env()),
+        # What the model file leaves out and the algorithm needs to go on (DAgger's dataset).
+        "algorithm": model.checkpoint_state() if hasattr(model, "checkpoint_state") else None,
     }
     with atomic_path(path.with_suffix(".state.pkl")) as tmp:
         tmp.write_bytes(cloudpickle.dumps(extra))
@@ -462,6 +480,8 @@ def _load_checkpoint(config: TrainConfig, path: Path) -> tuple[BaseAlgorithm, in
     random.setstate(extra["python_rng"])
     for name, generator in extra["generators"].items():
         setattr(model, name, generator)
+    if extra.get("algorithm") is not None:
+        model.restore_checkpoint_state(extra["algorithm"])
     return model, int(extra["training_step"])
 
 

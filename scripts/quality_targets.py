@@ -37,6 +37,10 @@ def main() -> int:
     parser.add_argument("--domains", default=",".join(BUILTIN_DOMAINS))
     parser.add_argument("--headroom", default="results/headroom/bench_headroom.csv")
     parser.add_argument("--out", default="results/quality/quality.csv")
+    parser.add_argument(
+        "--with-mpc", action="store_true",
+        help="run the MPC on these problems for (b) (for tuning seeds: the headroom table has only 10-12)",
+    )  # fmt: skip
     args = parser.parse_args()
     seeds = [int(s) for s in args.seeds.split(",")]
     names = [("default_model" if m == "default" else Path(m).parent.name or Path(m).stem) for m in args.model]
@@ -51,11 +55,18 @@ def main() -> int:
         for name, path in zip(names, args.model, strict=True):
             policy, config, _ = make_policy("model", None if path == "default" else path, domain)
             episodes.append(evaluate(policy, config, seeds=seeds, problems=args.problems).assign(policy=name))
+        if args.with_mpc and domain not in PAPER_DOMAINS:
+            policy, config, _ = make_policy("mpc", None, domain)
+            episodes.append(
+                evaluate(policy, config, seeds=seeds, problems=args.problems).assign(policy="mpc")
+            )
         episodes = pd.concat(episodes, ignore_index=True)
         frames.append(episodes)
         base = episodes[episodes.policy == "baseline"].score.mean()
         mpc = None
-        if headroom is not None and seeds == [10, 11, 12] and args.problems == 100:
+        if args.with_mpc and domain not in PAPER_DOMAINS:
+            mpc = float(episodes[episodes.policy == "mpc"].score.mean())
+        elif headroom is not None and seeds == [10, 11, 12] and args.problems == 100:
             hit = headroom[(headroom.domain == domain) & (headroom.policy == "mpc")]
             mpc = float(hit.score.iloc[0]) if len(hit) else None
         for name in names:

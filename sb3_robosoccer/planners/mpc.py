@@ -216,10 +216,18 @@ class MPCPolicy:
 
     # -- the policy -------------------------------------------------------------------
 
-    def __call__(self, obs: np.ndarray, state: WorldState) -> np.ndarray:
+    def __call__(
+        self, obs: np.ndarray | None, state: WorldState, agents: np.ndarray | None = None
+    ) -> np.ndarray:
+        """(B, A, 2) actions of every agent of every world (``obs`` is not used).
+
+        :param agents: (B, A) bool, plan only for these agents (for instance agent 0 of
+            every world, to label a single-agent env's states); the others get zero
+            actions. Default: every agent.
+        """
         B, A = state.agent_radius.shape
         H = self.horizon
-        in_play = ~state.done
+        in_play = ~state.done if agents is None else ~state.done & np.asarray(agents, dtype=bool)
         memory = self._carry(state)
         replan = in_play & (memory.age >= self.commit)
         self.decisions += int(in_play.sum())

@@ -9,7 +9,9 @@ The features extractors of :mod:`sb3_robosoccer.policies.extractors` read the
     model = PPO("MlpPolicy", env, policy_kwargs={"features_extractor_class": EntityAttentionExtractor})
 
 A train config names them (``policy_kwargs: {features_extractor_class: attention}``;
-:data:`EXTRACTORS`). The MLP policies of the learner stay in
+:data:`EXTRACTORS`). :class:`StraightLineResidualPolicy` starts as the straight line
+and learns a residual on it; a train config names it ``policy: ResidualMlpPolicy``
+(:data:`POLICIES`), with any algorithm. The MLP policies of the learner stay in
 :mod:`sb3_robosoccer.reinforce.policies`.
 """
 
@@ -21,9 +23,13 @@ from sb3_robosoccer.policies.extractors import (
     EntityGraphExtractor,
     split_entities,
 )
+from sb3_robosoccer.policies.residual import TARGET_INDICES, StraightLineResidualPolicy
 
 __all__ = [
     "EXTRACTORS",
+    "POLICIES",
+    "TARGET_INDICES",
+    "StraightLineResidualPolicy",
     "DeepSetsExtractor",
     "EntityAttentionExtractor",
     "EntityGraphExtractor",
@@ -36,3 +42,6 @@ EXTRACTORS = {
     "attention": EntityAttentionExtractor,
     "graph": EntityGraphExtractor,
 }
+
+#: Policy classes a train config can name beside the algorithm's own aliases.
+POLICIES = {"ResidualMlpPolicy": StraightLineResidualPolicy}
