@@ -15,12 +15,15 @@ attention and message is masked.
   embeddings, masked multi-head attention plus a learned "nothing seen" token so that
   an agent that sees no entity still gets a defined output.
 - :class:`EntityGraphExtractor`: message passing over the graph whose nodes are the
-  agent and its entities, each node linked to its ``k`` nearest nodes (by the entities'
-  relative positions); edges carry the relative offset and distance; ``n_layers``
-  rounds of residual mean aggregation, then the agent node's state and a masked mean of
-  the others. This is the graph network the paper's future work proposes; a few lines
-  of torch do it (k-nearest neighbours on at most a few dozen nodes), so
-  torch-geometric would add a dependency without earning its place.
+  agent and all its entities, every pair linked with a weight that decays with their
+  distance; messages carry the neighbours' states and the weighted relative geometry;
+  ``n_layers`` residual rounds, then the agent node's state and a masked mean of the
+  others. This is the graph network the paper's future work proposes; a few lines of
+  torch (two batched matrix products a round) do it, so torch-geometric would add a
+  dependency without earning its place.
+
+Default sizes are chosen for batched inference within 20 us per agent on one core at
+1024 agents and 44 slots (``benchmarks/bench_extractors.py``).
 """
 
 from __future__ import annotations
@@ -60,13 +63,31 @@ def _mlp(sizes: list[int], activation: type[nn.Module] = nn.ReLU) -> nn.Sequenti
     return nn.Sequential(*layers)
 
 
+#: Rows per block in inference: the intermediates of a block of 128 agents with a few
+#: dozen slots stay in the cache, which makes batched inference about twice as fast.
+INFERENCE_BLOCK = 128
+
+
+class _EntityExtractor(BaseFeaturesExtractor):
+    """Runs :meth:`encode` on the observations, in blocks of :data:`INFERENCE_BLOCK` rows
+    when no gradient is recorded (the same numbers: every row is encoded on its own)."""
+
+    def forward(self, obs: th.Tensor) -> th.Tensor:
+        if th.is_grad_enabled() or obs.shape[0] <= INFERENCE_BLOCK:
+            return self.encode(obs)
+        return th.cat([self.encode(block) for block in obs.split(INFERENCE_BLOCK)])
+
+    def encode(self, obs: th.Tensor) -> th.Tensor:
+        raise NotImplementedError
+
+
 def _masked_mean(x: th.Tensor, mask: th.Tensor) -> th.Tensor:
     """(B, S, F) with mask (B, S) -> (B, F); 0 where nothing is unmasked."""
     w = mask.to(x.dtype).unsqueeze(-1)
     return (x * w).sum(1) / w.sum(1).clamp(min=1.0)
 
 
-class DeepSetsExtractor(BaseFeaturesExtractor):
+class DeepSetsExtractor(_EntityExtractor):
     """A permutation-invariant set encoder: every entity through ``phi``, pooled, then ``rho``.
 
     :param observation_space: an ``entities`` observation space
@@ -79,9 +100,9 @@ class DeepSetsExtractor(BaseFeaturesExtractor):
     def __init__(
         self,
         observation_space: gym.spaces.Box,
-        features_dim: int = 128,
-        embed_dim: int = 64,
-        hidden: int = 64,
+        features_dim: int = 64,
+        embed_dim: int = 32,
+        hidden: int = 32,
         pooling: str = "meanmax",
     ) -> None:
         super().__init__(observation_space, features_dim)
@@ -93,7 +114,7 @@ class DeepSetsExtractor(BaseFeaturesExtractor):
         pooled = embed_dim * (2 if pooling == "meanmax" else 1)
         self.rho = _mlp([ENTITY_OWN + pooled, features_dim, features_dim])
 
-    def forward(self, obs: th.Tensor) -> th.Tensor:
+    def encode(self, obs: th.Tensor) -> th.Tensor:
         own, slots, mask = split_entities(obs)
         h = self.phi(slots)
         parts = []
@@ -105,7 +126,7 @@ class DeepSetsExtractor(BaseFeaturesExtractor):
         return self.rho(th.cat([own, *parts], dim=-1))
 
 
-class EntityAttentionExtractor(BaseFeaturesExtractor):
+class EntityAttentionExtractor(_EntityExtractor):
     """The agent attends over its entities: masked multi-head attention.
 
     The query is the embedding of the agent's own features; keys and values are the
@@ -120,8 +141,8 @@ class EntityAttentionExtractor(BaseFeaturesExtractor):
     def __init__(
         self,
         observation_space: gym.spaces.Box,
-        features_dim: int = 128,
-        embed_dim: int = 64,
+        features_dim: int = 64,
+        embed_dim: int = 32,
         n_heads: int = 4,
     ) -> None:
         super().__init__(observation_space, features_dim)
@@ -132,7 +153,7 @@ class EntityAttentionExtractor(BaseFeaturesExtractor):
         self.attention = nn.MultiheadAttention(embed_dim, n_heads, batch_first=True)
         self.out = _mlp([2 * embed_dim, features_dim])
 
-    def forward(self, obs: th.Tensor) -> th.Tensor:
+    def encode(self, obs: th.Tensor) -> th.Tensor:
         own, slots, mask = split_entities(obs)
         query = self.own(own).unsqueeze(1)
         keys = th.cat([self.empty.expand(obs.shape[0], 1, -1), self.entity(slots)], dim=1)
@@ -141,63 +162,66 @@ class EntityAttentionExtractor(BaseFeaturesExtractor):
         return self.out(th.cat([query, attended], dim=-1).squeeze(1))
 
 
-class EntityGraphExtractor(BaseFeaturesExtractor):
-    """Message passing over the k-nearest-neighbour graph of the agent and its entities.
+class EntityGraphExtractor(_EntityExtractor):
+    """Message passing over the graph of the agent and all its entities, weighted by distance.
 
-    Node 0 is the agent (at the origin of its egocentric frame), nodes 1..S its entities.
-    Every node i receives from each of its ``k`` nearest unmasked nodes j (itself
-    excluded) the message ``relu(U h_i + V h_j + W [dx, dy, d]_ij)``, averages them and
-    adds ``Q`` of the mean to its state (``n_layers`` rounds, residual). ``U h`` and
-    ``V h`` are computed once per node, so a round costs one gather and an addition per
-    edge. The output reads the agent node and the masked mean of all nodes.
+    Node 0 is the agent (at the origin of its egocentric frame), nodes 1..S its
+    entities; every pair of present nodes is linked, with the weight
+    ``a_ij = exp(-|p_i - p_j| / length_scale)`` normalised over j (no self-loops, masked
+    nodes weigh 0): a Gaussian-free, distance-decaying adjacency, so that near entities
+    dominate a node's messages (SchNet- and GCN-like). A round updates every node as
+
+        h_i <- h_i + relu(U h_i + sum_j a_ij V h_j + W sum_j a_ij (p_j - p_i, d_ij)),
+
+    ``n_layers`` rounds, then the output reads the agent node and the masked mean of all
+    nodes. The aggregation is two batched matrix products per round (no gather, no
+    top-k), which is what keeps batched inference within a few microseconds per agent;
+    the graph network the paper's future work proposes, in a few lines of torch (so
+    torch-geometric would add a dependency without earning its place).
 
     :param observation_space: an ``entities`` observation space
     :param features_dim: the output size
     :param embed_dim: node state size
     :param n_layers: rounds of message passing
-    :param k: neighbours per node (at most the number of nodes less one)
+    :param length_scale: distance (field-scaled units, as in the observation: 2 / field
+        length per metre) over which an edge's weight falls by e
     """
 
     def __init__(
         self,
         observation_space: gym.spaces.Box,
-        features_dim: int = 128,
-        embed_dim: int = 48,
+        features_dim: int = 64,
+        embed_dim: int = 32,
         n_layers: int = 2,
-        k: int = 6,
+        length_scale: float = 0.2,
     ) -> None:
         super().__init__(observation_space, features_dim)
         _slots_of(observation_space)
-        if n_layers < 1 or k < 1:
-            raise ValueError(f"n_layers and k must be >= 1, got {n_layers} and {k}")
-        self.k = k
+        if n_layers < 1 or not length_scale > 0:
+            raise ValueError(f"n_layers must be >= 1 and length_scale > 0, got {n_layers} and {length_scale}")
+        self.length_scale = float(length_scale)
         self.own = _mlp([ENTITY_OWN, embed_dim])
         self.entity = _mlp([ENTITY_SLOT - 1, embed_dim])
-        self.receiver = nn.ModuleList(nn.Linear(embed_dim, embed_dim) for _ in range(n_layers))
+        # U h_i + W g_i as one layer of [h_i, g_i] (g_i: the weighted geometry, 3 numbers).
+        self.receiver = nn.ModuleList(nn.Linear(embed_dim + 3, embed_dim) for _ in range(n_layers))
         self.sender = nn.ModuleList(nn.Linear(embed_dim, embed_dim, bias=False) for _ in range(n_layers))
-        self.geometry = nn.ModuleList(nn.Linear(3, embed_dim, bias=False) for _ in range(n_layers))
-        self.update = nn.ModuleList(nn.Linear(embed_dim, embed_dim) for _ in range(n_layers))
         self.out = _mlp([2 * embed_dim, features_dim])
 
-    def forward(self, obs: th.Tensor) -> th.Tensor:
+    def encode(self, obs: th.Tensor) -> th.Tensor:
         own, slots, mask = split_entities(obs)
-        B = obs.shape[0]
         h = th.cat([self.own(own).unsqueeze(1), self.entity(slots)], dim=1)  # (B, n = 1 + S, F)
         nodes = th.cat([th.ones_like(mask[:, :1]), mask], dim=1)  # the agent node is always there
         pos = th.cat([th.zeros_like(slots[:, :1, :2]), slots[..., :2]], dim=1)  # (B, n, 2)
         n = pos.shape[1]
-        k = min(self.k, n - 1)
-        blocked = ~nodes.unsqueeze(1) | th.eye(n, dtype=th.bool, device=obs.device).unsqueeze(0)
-        dist, idx = th.cdist(pos, pos).masked_fill(blocked, float("inf")).topk(k, dim=-1, largest=False)
-        edge = (th.isfinite(dist) & nodes.unsqueeze(-1)).to(h.dtype).unsqueeze(-1)  # (B, n, k, 1)
-        flat = (idx + th.arange(B, device=obs.device).view(B, 1, 1) * n).reshape(-1)
-        offset = pos.reshape(B * n, 2)[flat].view(B, n, k, 2) - pos.unsqueeze(2)
-        geometry = th.cat([offset, th.nan_to_num(dist, posinf=0.0).unsqueeze(-1)], dim=-1) * edge
-        count = edge.sum(2).clamp(min=1.0)
-        for receiver, sender, geo, update in zip(
-            self.receiver, self.sender, self.geometry, self.update, strict=True
-        ):
-            sent = sender(h).reshape(B * n, -1)[flat].view(B, n, k, -1)
-            m = th.relu(receiver(h).unsqueeze(2) + sent + geo(geometry))
-            h = h + update((m * edge).sum(2) / count)
+        dist = th.cdist(pos, pos)  # (B, n, n)
+        weight = th.exp(dist * (-1.0 / self.length_scale))
+        absent = ~nodes.unsqueeze(1) | th.eye(n, dtype=th.bool, device=obs.device)  # and no self-loops
+        weight = weight.masked_fill_(absent, 0.0)
+        weight = weight / weight.sum(-1, keepdim=True).clamp(min=1e-12)  # rows of lone nodes stay 0
+        # sum_j a_ij (p_j - p_i, d_ij): the same for every round.
+        offset = th.bmm(weight, pos) - weight.sum(-1, keepdim=True) * pos
+        geometry = th.cat([offset, (weight * dist).sum(-1, keepdim=True)], dim=-1)  # (B, n, 3)
+        for receiver, sender in zip(self.receiver, self.sender, strict=True):
+            own_part = receiver(th.cat([h, geometry], dim=-1))
+            h = h + th.relu(th.baddbmm(own_part, weight, sender(h)))
         return self.out(th.cat([h[:, 0], _masked_mean(h, nodes)], dim=-1))
