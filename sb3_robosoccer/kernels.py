@@ -25,15 +25,6 @@ one by the batch size. World ``b`` reads its own inputs and writes only its own 
 the outputs and scratch arrays, so the numbers do not depend on the number of threads
 (``NUMBA_NUM_THREADS``, ``numba.set_num_threads``; tested).
 
-**Threading layer.** Unless ``NUMBA_THREADING_LAYER`` is set, importing this module
-selects numba's ``workqueue`` layer (``numba.config.THREADING_LAYER``, process-wide,
-before the first parallel launch): on two cores it runs the world's kernels 1.5-2.9x
-faster than one thread, where OpenMP's spinning threads ran them slower
-(``docs/performance.md``). The workqueue layer aborts the process when two Python
-threads launch parallel kernels at the same time, so every parallel launch of this
-module goes through one lock (:func:`over_worlds`). ``NUMBA_THREADING_LAYER=omp``
-(or ``tbb``) before the import keeps numba's own choice.
-
 Compiled functions are cached on disk (numba's ``cache=True``, next to this file, or in
 ``NUMBA_CACHE_DIR``): the first call after an install compiles them (about 30 s here,
 the parallel variants included, once).
@@ -43,16 +34,11 @@ from __future__ import annotations
 
 import math
 import os
-import threading
-from collections.abc import Callable
 from typing import Any
 
 import numba
 import numpy as np
 from numba import njit, prange
-
-if "NUMBA_THREADING_LAYER" not in os.environ and numba.config.THREADING_LAYER == "default":
-    numba.config.THREADING_LAYER = "workqueue"  # see the module docstring, "Threading layer"
 
 __all__ = [
     "OBS_PAPER",
@@ -97,30 +83,18 @@ STREAM_OBS_DROPOUT = 3
 _U53 = 1.0 / 9007199254740992.0  # 2 ** -53
 
 
-#: Parallel launches are serialized: numba's workqueue layer is not thread-safe.
-_LAUNCH_LOCK = threading.Lock()
-
-
-def _one_at_a_time(kernel: Any) -> Callable[..., Any]:
-    def launch(*args: Any) -> Any:
-        with _LAUNCH_LOCK:
-            return kernel(*args)
-
-    return launch
-
-
 def over_worlds(serial: Any, parallel: Any, n_worlds: int) -> Any:
     """The kernel to run a batch of ``n_worlds`` with: ``parallel`` (over numba's
-    threads, one launch at a time in the process) from :data:`PARALLEL_MIN_WORLDS`
-    worlds on when numba has more than one thread and the process may run on more than
-    one CPU, else ``serial``. Both give the same numbers.
+    threads) from :data:`PARALLEL_MIN_WORLDS` worlds on when numba has more than one
+    thread and the process may run on more than one CPU, else ``serial``. Both give the
+    same numbers.
 
     Several threads pinned to one CPU (``taskset``, a benchmark's child) wait for each
     other's time slices: a step of 1024 worlds then takes 16 ms instead of 3. The same
     happens, less, when another job keeps the other cores busy: there, set
     ``NUMBA_NUM_THREADS=1`` (or ``numba.set_num_threads(1)``)."""
     if n_worlds >= PARALLEL_MIN_WORLDS and numba.get_num_threads() > 1 and _cpus() > 1:
-        return _one_at_a_time(parallel)
+        return parallel
     return serial
 
 

@@ -179,39 +179,6 @@ def test_one_cpu_runs_the_serial_kernels(monkeypatch):
     monkeypatch.setattr(numba, "get_num_threads", lambda: 2)
     big = kernels.PARALLEL_MIN_WORLDS
     monkeypatch.setattr(kernels, "_cpus", lambda: 2)
-    parallel = kernels.over_worlds("s", lambda x: ("p", x), big)
-    assert parallel(1) == ("p", 1) and kernels.over_worlds("s", "p", big - 1) == "s"
+    assert kernels.over_worlds("s", "p", big) == "p" and kernels.over_worlds("s", "p", big - 1) == "s"
     monkeypatch.setattr(kernels, "_cpus", lambda: 1)
     assert kernels.over_worlds("s", "p", big) == "s"
-
-
-_CONCURRENT = """
-import threading, numba, numpy as np
-from sb3_robosoccer import kernels
-from sb3_robosoccer.baselines import baseline_actions
-from sb3_robosoccer.world import World
-assert numba.config.THREADING_LAYER == "workqueue", numba.config.THREADING_LAYER
-kernels._cpus = lambda: 2
-worlds = [World("agile") for _ in range(3)]
-for i, w in enumerate(worlds):
-    w.reset(i, np.arange(kernels.PARALLEL_MIN_WORLDS))
-def run(w):
-    for _ in range(30):
-        w.step(baseline_actions(w.state))
-threads = [threading.Thread(target=run, args=(w,)) for w in worlds]
-for t in threads: t.start()
-for t in threads: t.join()
-print("ok", numba.threading_layer())
-"""
-
-
-def test_parallel_launches_from_several_threads_do_not_abort():
-    """numba's workqueue layer (the module's default) aborts on concurrent launches: the lock."""
-    import os
-    import subprocess
-    import sys
-
-    env = {k: v for k, v in os.environ.items() if k != "NUMBA_THREADING_LAYER"} | {"NUMBA_NUM_THREADS": "2"}
-    done = subprocess.run([sys.executable, "-c", _CONCURRENT], env=env, capture_output=True, text=True)
-    assert done.returncode == 0, done.stderr[-2000:]
-    assert done.stdout.split() == ["ok", "workqueue"]
