@@ -7,6 +7,7 @@ the native VecEnv (``make_vec_env``: the world step of every agent, the observat
 the controlled one, infos; no automatic reset within the timed steps) and of
 ``World.step`` plus ``observe`` of every agent, with 1 and with all of numba's threads
 (``numba.set_num_threads``); medians of ``--repeats`` runs of 20 steps after a warm-up,
+the two thread counts interleaved run by run (the host's speed drifts),
 numpy and torch on one thread. The numbers the kernels give do not depend on the
 thread count (``tests/test_kernels.py``).
 """
@@ -19,6 +20,7 @@ for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_var, "1")
 
 import argparse  # noqa: E402
+import statistics  # noqa: E402
 
 import numba  # noqa: E402
 import numpy as np  # noqa: E402
@@ -52,12 +54,19 @@ def main() -> int:
                 world.step(joint)
                 observe(world.config, world.state, world.entities())
 
-            for threads in (1, most):
-                numba.set_num_threads(threads)
-                venv.reset()
-                vec, _ = median_time(lambda venv=venv, acts=acts: venv.step(acts), 20, args.repeats)
-                world.set_state(start)
-                step, _ = median_time(world_step, 20, args.repeats)
+            # Interleaved, so that the machine's drift (a shared host) hits both alike.
+            times: dict[int, tuple[list[float], list[float]]] = {1: ([], []), most: ([], [])}
+            for _ in range(args.repeats):
+                for threads in (1, most):
+                    numba.set_num_threads(threads)
+                    venv.reset()
+                    vec, _ = median_time(lambda venv=venv, acts=acts: venv.step(acts), 20, 1)
+                    world.set_state(start)
+                    step, _ = median_time(world_step, 20, 1)
+                    times[threads][0].append(vec)
+                    times[threads][1].append(step)
+            for threads, (vecs, steps) in times.items():
+                vec, step = statistics.median(vecs), statistics.median(steps)
                 A = world.config.n_agents
                 rows.append(dict(domain=domain, n_worlds=B, threads=threads, vec_ms=vec * 1e3,
                                  vec_agent_steps_per_s=B * A / vec, world_observe_ms=step * 1e3))  # fmt: skip
