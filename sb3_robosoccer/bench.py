@@ -294,7 +294,7 @@ def section_headroom(
 
 
 #: The configs of the ``training`` section: SB3 PPO and BatchMeanREINFORCE at 1024 worlds.
-TRAINING_CONFIGS = ("ppo_scale", "reinforce_scale")
+TRAINING_CONFIGS = ("ppo_scale", "reinforce_scale", "reinforce_scale_onestep")
 
 
 def section_training(repeats: int, configs: Sequence[str] = TRAINING_CONFIGS, steps: int = 6) -> list[dict]:

@@ -1,7 +1,9 @@
 # SB3's PPO at scale: 1024 worlds of the batched world (its kernels on every core from
 # 128 worlds on), one rollout of 32 steps each (32,768 env steps) per training step, two
 # epochs of minibatches of 8,192. The score-aligned reward and egocentric observations.
-# robosoccer bench --sections training measures its env-steps/s (docs/performance.md).
+# Torch on two threads: the rollouts (numba) and the updates (torch) alternate, so both
+# use both cores. robosoccer bench --sections training measures its env-steps/s
+# (docs/performance.md).
 algorithm: ppo
 domain: agile
 domain_overrides:
@@ -12,7 +14,7 @@ training_steps: 100
 seed: 10
 checkpoint_every: 25
 log_interval: 5
-torch_threads: 1
+torch_threads: 2
 policy: MlpPolicy
 hyperparams:
   n_steps: 32

@@ -1,0 +1,22 @@
+algorithm: batch_mean_reinforce
+domain: agile
+domain_overrides:
+  observation: {mode: relative}
+n_envs: 16
+training_steps: 300
+seed: 1
+checkpoint_every: 100
+log_interval: 10
+torch_threads: 1
+policy: MlpPolicy
+hyperparams:
+  advantage: branch
+  n_action_samples: 8
+  n_steps: 200
+  gamma: 0.99
+  learning_rate: 0.01
+  normalize_advantage: true
+  action_clipping: radial
+policy_kwargs:
+  optimizer_class: adam
+  optimizer_kwargs: {weight_decay: 0.0001}
