@@ -51,6 +51,8 @@ __all__ = [
     "observe_worlds_parallel",
     "over_worlds",
     "place_discs",
+    "score_first_worlds",
+    "score_first_worlds_parallel",
     "step_worlds",
     "step_worlds_parallel",
 ]
@@ -399,6 +401,83 @@ def _move_obstacles(
         new_obstacle_vel[b, o, 1] = ny - oy
 
 
+@njit(cache=True, inline="always")
+def _agent_events(
+    b: int,
+    a: int,
+    x: float,
+    y: float,
+    agent_pos: np.ndarray,
+    agent_radius: np.ndarray,
+    agent_speed: np.ndarray,
+    target_pos: np.ndarray,
+    ent_pos: np.ndarray,
+    ent_radius: np.ndarray,
+    dist: np.ndarray,
+    in_play: np.ndarray,
+    current: np.ndarray,
+    O: int,
+    A: int,
+    M: int,
+    n: int,
+    observed: bool,
+    target_radius: float,
+    reward_mode: int,
+    alpha: float,
+    beta1: float,
+    beta2: float,
+    target_bonus: float,
+    collision_penalty: float,
+    progress_weight: float,
+    best_d: np.ndarray,
+    best_i: np.ndarray,
+) -> tuple[float, bool, bool, float, int]:
+    """The events of agent ``a`` of world ``b`` once it has moved to ``(x, y)``, the other
+    entities at their new positions (``ent_pos``): fills ``dist[b, a]`` and, if
+    ``observed``, the buffers of its N closest; returns (clearance, in collision, reached
+    its current target, reward (NaN if not observed), how many closest)."""
+    E = ent_pos.shape[1]
+    ra = agent_radius[b, a]
+    for e in range(E):
+        dx, dy = x - ent_pos[b, e, 0], y - ent_pos[b, e, 1]
+        dist[b, a, e] = math.sqrt(dx * dx + dy * dy)
+    # Collisions with obstacles and teammates in play (validity before the step).
+    gap_min = np.inf
+    for e in range(O + A):
+        if e >= O and (e - O == a or not in_play[e - O]):
+            continue
+        gap = dist[b, a, e] - (ent_radius[b, e] + ra)
+        if gap < gap_min:
+            gap_min = gap
+    hit = in_play[a] and gap_min < 0
+    # Reaching the current target (the pre-switch target also scores the reward).
+    t = current[a]
+    tx, ty = x - target_pos[b, t, 0], y - target_pos[b, t, 1]
+    reach = target_radius + ra
+    got = in_play[a] and tx * tx + ty * ty <= reach * reach
+    if not observed:
+        return gap_min, hit, got, np.nan, 0
+    count = _select(dist, b, a, O, A, M, t, in_play, best_d, best_i, n)
+    if not in_play[a]:
+        return gap_min, hit, got, 0.0, count
+    d_target = math.sqrt(tx * tx + ty * ty)
+    if reward_mode == REWARD_PAPER:
+        total = 0.0
+        for k in range(count):
+            g = best_d[k] - (ent_radius[b, best_i[k]] + ra)
+            total += beta1 * g if g >= 0 else beta2 * g
+        return gap_min, hit, got, -alpha * d_target + total, count
+    bx = agent_pos[b, a, 0] - target_pos[b, t, 0]
+    by = agent_pos[b, a, 1] - target_pos[b, t, 1]
+    progress = (math.sqrt(bx * bx + by * by) - d_target) / agent_speed[b, a]
+    r = (
+        target_bonus * (1.0 if got else 0.0)
+        - collision_penalty * (1.0 if hit else 0.0)
+        + progress_weight * progress
+    )
+    return gap_min, hit, got, r, count
+
+
 @njit(cache=True)
 def _step_world(
     b: int,
@@ -474,7 +553,6 @@ def _step_world(
     N = n_closest
     n = min(N, E)
     in_play, current, best_d, best_i = in_play_s[b], current_s[b], best_d_s[b], best_i_s[b]
-    nan, inf = np.nan, np.inf
     for a in range(A):
         p = agent_progress[b, a]
         in_play[a] = p < M
@@ -512,55 +590,23 @@ def _step_world(
     )  # fmt: skip
     any_reached = False
     for a in range(A):
-        x, y, ra = new_agent_pos[b, a, 0], new_agent_pos[b, a, 1], agent_radius[b, a]
-        for e in range(E):
-            dx, dy = x - ent_pos[b, e, 0], y - ent_pos[b, e, 1]
-            dist[b, a, e] = math.sqrt(dx * dx + dy * dy)
-        # Collisions with obstacles and teammates in play (validity before the step).
-        gap_min = inf
-        for e in range(O + A):
-            if e >= O and (e - O == a or not in_play[e - O]):
-                continue
-            gap = dist[b, a, e] - (ent_radius[b, e] + ra)
-            if gap < gap_min:
-                gap_min = gap
+        gap_min, hit, got, r, count = _agent_events(
+            b, a, new_agent_pos[b, a, 0], new_agent_pos[b, a, 1], agent_pos, agent_radius, agent_speed,
+            target_pos, ent_pos, ent_radius, dist, in_play, current, O, A, M, n, bool(observed[a]),
+            target_radius, reward_mode, alpha, beta1, beta2, target_bonus, collision_penalty,
+            progress_weight, best_d, best_i,
+        )  # fmt: skip
         clearance[b, a] = gap_min
-        hit = in_play[a] and gap_min < 0
         collided[b, a] = hit
-        # Reaching the current target (the pre-switch target also scores the reward).
-        t = current[a]
-        tx, ty = x - target_pos[b, t, 0], y - target_pos[b, t, 1]
-        reach = target_radius + ra
-        got = in_play[a] and tx * tx + ty * ty <= reach * reach
         reached[b, a] = got
         any_reached = any_reached or got
         new_progress[b, a] = agent_progress[b, a] + (1 if got else 0)
+        reward[b, a] = r
         if not observed[a]:
-            reward[b, a] = nan
             nearest[b, a, 0] = -2
             continue
-        count = _select(dist, b, a, O, A, M, t, in_play, best_d, best_i, n)
         for k in range(N):
             nearest[b, a, k] = best_i[k] if k < count else -1
-        if not in_play[a]:
-            reward[b, a] = 0.0
-            continue
-        d_target = math.sqrt(tx * tx + ty * ty)
-        if reward_mode == REWARD_PAPER:
-            total = 0.0
-            for k in range(count):
-                g = best_d[k] - (ent_radius[b, best_i[k]] + ra)
-                total += beta1 * g if g >= 0 else beta2 * g
-            reward[b, a] = -alpha * d_target + total
-        else:
-            bx = agent_pos[b, a, 0] - target_pos[b, t, 0]
-            by = agent_pos[b, a, 1] - target_pos[b, t, 1]
-            progress = (math.sqrt(bx * bx + by * by) - d_target) / agent_speed[b, a]
-            reward[b, a] = (
-                target_bonus * (1.0 if got else 0.0)
-                - collision_penalty * (1.0 if hit else 0.0)
-                + progress_weight * progress
-            )
     # Validity for the next state: the new current targets, and who is still in play.
     if any_reached:
         for a in range(A):
@@ -601,6 +647,124 @@ def step_worlds_parallel(*args) -> None:  # noqa: ANN002
     its own rows."""
     for b in prange(args[0].shape[0]):
         _step_world(b, *args)
+
+
+@njit(cache=True)
+def _score_first_world(
+    b: int,
+    agent_pos: np.ndarray,
+    agent_radius: np.ndarray,
+    agent_speed: np.ndarray,
+    agent_targets: np.ndarray,
+    agent_progress: np.ndarray,
+    obstacle_pos: np.ndarray,
+    obstacle_radius: np.ndarray,
+    obstacle_chases: np.ndarray,
+    target_pos: np.ndarray,
+    agent_history: np.ndarray,
+    obstacle_kind: np.ndarray,
+    obstacle_step: np.ndarray,
+    obstacle_vel: np.ndarray,
+    waypoints: np.ndarray,
+    waypoint: np.ndarray,
+    seeds: np.ndarray,
+    problems: np.ndarray,
+    steps: np.ndarray,
+    delay: int,
+    turn: float,
+    turn_cos: float,
+    turn_sin: float,
+    turn_reach: float,
+    noise: float,
+    lead: float,
+    actions: np.ndarray,
+    obstacle_actions: np.ndarray,
+    length: float,
+    width: float,
+    target_radius: float,
+    reward_mode: int,
+    n_closest: int,
+    alpha: float,
+    beta1: float,
+    beta2: float,
+    target_bonus: float,
+    collision_penalty: float,
+    progress_weight: float,
+    candidates: np.ndarray,
+    scores: np.ndarray,
+    new_agent_pos: np.ndarray,
+    new_obstacle_pos: np.ndarray,
+    new_obstacle_vel: np.ndarray,
+    new_waypoint: np.ndarray,
+    ent_pos: np.ndarray,
+    ent_radius: np.ndarray,
+    dist: np.ndarray,
+    in_play_s: np.ndarray,
+    current_s: np.ndarray,
+    best_d_s: np.ndarray,
+    best_i_s: np.ndarray,
+) -> None:
+    """World ``b`` of :func:`score_first_worlds`: the step's reward of agent 0 for each
+    of its K ``candidates`` (B, K, 2), the teammates playing ``actions[b, 1:]``.
+
+    Nothing else in a step depends on agent 0's own move: every opponent aims by its rule
+    at the state before the move, and the teammates' moves are given. So the world moves
+    once, and each candidate costs only agent 0's own events (:func:`_agent_events`), the
+    same arithmetic as :func:`_step_world` in the same order: the same rewards as K full
+    steps of copies of the world, bit for bit."""
+    A = agent_radius.shape[1]
+    O = obstacle_radius.shape[1]
+    M = target_pos.shape[1]
+    n = min(n_closest, O + A + M)
+    in_play, current, best_d, best_i = in_play_s[b], current_s[b], best_d_s[b], best_i_s[b]
+    for a in range(A):
+        p = agent_progress[b, a]
+        in_play[a] = p < M
+        current[a] = agent_targets[b, a, min(p, M - 1)]
+    for a in range(1, A):
+        ax, ay = actions[b, a, 0], actions[b, a, 1]
+        norm = math.sqrt(ax * ax + ay * ay)
+        scale = agent_speed[b, a] / max(1.0, norm) if in_play[a] else 0.0
+        new_agent_pos[b, a, 0] = min(max(agent_pos[b, a, 0] + ax * scale, 0.0), length)
+        new_agent_pos[b, a, 1] = min(max(agent_pos[b, a, 1] + ay * scale, 0.0), width)
+    new_agent_pos[b, 0, 0] = agent_pos[b, 0, 0]  # a placeholder: agent 0's entity is never read
+    new_agent_pos[b, 0, 1] = agent_pos[b, 0, 1]
+    _move_obstacles(
+        b, agent_pos, agent_history, in_play, obstacle_pos, obstacle_kind, obstacle_chases,
+        obstacle_step, obstacle_vel, waypoints, waypoint, delay, turn, turn_cos, turn_sin,
+        turn_reach, noise, lead, length, width, seeds[b], problems[b], steps[b], obstacle_actions,
+        new_obstacle_pos, new_obstacle_vel, new_waypoint,
+    )  # fmt: skip
+    _write_entities(
+        b, new_obstacle_pos, obstacle_radius, new_agent_pos, agent_radius, target_pos, target_radius,
+        ent_pos, ent_radius,
+    )  # fmt: skip
+    speed = agent_speed[b, 0] if in_play[0] else 0.0
+    for k in range(candidates.shape[1]):
+        ax, ay = candidates[b, k, 0], candidates[b, k, 1]
+        scale = speed / max(1.0, math.sqrt(ax * ax + ay * ay))
+        x = min(max(agent_pos[b, 0, 0] + ax * scale, 0.0), length)
+        y = min(max(agent_pos[b, 0, 1] + ay * scale, 0.0), width)
+        scores[b, k] = _agent_events(
+            b, 0, x, y, agent_pos, agent_radius, agent_speed, target_pos, ent_pos, ent_radius, dist,
+            in_play, current, O, A, M, n, True, target_radius, reward_mode, alpha, beta1, beta2,
+            target_bonus, collision_penalty, progress_weight, best_d, best_i,
+        )[3]  # fmt: skip
+
+
+@njit(cache=True)
+def score_first_worlds(*args) -> None:  # noqa: ANN002 - the arguments of _score_first_world after b
+    """Agent 0's one-step rewards of K candidate actions in every world, nothing
+    committed (:func:`sb3_robosoccer.world.score_first_agent`)."""
+    for b in range(args[0].shape[0]):
+        _score_first_world(b, *args)
+
+
+@njit(cache=True, parallel=True)
+def score_first_worlds_parallel(*args) -> None:  # noqa: ANN002
+    """:func:`score_first_worlds` over numba's threads: the same numbers."""
+    for b in prange(args[0].shape[0]):
+        _score_first_world(b, *args)
 
 
 @njit(cache=True, inline="always")

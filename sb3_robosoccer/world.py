@@ -74,7 +74,7 @@ from __future__ import annotations
 import dataclasses
 import math
 from dataclasses import dataclass
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -90,6 +90,7 @@ __all__ = [
     "entity_distances",
     "gather",
     "pursuit_rewards",
+    "score_first_agent",
     "transition",
 ]
 
@@ -346,6 +347,117 @@ def pursuit_rewards(
     return np.where(live, reward, 0.0), contact
 
 
+def _state_inputs(config: DomainConfig, state: WorldState, history: np.ndarray) -> tuple[Any, ...]:
+    """The kernels' first arguments: the state's arrays and the opponents' rules."""
+    turn = -1.0 if config.obstacle_turn_rate is None else math.radians(config.obstacle_turn_rate)
+    turn_reach = 0.0 if turn <= 0 else 1.0 / (2.0 * math.sin(0.5 * turn))
+    return (
+        *_c(state.agent_pos, state.agent_radius, state.agent_speed, state.agent_targets),
+        *_c(state.agent_progress, state.obstacle_pos, state.obstacle_radius, state.obstacle_chases),
+        *_c(state.target_pos, history, state.obstacle_kind, state.obstacle_step, state.obstacle_vel),
+        *_c(state.obstacle_waypoints, state.obstacle_waypoint, state.seed, state.problem, state.t),
+        int(config.obstacle_delay),
+        turn,
+        math.cos(turn),
+        math.sin(turn),
+        turn_reach,
+        float(config.obstacle_noise),
+        float(config.obstacle_lead_steps),
+    )
+
+
+def _rule_inputs(config: DomainConfig) -> tuple[Any, ...]:
+    """The kernels' field and reward arguments."""
+    f, rc = config.field, config.reward
+    return (
+        float(f.length),
+        float(f.width),
+        float(config.target_radius),
+        kernels.REWARD_PAPER if rc.mode == "paper" else kernels.REWARD_SCORE,
+        int(config.observation.n_closest),
+        float(rc.alpha),
+        float(rc.beta1),
+        float(rc.beta2),
+        float(rc.target_bonus),
+        float(rc.collision_penalty),
+        float(rc.progress_weight),
+    )
+
+
+def _obstacle_actions(
+    config: DomainConfig, B: int, O: int, obstacle_actions: np.ndarray | None
+) -> np.ndarray:
+    """The external opponents' actions, checked (a placeholder for built-in motions)."""
+    if config.obstacle_control != "external":
+        return _NO_OBSTACLE_ACTIONS
+    if obstacle_actions is None:
+        raise ValueError(
+            f"domain {config.name!r} has external opponents (obstacle_control: external): "
+            "pass obstacle_actions (B, O, 2)"
+        )
+    obstacle_actions = np.ascontiguousarray(obstacle_actions, dtype=np.float64)
+    if obstacle_actions.shape != (B, O, 2):
+        raise ValueError(f"obstacle_actions must have shape {(B, O, 2)}, got {obstacle_actions.shape}")
+    if not np.isfinite(obstacle_actions).all():
+        raise ValueError("obstacle_actions must be finite: got NaN or infinite values")
+    return obstacle_actions
+
+
+def score_first_agent(
+    config: DomainConfig,
+    state: WorldState,
+    candidates: np.ndarray,
+    actions: np.ndarray,
+    obstacle_actions: np.ndarray | None = None,
+) -> np.ndarray:
+    """(B, K) the one-step reward agent 0 of every world gets for each of its K
+    ``candidates`` (B, K, 2), its teammates playing ``actions[:, 1:]`` (``actions[:, 0]``
+    is not read); nothing is committed.
+
+    The same numbers as a :func:`transition` of K copies of every world, one per
+    candidate (``World.score_actions``), at about the cost of one step: no opponent's or
+    teammate's move depends on agent 0's own (they aim at the state before the move), so
+    the world moves once and only agent 0's events are computed per candidate
+    (:func:`sb3_robosoccer.kernels.score_first_worlds`).
+
+    :raises ValueError: a candidate or an action is NaN or infinite, or a shape is wrong
+    """
+    candidates = np.ascontiguousarray(candidates, dtype=np.float64)
+    actions = np.ascontiguousarray(actions, dtype=np.float64)
+    B, A = state.agent_radius.shape
+    O, E = state.obstacle_radius.shape[1], state.obstacle_radius.shape[1] + A + state.target_pos.shape[1]
+    if candidates.ndim != 3 or candidates.shape[0] != B or candidates.shape[2] != 2:
+        raise ValueError(f"candidates must have shape ({B}, K, 2), got {candidates.shape}")
+    if actions.shape != (B, A, 2):
+        raise ValueError(f"actions must have shape {(B, A, 2)}, got {actions.shape}")
+    if not (np.isfinite(candidates).all() and np.isfinite(actions[:, 1:]).all()):
+        raise ValueError("actions must be finite: got NaN or infinite values")
+    obstacle_actions = _obstacle_actions(config, B, O, obstacle_actions)
+    history = _history(state.agent_history, config.obstacle_delay + 1)
+    n = min(config.observation.n_closest, E)
+    scores = np.empty(candidates.shape[:2])
+    kernels.over_worlds(kernels.score_first_worlds, kernels.score_first_worlds_parallel, B)(
+        *_state_inputs(config, state, history),
+        actions,
+        obstacle_actions,
+        *_rule_inputs(config),
+        candidates,
+        scores,
+        np.empty_like(state.agent_pos),
+        np.empty_like(state.obstacle_pos),
+        np.empty_like(state.obstacle_vel),
+        np.empty_like(state.obstacle_waypoint),
+        np.empty((B, E, 2)),
+        np.empty((B, E)),
+        np.empty((B, A, E)),
+        np.empty((B, A), dtype=bool),
+        np.empty((B, A), dtype=np.int64),
+        np.empty((B, n)),
+        np.empty((B, n), dtype=np.int64),
+    )
+    return scores
+
+
 def transition(
     config: DomainConfig,
     state: WorldState,
@@ -376,21 +488,7 @@ def transition(
         raise ValueError(f"actions must have shape {(B, A, 2)}, got {actions.shape}")
     if not np.isfinite(actions).all():
         raise ValueError("actions must be finite: got NaN or infinite values")
-    O = state.obstacle_radius.shape[1]
-    if config.obstacle_control == "external":
-        if obstacle_actions is None:
-            raise ValueError(
-                f"domain {config.name!r} has external opponents (obstacle_control: external): "
-                "pass obstacle_actions (B, O, 2)"
-            )
-        obstacle_actions = np.ascontiguousarray(obstacle_actions, dtype=np.float64)
-        if obstacle_actions.shape != (B, O, 2):
-            raise ValueError(f"obstacle_actions must have shape {(B, O, 2)}, got {obstacle_actions.shape}")
-        if not np.isfinite(obstacle_actions).all():
-            raise ValueError("obstacle_actions must be finite: got NaN or infinite values")
-    else:
-        obstacle_actions = _NO_OBSTACLE_ACTIONS
-    f, rc = config.field, config.reward
+    obstacle_actions = _obstacle_actions(config, B, state.obstacle_radius.shape[1], obstacle_actions)
     new_pos = np.empty_like(state.agent_pos)
     history = _history(state.agent_history, config.obstacle_delay + 1)
     new_history = np.empty_like(history)
@@ -405,35 +503,13 @@ def transition(
     nearest = np.empty((B, A, config.observation.n_closest), dtype=np.int64)
     reward, clearance, step_length = np.empty((B, A)), np.empty((B, A)), np.empty((B, A))
     reached, collided, in_play = (np.empty((B, A), dtype=bool) for _ in range(3))
-    turn = -1.0 if config.obstacle_turn_rate is None else math.radians(config.obstacle_turn_rate)
-    turn_reach = 0.0 if turn <= 0 else 1.0 / (2.0 * math.sin(0.5 * turn))
     n = min(config.observation.n_closest, pos.shape[1])
     kernels.over_worlds(kernels.step_worlds, kernels.step_worlds_parallel, B)(
-        *_c(state.agent_pos, state.agent_radius, state.agent_speed, state.agent_targets),
-        *_c(state.agent_progress, state.obstacle_pos, state.obstacle_radius, state.obstacle_chases),
-        *_c(state.target_pos, history, state.obstacle_kind, state.obstacle_step, state.obstacle_vel),
-        *_c(state.obstacle_waypoints, state.obstacle_waypoint, state.seed, state.problem, state.t),
-        int(config.obstacle_delay),
-        turn,
-        math.cos(turn),
-        math.sin(turn),
-        turn_reach,
-        float(config.obstacle_noise),
-        float(config.obstacle_lead_steps),
+        *_state_inputs(config, state, history),
         actions,
         obstacle_actions,
         mask,
-        float(f.length),
-        float(f.width),
-        float(config.target_radius),
-        kernels.REWARD_PAPER if rc.mode == "paper" else kernels.REWARD_SCORE,
-        int(config.observation.n_closest),
-        float(rc.alpha),
-        float(rc.beta1),
-        float(rc.beta2),
-        float(rc.target_bonus),
-        float(rc.collision_penalty),
-        float(rc.progress_weight),
+        *_rule_inputs(config),
         new_pos,
         obstacle_pos if moving else np.empty_like(state.obstacle_pos),
         progress,

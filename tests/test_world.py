@@ -282,3 +282,62 @@ def test_reset_worlds_replaces_only_the_given_worlds():
     fresh.reset(10, [7])
     np.testing.assert_array_equal(world.state.agent_pos[1], fresh.state.agent_pos[0])
     assert world.state.t.tolist() == [3, 0, 3]
+
+
+@pytest.mark.parametrize("domain", ["simple", "dynamic", "large", "agile", "crowd", "agile_partial"])
+@pytest.mark.parametrize("reward", ["paper", "score"])
+def test_first_agent_scores_equal_k_full_steps(domain, reward):
+    """score_first_agent moves the world once; K copies stepped in full give the same rewards."""
+    from sb3_robosoccer.baselines import baseline_actions
+    from sb3_robosoccer.domains import load_domain
+    from sb3_robosoccer.world import World, score_first_agent
+
+    config = load_domain(domain).replace(reward={"mode": reward})
+    world = World(config)
+    world.reset(3, np.arange(6))
+    rng = np.random.default_rng(0)
+    for _ in range(25):  # states along the way: chases, patrols, reached targets, done agents
+        K = 5
+        candidates = rng.normal(0, 1.2, (6, K, 2))
+        candidates[:, 0] = baseline_actions(world.state)[:, 0]
+        joint = np.repeat(baseline_actions(world.state)[:, None], K, axis=1)
+        joint[:, :, 0] = candidates
+        full = world.score_actions(joint, observed=slice(0, 1))[..., 0]
+        fast = score_first_agent(config, world.state, candidates, baseline_actions(world.state))
+        np.testing.assert_array_equal(fast, full)
+        world.step(baseline_actions(world.state) + rng.normal(0, 0.3, (6, config.n_agents, 2)))
+
+
+def test_first_agent_scores_check_their_inputs():
+    from sb3_robosoccer.world import World, score_first_agent
+
+    world = World("dynamic")
+    world.reset(0, np.arange(2))
+    actions = np.zeros((2, world.config.n_agents, 2))
+    with pytest.raises(ValueError, match="candidates must have shape"):
+        score_first_agent(world.config, world.state, np.zeros((2, 2)), actions)
+    with pytest.raises(ValueError, match="finite"):
+        score_first_agent(world.config, world.state, np.full((2, 3, 2), np.nan), actions)
+
+
+def test_first_agent_scores_with_external_opponents_and_many_worlds():
+    """External opponents' actions, and a batch big enough for the parallel kernels."""
+    from sb3_robosoccer import kernels
+    from sb3_robosoccer.baselines import baseline_actions, pursuit_actions
+    from sb3_robosoccer.domains import load_domain
+    from sb3_robosoccer.world import World, score_first_agent
+
+    B, K = kernels.PARALLEL_MIN_WORLDS + 2, 3
+    for config in (load_domain("dynamic").replace(obstacle_control="external"), load_domain("agile")):
+        world = World(config)
+        world.reset(1, np.arange(B))
+        for _ in range(3):
+            world.step(baseline_actions(world.state), obstacle_actions=pursuit_actions(world.state))
+        opponents = pursuit_actions(world.state) if config.obstacle_control == "external" else None
+        candidates = np.random.default_rng(1).normal(0, 1, (B, K, 2))
+        joint = np.repeat(baseline_actions(world.state)[:, None], K, axis=1)
+        joint[:, :, 0] = candidates
+        rep = None if opponents is None else np.repeat(opponents[:, None], K, axis=1)
+        full = world.score_actions(joint, observed=slice(0, 1), obstacle_actions=rep)[..., 0]
+        fast = score_first_agent(config, world.state, candidates, baseline_actions(world.state), opponents)
+        np.testing.assert_array_equal(fast, full)

@@ -11,7 +11,7 @@ training_steps: 200
 seed: 10
 checkpoint_every: 50
 log_interval: 10
-torch_threads: 1
+torch_threads: 2
 policy: MlpPolicy
 hyperparams:
   advantage: branch

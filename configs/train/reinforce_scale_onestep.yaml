@@ -2,6 +2,8 @@
 # clipping, per-state normalized advantages) on 1024 agile worlds: the throughput of the
 # branch learner at scale when the candidates are scored over one step
 # (robosoccer bench --sections training); reinforce_scale.yaml scores them over four.
+# One-step candidates are scored at about the cost of one world step
+# (sb3_robosoccer.world.score_first_agent); torch on two threads for the update.
 algorithm: batch_mean_reinforce
 domain: agile
 domain_overrides:
@@ -11,7 +13,7 @@ training_steps: 200
 seed: 10
 checkpoint_every: 50
 log_interval: 10
-torch_threads: 1
+torch_threads: 2
 policy: MlpPolicy
 hyperparams:
   advantage: branch

@@ -11,7 +11,7 @@ from gymnasium import spaces
 from sb3_robosoccer.baselines import baseline_actions, pursuit_actions
 from sb3_robosoccer.domains import DomainConfig, DomainError, load_domain
 from sb3_robosoccer.observation import observation_bounds, observe
-from sb3_robosoccer.world import StepEvents, World, WorldState, transition
+from sb3_robosoccer.world import StepEvents, World, WorldState, score_first_agent, transition
 
 __all__ = [
     "ENV_IDS",
@@ -94,13 +94,14 @@ def score_controlled(
             f"horizon must be >= 1 and continuation hold or baseline, got {horizon}, {continuation!r}"
         )
     B, K = actions.shape[:2]
-    if horizon == 1:
-        joint = np.repeat(baseline_actions(world.state)[:, None], K, axis=1)  # (B, K, A, 2)
-        joint[:, :, 0] = actions
-        opponents = opponent_actions(world.config, world.state)
-        if opponents is not None:
-            opponents = np.repeat(opponents[:, None], K, axis=1)
-        return world.score_actions(joint, observed=slice(0, 1), obstacle_actions=opponents)[..., 0]
+    if horizon == 1:  # one move of the world, K evaluations of agent 0: score_first_agent
+        return score_first_agent(
+            world.config,
+            world.state,
+            actions,
+            baseline_actions(world.state),
+            opponent_actions(world.config, world.state),
+        )
     state = world.state.repeat(K)
     held = np.asarray(actions, dtype=np.float64).reshape(B * K, 2)
     total, live, discount = np.zeros(B * K), np.ones(B * K, dtype=bool), 1.0
