@@ -1,7 +1,7 @@
 # The setting that learns (docs/experiments.md has the experiments behind it):
 # BatchMeanREINFORCE in branch mode with radial action handling, advantages
 # normalized per state across the K samples, egocentric (relative) observations, and
-# 16 worlds x 200 decisions per update (300 updates, about 2-3 minutes on one core).
+# 16 worlds x 200 decisions per update (300 updates, about a minute on one core).
 # With those, the learning rate can be the paper's order of magnitude (1e-2).
 algorithm: batch_mean_reinforce
 domain: simple
