@@ -402,6 +402,17 @@ def _move_obstacles(
 
 
 @njit(cache=True, inline="always")
+def _moved(
+    x: float, y: float, ax: float, ay: float, speed: float, length: float, width: float
+) -> tuple[float, float]:
+    """An agent's position after action ``(ax, ay)``: clipped radially to its step length
+    ``speed`` (0 once done), then to the field."""
+    norm = math.sqrt(ax * ax + ay * ay)
+    scale = speed / max(1.0, norm)
+    return min(max(x + ax * scale, 0.0), length), min(max(y + ay * scale, 0.0), width)
+
+
+@njit(cache=True, inline="always")
 def _agent_events(
     b: int,
     a: int,
@@ -560,11 +571,10 @@ def _step_world(
         in_play_out[b, a] = in_play[a]
     # Agents: radial clip, own step length, frozen once done, clipped to the field.
     for a in range(A):
-        ax, ay = actions[b, a, 0], actions[b, a, 1]
-        norm = math.sqrt(ax * ax + ay * ay)
-        scale = agent_speed[b, a] / max(1.0, norm) if in_play[a] else 0.0
-        x = min(max(agent_pos[b, a, 0] + ax * scale, 0.0), length)
-        y = min(max(agent_pos[b, a, 1] + ay * scale, 0.0), width)
+        x, y = _moved(
+            agent_pos[b, a, 0], agent_pos[b, a, 1], actions[b, a, 0], actions[b, a, 1],
+            agent_speed[b, a] if in_play[a] else 0.0, length, width,
+        )  # fmt: skip
         new_agent_pos[b, a, 0] = x
         new_agent_pos[b, a, 1] = y
         mx, my = x - agent_pos[b, a, 0], y - agent_pos[b, a, 1]
@@ -722,11 +732,10 @@ def _score_first_world(
         in_play[a] = p < M
         current[a] = agent_targets[b, a, min(p, M - 1)]
     for a in range(1, A):
-        ax, ay = actions[b, a, 0], actions[b, a, 1]
-        norm = math.sqrt(ax * ax + ay * ay)
-        scale = agent_speed[b, a] / max(1.0, norm) if in_play[a] else 0.0
-        new_agent_pos[b, a, 0] = min(max(agent_pos[b, a, 0] + ax * scale, 0.0), length)
-        new_agent_pos[b, a, 1] = min(max(agent_pos[b, a, 1] + ay * scale, 0.0), width)
+        new_agent_pos[b, a, 0], new_agent_pos[b, a, 1] = _moved(
+            agent_pos[b, a, 0], agent_pos[b, a, 1], actions[b, a, 0], actions[b, a, 1],
+            agent_speed[b, a] if in_play[a] else 0.0, length, width,
+        )  # fmt: skip
     new_agent_pos[b, 0, 0] = agent_pos[b, 0, 0]  # a placeholder: agent 0's entity is never read
     new_agent_pos[b, 0, 1] = agent_pos[b, 0, 1]
     _move_obstacles(
@@ -741,10 +750,15 @@ def _score_first_world(
     )  # fmt: skip
     speed = agent_speed[b, 0] if in_play[0] else 0.0
     for k in range(candidates.shape[1]):
-        ax, ay = candidates[b, k, 0], candidates[b, k, 1]
-        scale = speed / max(1.0, math.sqrt(ax * ax + ay * ay))
-        x = min(max(agent_pos[b, 0, 0] + ax * scale, 0.0), length)
-        y = min(max(agent_pos[b, 0, 1] + ay * scale, 0.0), width)
+        x, y = _moved(
+            agent_pos[b, 0, 0],
+            agent_pos[b, 0, 1],
+            candidates[b, k, 0],
+            candidates[b, k, 1],
+            speed,
+            length,
+            width,
+        )
         scores[b, k] = _agent_events(
             b, 0, x, y, agent_pos, agent_radius, agent_speed, target_pos, ent_pos, ent_radius, dist,
             in_play, current, O, A, M, n, True, target_radius, reward_mode, alpha, beta1, beta2,

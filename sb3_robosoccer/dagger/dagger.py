@@ -52,7 +52,7 @@ from sb3_robosoccer.dagger.policies import MlpPolicy
 from sb3_robosoccer.envs.multi_vec_env import MultiDomainVecEnv
 from sb3_robosoccer.envs.vec_env import RoboSoccerVecEnv
 from sb3_robosoccer.planners.mpc import MPCPolicy
-from sb3_robosoccer.reinforce import radial_clip
+from sb3_robosoccer.reinforce.batch_mean_reinforce import radial_predict
 
 __all__ = ["EXPERTS", "DAgger", "expert_labels"]
 
@@ -325,14 +325,7 @@ class DAgger(OnPolicyAlgorithm):
     ) -> tuple[np.ndarray, tuple[np.ndarray, ...] | None]:
         """The policy's action scaled to length at most 1 (:func:`~sb3_robosoccer.reinforce.radial_clip`):
         the clipping it was fitted with and the env applies, not SB3's per component."""
-        self.policy.set_training_mode(False)
-        obs_tensor, vectorized = self.policy.obs_to_tensor(observation)
-        with th.no_grad():
-            actions = self.policy._predict(obs_tensor, deterministic=deterministic)
-        actions = radial_clip(actions.cpu().numpy().reshape((-1, *self.action_space.shape)))  # type: ignore[misc]
-        if not vectorized:
-            actions = actions.squeeze(axis=0)
-        return actions, state
+        return radial_predict(self.policy, observation, deterministic), state
 
     # -- checkpoints ------------------------------------------------------------------------
     def checkpoint_state(self) -> dict[str, Any]:

@@ -41,6 +41,19 @@ def batch_mean_loss(log_prob: th.Tensor, advantages: th.Tensor) -> th.Tensor:
     return -(advantages.detach() * log_prob).mean()
 
 
+def radial_predict(
+    policy: BasePolicy, observation: np.ndarray | dict[str, np.ndarray], deterministic: bool
+) -> np.ndarray:
+    """``policy``'s actions for ``observation`` (one or a batch), scaled to length at most
+    1 (:func:`radial_clip`) instead of SB3's clipping per component."""
+    policy.set_training_mode(False)
+    obs_tensor, vectorized = policy.obs_to_tensor(observation)
+    with th.no_grad():
+        actions = policy._predict(obs_tensor, deterministic=deterministic)
+    actions = radial_clip(actions.cpu().numpy().reshape((-1, *policy.action_space.shape)))  # type: ignore[misc]
+    return actions if vectorized else actions.squeeze(axis=0)
+
+
 def radial_clip(actions: np.ndarray) -> np.ndarray:
     """Scale every action (last axis) down to length at most 1, keeping its direction.
 
@@ -578,14 +591,7 @@ class BatchMeanREINFORCE(OnPolicyAlgorithm):
         """
         if self.action_clipping == "component":
             return super().predict(observation, state, episode_start, deterministic)
-        self.policy.set_training_mode(False)
-        obs_tensor, vectorized = self.policy.obs_to_tensor(observation)
-        with th.no_grad():
-            actions = self.policy._predict(obs_tensor, deterministic=deterministic)
-        actions = radial_clip(actions.cpu().numpy().reshape((-1, *self.action_space.shape)))  # type: ignore[misc]
-        if not vectorized:
-            actions = actions.squeeze(axis=0)
-        return actions, state
+        return radial_predict(self.policy, observation, deterministic), state
 
     def _excluded_save_params(self) -> list[str]:
         # The per-env running sums belong to the episodes in progress in the current env.
