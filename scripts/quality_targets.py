@@ -88,7 +88,8 @@ def main() -> int:
             rows.append(row)
             print({k: (round(v, 2) if isinstance(v, float) else v) for k, v in row.items()})
     write_csv(pd.DataFrame(rows), args.out)
-    write_csv(pd.concat(frames, ignore_index=True), Path(args.out).with_name("quality_episodes.csv"))
+    out = Path(args.out)  # quality.csv -> quality_episodes.csv, x.csv -> x_episodes.csv
+    write_csv(pd.concat(frames, ignore_index=True), out.with_name(f"{out.stem}_episodes.csv"))
     return 0
 
 
