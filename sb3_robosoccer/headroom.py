@@ -108,25 +108,13 @@ def run_headroom(
 def headroom_table(episodes: pd.DataFrame, reference: str = "baseline") -> pd.DataFrame:
     """Per domain and policy: means and 95% intervals, the paired score difference against
     ``reference``, decision time, and for the MPC whether the domain separates planners."""
-    from sb3_robosoccer.results import describe, paired_differences
+    from sb3_robosoccer.results import metric_intervals, paired_interval
 
     rows = []
     for (domain, policy), group in episodes.groupby(["domain", "policy"], sort=False):
         row: dict[str, Any] = {"domain": domain, "policy": policy, "problems": len(group)}
-        for metric in ("score", "collisions", "targets_reached"):
-            s = describe(group[metric])
-            row |= {
-                metric: s["mean"],
-                f"{metric}_ci95_low": s["ci95_low"],
-                f"{metric}_ci95_high": s["ci95_high"],
-            }
-        diff = paired_differences(episodes[episodes.domain == domain], policy, reference)
-        d = describe(diff["score"])
-        row |= {
-            "score_minus_" + reference: d["mean"],
-            "diff_ci95_low": d["ci95_low"],
-            "diff_ci95_high": d["ci95_high"],
-        }
+        row |= metric_intervals(group)
+        row |= paired_interval(episodes[episodes.domain == domain], policy, reference)
         row["decision_ms"] = float(group.decision_ms.iloc[0])
         row["wall_s"] = float(group.wall_s.iloc[0])
         rows.append(row)

@@ -94,6 +94,29 @@ def describe(values: pd.Series) -> dict[str, float]:
     return _stats(values)
 
 
+def metric_intervals(
+    episodes: pd.DataFrame, metrics: Iterable[str] = ("score", "collisions", "targets_reached")
+) -> dict[str, float]:
+    """One table row's means and 95% intervals: ``{m: mean, m_ci95_low, m_ci95_high}``
+    for every metric ``m`` (the headroom and scaling tables)."""
+    row: dict[str, float] = {}
+    for metric in metrics:
+        s = _stats(episodes[metric])
+        row |= {metric: s["mean"], f"{metric}_ci95_low": s["ci95_low"], f"{metric}_ci95_high": s["ci95_high"]}
+    return row
+
+
+def paired_interval(episodes: pd.DataFrame, policy: str, reference: str) -> dict[str, float]:
+    """The paired score difference of ``policy`` against ``reference`` on the same problems:
+    ``{score_minus_<reference>: mean, diff_ci95_low, diff_ci95_high}``."""
+    s = _stats(paired_differences(episodes, policy, reference)["score"])
+    return {
+        f"score_minus_{reference}": s["mean"],
+        "diff_ci95_low": s["ci95_low"],
+        "diff_ci95_high": s["ci95_high"],
+    }
+
+
 def summarize(episodes: pd.DataFrame, metrics: Iterable[str] = METRICS) -> pd.DataFrame:
     """Mean, std and 95% t-interval of every metric, per domain x policy x seed and overall.
 

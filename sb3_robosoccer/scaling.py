@@ -362,7 +362,7 @@ def scaling_table(
     which read the state); ``decision_ms`` per agent-step in play. A skipped cell keeps
     its rows, with ``status`` ``skipped``, the reason, and no numbers.
     """
-    from sb3_robosoccer.results import describe, paired_differences
+    from sb3_robosoccer.results import metric_intervals, paired_interval
 
     rows = []
     groups = dict(iter(episodes.groupby(["policy", "domain"], sort=False))) if len(episodes) else {}
@@ -398,21 +398,9 @@ def scaling_table(
                     "decision_ms": float(first.decision_ms),
                     "wall_s": float(first.wall_s),
                 }
-                for metric in ("score", "collisions", "targets_reached"):
-                    s = describe(group[metric])
-                    row |= {
-                        metric: s["mean"],
-                        f"{metric}_ci95_low": s["ci95_low"],
-                        f"{metric}_ci95_high": s["ci95_high"],
-                    }
+                row |= metric_intervals(group)
                 if spec.label != REFERENCE:
-                    cell_episodes = episodes[episodes.domain == d.name]
-                    s = describe(paired_differences(cell_episodes, spec.label, REFERENCE)["score"])
-                    row |= {
-                        "score_minus_baseline": s["mean"],
-                        "diff_ci95_low": s["ci95_low"],
-                        "diff_ci95_high": s["ci95_high"],
-                    }
+                    row |= paired_interval(episodes[episodes.domain == d.name], spec.label, REFERENCE)
             rows.append(row)
     table = pd.DataFrame(rows, columns=list(TABLE_COLUMNS))
     table["observation_slots"] = table["observation_slots"].astype("Int64")

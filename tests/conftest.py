@@ -1,4 +1,4 @@
-"""Shared test helpers: hand-built worlds."""
+"""Shared test helpers: hand-built worlds, planner rollouts."""
 
 from __future__ import annotations
 
@@ -7,6 +7,19 @@ import pytest
 
 from sb3_robosoccer.domains import load_domain
 from sb3_robosoccer.world import World, WorldState
+
+
+def rollout(policy, domain, problems, steps=10, seed=5) -> np.ndarray:
+    """(steps, B, A, 2) the actions a state policy ``policy(obs, state)`` plays from the
+    given problems of ``seed``, the world stepped with them."""
+    world = World(domain)
+    world.reset(seed, problems)
+    out = []
+    for _ in range(steps):
+        actions = policy(None, world.state)
+        out.append(actions)
+        world.step(actions)
+    return np.stack(out)
 
 
 def build_state(

@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from conftest import build_state
+from conftest import build_state, rollout
 
 from sb3_robosoccer import world as world_module
 from sb3_robosoccer.domains import load_domain
@@ -16,17 +16,6 @@ from sb3_robosoccer.planners.mpc import MPCPolicy, hash_uniform, remaining_route
 from sb3_robosoccer.world import World
 
 SMALL = dict(candidates=6, horizon=6, hold=3)
-
-
-def rollout(policy, domain, problems, steps=10, seed=5):
-    world = World(domain)
-    world.reset(seed, problems)
-    out = []
-    for _ in range(steps):
-        actions = policy(None, world.state)
-        out.append(actions)
-        world.step(actions)
-    return np.stack(out)
 
 
 def test_actions_have_the_team_shape_and_are_finite():

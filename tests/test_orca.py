@@ -6,6 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from conftest import build_state
+from conftest import rollout as shared_rollout
 
 from sb3_robosoccer.domains import load_domain
 from sb3_robosoccer.evaluation import BaselinePolicy, evaluate, evaluate_state
@@ -185,14 +186,7 @@ def test_done_agents_get_zero_actions():
 
 
 def rollout(policy, domain, problems, steps=30):
-    world = World(domain)
-    world.reset(10, problems)
-    out = []
-    for _ in range(steps):
-        actions = policy(None, world.state)
-        out.append(actions)
-        world.step(actions)
-    return np.stack(out)
+    return shared_rollout(policy, domain, problems, steps=steps, seed=10)
 
 
 def test_deterministic_and_repeated_calls_agree():

@@ -47,14 +47,13 @@ from typing import Any, Literal
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
-from gymnasium.utils import seeding
 from stable_baselines3.common.vec_env import VecEnv
 from stable_baselines3.common.vec_env.base_vec_env import VecEnvIndices, VecEnvStepReturn
 
 from sb3_robosoccer.baselines import baseline_actions, pursuit_actions
 from sb3_robosoccer.domains import DomainConfig, load_domain
-from sb3_robosoccer.envs.robosoccer_env import RoboSoccerEnv, choose_problem
-from sb3_robosoccer.envs.vec_env import SharedAttrs
+from sb3_robosoccer.envs.robosoccer_env import RoboSoccerEnv
+from sb3_robosoccer.envs.vec_env import SharedAttrs, WorldProblems
 from sb3_robosoccer.observation import (
     observation_bounds,
     observe,
@@ -79,7 +78,7 @@ def _as_state_policy(policy: Any, default: StateActions) -> StateActions:
     raise TypeError(f"a team policy must be callable(state) or have act(state), got {type(policy).__name__}")
 
 
-class RoboSoccerTeamVecEnv(SharedAttrs, VecEnv):
+class RoboSoccerTeamVecEnv(WorldProblems, SharedAttrs, VecEnv):
     """Every agent (or every opponent) of ``n_envs`` worlds as one slot (module docstring).
 
     :param domain: a domain name, YAML path or :class:`DomainConfig`
@@ -135,8 +134,8 @@ class RoboSoccerTeamVecEnv(SharedAttrs, VecEnv):
             spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32),
         )
         self.metadata = dict(RoboSoccerEnv.metadata)
-        self._rngs: list[np.random.Generator | None] = [None] * self.n_worlds
-        self._problem_seeds = [0] * self.n_worlds
+        self._SLOTS_PER_WORLD = self.n_members
+        self._init_problems(self.n_worlds)
         self._actions: np.ndarray | None = None
         self._live = np.zeros((self.n_worlds, self.n_members), dtype=bool)
         self._last_obs: np.ndarray | None = None
@@ -151,23 +150,6 @@ class RoboSoccerTeamVecEnv(SharedAttrs, VecEnv):
             seed = int(np.random.randint(0, 2**31 - 1, dtype=np.int64))
         self._seeds = [seed + i // self.n_members for i in range(self.num_envs)]
         return self._seeds
-
-    def _next_problems(self, worlds: Sequence[int], explicit: bool) -> tuple[list[int], list[int]]:
-        seeds, problems = [], []
-        for b in worlds:
-            slot = b * self.n_members
-            seed, options = (self._seeds[slot], self._options[slot]) if explicit else (None, None)
-            if seed is not None or self._rngs[b] is None:
-                self._rngs[b], _ = seeding.np_random(seed)
-            if seed is not None:
-                self._problem_seeds[b] = int(seed)
-            s, p = choose_problem(self._rngs[b], options, self._problem_seeds[b])
-            seeds.append(s)
-            problems.append(p)
-        if explicit:
-            self._reset_seeds()
-            self._reset_options()
-        return seeds, problems
 
     # -- the two teams' actions and observations ---------------------------------------------
     def _joint(self, state: WorldState, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:

@@ -37,6 +37,41 @@ from sb3_robosoccer.world import World, WorldState
 __all__ = ["RoboSoccerVecEnv", "make_vec_env"]
 
 
+class WorldProblems:
+    """The problem draws of a batched VecEnv, per world, as each world's ``RoboSoccerEnv``
+    would draw them. World ``b`` reads the seed and options set (``seed()``,
+    ``set_options()``) for its first slot, ``b * _SLOTS_PER_WORLD``."""
+
+    _SLOTS_PER_WORLD = 1
+
+    def _init_problems(self, n_worlds: int) -> None:
+        self._rngs: list[np.random.Generator | None] = [None] * n_worlds
+        self._problem_seeds = [0] * n_worlds
+
+    def _next_problems(self, worlds: Iterable[int], explicit: bool) -> tuple[list[int], list[int]]:
+        """Draw the next problem of each world.
+
+        Seeds and options set with ``seed()`` / ``set_options()`` apply to the next
+        explicit :meth:`reset` only; an automatic reset after an episode ends uses
+        neither, as in ``DummyVecEnv``.
+        """
+        seeds, problems = [], []
+        for b in worlds:
+            slot = b * self._SLOTS_PER_WORLD
+            seed, options = (self._seeds[slot], self._options[slot]) if explicit else (None, None)  # type: ignore[attr-defined]
+            if seed is not None or self._rngs[b] is None:
+                self._rngs[b], _ = seeding.np_random(seed)
+            if seed is not None:
+                self._problem_seeds[b] = int(seed)
+            s, p = choose_problem(self._rngs[b], options, self._problem_seeds[b])
+            seeds.append(s)
+            problems.append(p)
+        if explicit:
+            self._reset_seeds()  # type: ignore[attr-defined]
+            self._reset_options()  # type: ignore[attr-defined]
+        return seeds, problems
+
+
 class SharedAttrs:
     """``get_attr`` and ``set_attr`` of a batched VecEnv whose members are one world's
     agents or worlds of one domain: they share the attributes :data:`SHARED_ATTRS`
@@ -59,7 +94,7 @@ class SharedAttrs:
         )
 
 
-class RoboSoccerVecEnv(SharedAttrs, VecEnv):
+class RoboSoccerVecEnv(WorldProblems, SharedAttrs, VecEnv):
     """``n_envs`` robosoccer envs in one batched world.
 
     :param domain: a domain name, YAML path or :class:`DomainConfig`, or a registered env
@@ -94,32 +129,8 @@ class RoboSoccerVecEnv(SharedAttrs, VecEnv):
             spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32),
         )
         self.metadata = dict(RoboSoccerEnv.metadata)
-        self._rngs: list[np.random.Generator | None] = [None] * n_envs
-        self._problem_seeds = [0] * n_envs
+        self._init_problems(n_envs)
         self._actions: np.ndarray | None = None
-
-    # -- problems -------------------------------------------------------------------------
-    def _next_problems(self, indices: Iterable[int], explicit: bool) -> tuple[list[int], list[int]]:
-        """Draw the next problem of each sub-environment, as its ``RoboSoccerEnv`` would.
-
-        Seeds and options set with ``seed()`` / ``set_options()`` apply to the next
-        explicit :meth:`reset` only; an automatic reset after an episode ends uses
-        neither, as in ``DummyVecEnv``.
-        """
-        seeds, problems = [], []
-        for i in indices:
-            seed, options = (self._seeds[i], self._options[i]) if explicit else (None, None)
-            if seed is not None or self._rngs[i] is None:
-                self._rngs[i], _ = seeding.np_random(seed)
-            if seed is not None:
-                self._problem_seeds[i] = int(seed)
-            s, p = choose_problem(self._rngs[i], options, self._problem_seeds[i])
-            seeds.append(s)
-            problems.append(p)
-        if explicit:
-            self._reset_seeds()
-            self._reset_options()
-        return seeds, problems
 
     def _observe(self) -> np.ndarray:
         return observe(self.config, self.world.state, self.world.entities(), agents=slice(0, 1))[:, 0]
