@@ -24,7 +24,6 @@ for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_var, "1")
 
 import argparse  # noqa: E402
-import platform  # noqa: E402
 import statistics  # noqa: E402
 import sys  # noqa: E402
 import time  # noqa: E402
@@ -34,7 +33,8 @@ from pathlib import Path  # noqa: E402
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
-from sb3_robosoccer import World, __version__  # noqa: E402
+from sb3_robosoccer import World  # noqa: E402
+from sb3_robosoccer.bench import machine_line  # noqa: E402
 from sb3_robosoccer.fileio import atomic_path  # noqa: E402
 from sb3_robosoccer.planners._orca_numpy import reference_actions  # noqa: E402
 from sb3_robosoccer.planners.orca import ORCAPolicy  # noqa: E402
@@ -104,12 +104,7 @@ def main(argv: list[str] | None = None) -> int:
             row["speedup"] = row["numpy_us_per_agent_step"] / row["compiled_us_per_agent_step"]
             rows.append(row)
     table = pd.DataFrame(rows)
-    affinity = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
-    print(
-        f"# sb3_robosoccer {__version__}, numpy {np.__version__}, Python {platform.python_version()}, "
-        f"{platform.machine()} {platform.processor() or ''}, {affinity} core(s) usable; "
-        f"median of {args.repeats} runs over {args.states} states each"
-    )
+    print(machine_line(f"median of {args.repeats} runs over {args.states} states each"))
     print(table.to_string(index=False, float_format=lambda x: f"{x:.3g}"))
     if args.out:
         with atomic_path(args.out) as tmp:

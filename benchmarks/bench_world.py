@@ -17,7 +17,6 @@ for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_var, "1")
 
 import argparse  # noqa: E402
-import platform  # noqa: E402
 import statistics  # noqa: E402
 import sys  # noqa: E402
 import time  # noqa: E402
@@ -26,7 +25,8 @@ from pathlib import Path  # noqa: E402
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
-from sb3_robosoccer import RoboSoccerEnv, TargetToTargetPolicy, World, __version__  # noqa: E402
+from sb3_robosoccer import RoboSoccerEnv, TargetToTargetPolicy, World  # noqa: E402
+from sb3_robosoccer.bench import machine_line  # noqa: E402
 from sb3_robosoccer.fileio import atomic_path  # noqa: E402
 from sb3_robosoccer.observation import observe  # noqa: E402
 
@@ -105,12 +105,7 @@ def main(argv: list[str] | None = None) -> int:
         )
     )
     table = pd.DataFrame(rows)
-    affinity = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
-    print(
-        f"# sb3_robosoccer {__version__}, numpy {np.__version__}, Python {platform.python_version()}, "
-        f"{platform.machine()} {platform.processor() or ''}, {affinity} core(s) usable; "
-        f"median of {args.repeats} runs x {args.steps} steps"
-    )
+    print(machine_line(f"median of {args.repeats} runs x {args.steps} steps"))
     print(table.to_markdown(index=False, floatfmt=".4g") if _has_tabulate() else table.to_string(index=False))
     if args.out:
         with atomic_path(args.out) as tmp:

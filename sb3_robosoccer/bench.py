@@ -382,6 +382,18 @@ def _child(name: str, kwargs: dict[str, Any]) -> tuple[list[dict], int]:
     return rows, peak_kib
 
 
+def machine_line(how: str) -> str:
+    """A benchmark's first output line: versions, the machine, the usable cores and ``how``
+    it measured (``"median of 7 runs x 20 steps"``)."""
+    from sb3_robosoccer import __version__
+
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
+    return (
+        f"# sb3_robosoccer {__version__}, numpy {np.__version__}, Python {platform.python_version()}, "
+        f"{platform.machine()} {platform.processor() or ''}, {cores} core(s) usable; {how}"
+    )
+
+
 def machine_info() -> dict[str, Any]:
     from importlib.metadata import PackageNotFoundError, version
 

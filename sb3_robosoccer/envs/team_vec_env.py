@@ -53,7 +53,7 @@ from stable_baselines3.common.vec_env.base_vec_env import VecEnvIndices, VecEnvS
 from sb3_robosoccer.baselines import baseline_actions, pursuit_actions
 from sb3_robosoccer.domains import DomainConfig, load_domain
 from sb3_robosoccer.envs.robosoccer_env import RoboSoccerEnv
-from sb3_robosoccer.envs.vec_env import SharedAttrs, WorldProblems
+from sb3_robosoccer.envs.vec_env import SharedAttrs, WorldProblems, candidate_actions
 from sb3_robosoccer.observation import (
     observation_bounds,
     observe,
@@ -320,13 +320,8 @@ class RoboSoccerTeamVecEnv(WorldProblems, SharedAttrs, VecEnv):
         :return: (num_envs, K); 0 for inert slots; nothing is committed
         """
         state = self.world.state
-        if state is None:
-            raise RuntimeError("call reset() before score_actions()")
-        actions = np.asarray(actions, dtype=np.float64)
-        if actions.ndim != 3 or actions.shape[0] != self.num_envs or actions.shape[2] != 2:
-            raise ValueError(f"actions must have shape ({self.num_envs}, K, 2), got {actions.shape}")
-        if not np.isfinite(actions).all():
-            raise ValueError("actions must be finite: got NaN or infinite values")
+        actions = candidate_actions(state, actions, self.num_envs)
+        assert state is not None
         B, n, K = self.n_worlds, self.n_members, actions.shape[1]
         cand = actions.reshape(B, n, K, 2).transpose(0, 2, 1, 3)  # (B, K, n, 2)
         repeated = state.repeat(K)

@@ -37,6 +37,22 @@ from sb3_robosoccer.world import World, WorldState
 __all__ = ["RoboSoccerVecEnv", "make_vec_env"]
 
 
+def candidate_actions(state: WorldState | None, actions: np.ndarray, num_envs: int) -> np.ndarray:
+    """``score_actions``' input checked: (num_envs, K, 2) finite float64 candidates.
+
+    :raises RuntimeError: no reset yet
+    :raises ValueError: the shape is wrong, or a value is NaN or infinite
+    """
+    if state is None:
+        raise RuntimeError("call reset() before score_actions()")
+    actions = np.asarray(actions, dtype=np.float64)
+    if actions.ndim != 3 or actions.shape[0] != num_envs or actions.shape[2] != 2:
+        raise ValueError(f"actions must have shape ({num_envs}, K, 2), got {actions.shape}")
+    if not np.isfinite(actions).all():
+        raise ValueError("actions must be finite: got NaN or infinite values")
+    return actions
+
+
 class WorldProblems:
     """The problem draws of a batched VecEnv, per world, as each world's ``RoboSoccerEnv``
     would draw them. World ``b`` reads the seed and options set (``seed()``,
@@ -222,13 +238,7 @@ class RoboSoccerVecEnv(WorldProblems, SharedAttrs, VecEnv):
             ``continuation`` (:func:`~sb3_robosoccer.envs.robosoccer_env.score_controlled`)
         :return: (n_envs, K) the reward each would get; nothing is committed
         """
-        if self.world.state is None:
-            raise RuntimeError("call reset() before score_actions()")
-        actions = np.asarray(actions, dtype=np.float64)
-        if actions.ndim != 3 or actions.shape[0] != self.num_envs or actions.shape[2] != 2:
-            raise ValueError(f"actions must have shape ({self.num_envs}, K, 2), got {actions.shape}")
-        if not np.isfinite(actions).all():
-            raise ValueError("actions must be finite: got NaN or infinite values")
+        actions = candidate_actions(self.world.state, actions, self.num_envs)
         return score_controlled(self.world, actions, horizon, gamma, continuation)
 
     def get_state(self, indices: VecEnvIndices = None) -> WorldState:
