@@ -179,16 +179,40 @@ def test_loss_on_a_fixed_case_equals_the_hand_computation():
 
 def test_compute_loss_uses_the_raw_samples_log_prob():
     model = make_model()
-    obs = th.as_tensor(model.env.reset()).repeat_interleave(2, dim=0)  # 2 states x 2 samples
-    actions = th.tensor([[0.3, -0.2], [1.7, 0.4], [-2.0, -2.0], [0.0, 0.5]])
-    advantages = th.tensor([1.0, -1.0, 0.5, -0.5])
+    obs = th.as_tensor(model.env.reset())  # 2 states, 2 samples each
+    actions = th.tensor([[[0.3, -0.2], [1.7, 0.4]], [[-2.0, -2.0], [0.0, 0.5]]])
+    advantages = th.tensor([[1.0, -1.0], [0.5, -0.5]])
     loss, log_prob, entropy = model.compute_loss(BatchMeanSamples(obs, actions, advantages))
-    with th.no_grad():
-        mean = model.policy.action_net(model.policy.mlp_extractor.forward_actor(obs))
-        expected = th.distributions.Normal(mean, model.policy.log_std.exp()).log_prob(actions).sum(-1)
-    th.testing.assert_close(log_prob.detach(), expected)
-    assert loss.item() == pytest.approx(-(advantages * expected).mean().item(), rel=1e-6)
-    assert entropy.shape == (4,)
+    with th.no_grad():  # every sample scored against its own state's Gaussian, row by row
+        rows = obs.repeat_interleave(2, dim=0)
+        mean = model.policy.action_net(model.policy.mlp_extractor.forward_actor(rows))
+        gaussian = th.distributions.Normal(mean, model.policy.log_std.exp())
+        expected = gaussian.log_prob(actions.reshape(4, 2)).sum(-1)
+    assert log_prob.shape == (2, 2)
+    th.testing.assert_close(log_prob.detach().reshape(4), expected)
+    assert loss.item() == pytest.approx(-(advantages.reshape(4) * expected).mean().item(), rel=1e-6)
+    assert entropy.shape == (2,)
+
+
+def test_grouped_update_has_the_gradient_of_the_repeated_rows():
+    """One evaluation per state gives the gradient of the paper's K x states rows."""
+    model = make_model()
+    obs = th.as_tensor(model.env.reset())
+    samples = model.sample_actions(obs)  # (2, K, 2)
+    K = samples.shape[1]
+    rewards = np.arange(2 * K, dtype=float).reshape(2, K) ** 2
+    advantages = th.as_tensor(batch_mean_advantages(rewards), dtype=th.float32)
+    loss, _, _ = model.compute_loss(BatchMeanSamples(obs, samples, advantages))
+    grads = th.autograd.grad(loss, list(model.policy.parameters()), allow_unused=True)
+    rows = model.policy.get_distribution(obs.repeat_interleave(K, dim=0))
+    flat_loss = batch_mean_loss(rows.log_prob(samples.reshape(2 * K, 2)), advantages.reshape(-1))
+    flat_loss = flat_loss - model.ent_coef * rows.entropy().mean()
+    flat_grads = th.autograd.grad(flat_loss, list(model.policy.parameters()), allow_unused=True)
+    assert loss.item() == pytest.approx(flat_loss.item(), rel=1e-5)
+    for grad, flat in zip(grads, flat_grads, strict=True):
+        assert (grad is None) == (flat is None)
+        if grad is not None:
+            th.testing.assert_close(grad, flat, rtol=1e-4, atol=1e-6)
 
 
 def test_episode_advantages_hand_computation():
@@ -291,7 +315,9 @@ def test_n_steps_batches_decisions_into_one_update():
     model = make_model(n_steps=5)
     model.learn(total_timesteps=2 * 5 * 3)
     assert model._n_updates == 3
-    assert model.rollout_buffer.get().actions.shape == (5 * 2 * 8, 2)
+    samples = model.rollout_buffer.get()  # 5 decisions x 2 envs, each state with its 8 samples
+    assert samples.observations.shape[0] == 5 * 2
+    assert samples.actions.shape == (5 * 2, 8, 2) and samples.advantages.shape == (5 * 2, 8)
 
 
 def test_same_seed_same_weights():

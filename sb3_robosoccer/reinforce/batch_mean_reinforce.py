@@ -10,6 +10,7 @@ import torch as th
 from gymnasium import spaces
 from stable_baselines3.common.buffers import RolloutBuffer
 from stable_baselines3.common.callbacks import BaseCallback
+from stable_baselines3.common.distributions import Distribution
 from stable_baselines3.common.on_policy_algorithm import OnPolicyAlgorithm
 from stable_baselines3.common.policies import BasePolicy
 from stable_baselines3.common.type_aliases import GymEnv, MaybeCallback, Schedule
@@ -33,10 +34,11 @@ BRANCH_CONTINUATIONS = ("hold", "baseline")
 
 
 def batch_mean_loss(log_prob: th.Tensor, advantages: th.Tensor) -> th.Tensor:
-    """The policy-gradient loss ``-mean(A * log pi(a | s))`` over all rows of an update.
+    """The policy-gradient loss ``-mean(A * log pi(a | s))`` over all samples of an update.
 
-    :param log_prob: (N,) log-probabilities of the raw sampled actions
-    :param advantages: (N,) their advantages (constants: no gradient flows through them)
+    :param log_prob: log-probabilities of the raw sampled actions, any shape
+    :param advantages: their advantages, the same shape (constants: no gradient flows
+        through them)
     """
     return -(advantages.detach() * log_prob).mean()
 
@@ -339,27 +341,30 @@ class BatchMeanREINFORCE(OnPolicyAlgorithm):
     def log_prob_of_samples(self, obs: th.Tensor, actions: th.Tensor) -> th.Tensor:
         """``log pi(actions[s, k] | obs[s])`` of K samples per state.
 
-        The (n, K, act_dim) samples are flattened to (n * K, act_dim) rows, each with its
-        own state, before ``log_prob``: SB3's Gaussian sums the log-density over every
-        axis after the first, so a (K, n, act_dim) tensor would be summed over envs.
+        The policy runs once per state; the K samples of a state are scored against its
+        one Gaussian (the (K, n, act_dim) samples broadcast over the (n, act_dim)
+        distribution, the log-density summed over the action axis only).
 
         :param obs: (n, *obs_shape)
         :param actions: (n, K, act_dim)
         :return: (n, K)
         """
-        n, K = actions.shape[:2]
-        rows = obs.repeat_interleave(K, dim=0)
-        log_prob = self.policy.get_distribution(rows).log_prob(actions.reshape(n * K, -1))
-        return log_prob.reshape(n, K)
+        return self._grouped_log_prob(self.policy.get_distribution(obs), actions)
+
+    @staticmethod
+    def _grouped_log_prob(distribution: Distribution, actions: th.Tensor) -> th.Tensor:
+        """(n, K) log-densities of (n, K, act_dim) samples under a batch-(n, act_dim) Gaussian."""
+        return distribution.distribution.log_prob(actions.transpose(0, 1)).sum(dim=-1).transpose(0, 1)
 
     def compute_loss(self, samples: BatchMeanSamples) -> tuple[th.Tensor, th.Tensor, th.Tensor]:
         """The loss of one update and what it is made of.
 
-        :return: ``(loss, log_prob (N,), entropy (N,))`` with ``loss =
-            batch_mean_loss(log_prob, advantages) - ent_coef * mean(entropy)``
+        :return: ``(loss, log_prob (S, G), entropy (S,))`` with ``loss =
+            batch_mean_loss(log_prob, advantages) - ent_coef * mean(entropy)``; every
+            state's G samples share one evaluation of the policy
         """
         distribution = self.policy.get_distribution(samples.observations)
-        log_prob = distribution.log_prob(samples.actions)
+        log_prob = self._grouped_log_prob(distribution, samples.actions)
         entropy = distribution.entropy()
         assert entropy is not None  # a Gaussian has one
         loss = batch_mean_loss(log_prob, samples.advantages) - self.ent_coef * entropy.mean()

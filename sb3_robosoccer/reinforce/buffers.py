@@ -6,8 +6,8 @@ both modes:
 
 - :class:`BranchRolloutBuffer` (``advantage="branch"``): per decision and env, the state
   and its K sampled actions with their one-step rewards; the advantage of each is its
-  reward minus the mean of the K (:func:`batch_mean_advantages`). Its rows are the K
-  samples of every state, the observation repeated K times.
+  reward minus the mean of the K (:func:`batch_mean_advantages`). Its groups are the
+  states, each with its K samples: the policy is evaluated once per state.
 - :class:`EpisodeRolloutBuffer` (``advantage="episode"``): per env, K whole rollouts
   from one start state; the advantage of a step is its discounted return minus the mean
   of the returns of the K rollouts at the same time step (:func:`episode_advantages`).
@@ -35,11 +35,12 @@ NORMALIZE_EPS = 1e-8
 
 
 class BatchMeanSamples(NamedTuple):
-    """Rows of one update: ``log pi(actions[j] | observations[j])`` is weighted by ``advantages[j]``.
+    """The samples of one update, grouped by state: ``log pi(actions[s, g] | observations[s])``
+    is weighted by ``advantages[s, g]``, so the policy is evaluated once per state.
 
-    :param observations: (N, *obs_shape)
-    :param actions: (N, act_dim) the raw (unclipped) samples of the policy
-    :param advantages: (N,)
+    :param observations: (S, *obs_shape)
+    :param actions: (S, G, act_dim) the raw (unclipped) samples of the policy in each state
+    :param advantages: (S, G)
     """
 
     observations: th.Tensor
@@ -166,14 +167,13 @@ class BranchRolloutBuffer:
         self.advantages[: self.pos] = batch_mean_advantages(self.rewards[: self.pos], normalize)
 
     def get(self) -> BatchMeanSamples:
-        """All K x states rows, state-major: row ``s * K + k`` is sample k of state s."""
+        """Every recorded state (step-major, then env) with its K samples (G = K)."""
         K = self.n_action_samples
-        obs = self.observations[: self.pos].reshape(-1, *self.obs_shape)
         to = self._to_torch
         return BatchMeanSamples(
-            observations=to(np.repeat(obs, K, axis=0)),
-            actions=to(self.actions[: self.pos].reshape(-1, self.action_dim)),
-            advantages=to(self.advantages[: self.pos].reshape(-1)),
+            observations=to(self.observations[: self.pos].reshape(-1, *self.obs_shape)),
+            actions=to(self.actions[: self.pos].reshape(-1, K, self.action_dim)),
+            advantages=to(self.advantages[: self.pos].reshape(-1, K)),
         )
 
     def _to_torch(self, array: np.ndarray) -> th.Tensor:
@@ -236,14 +236,14 @@ class EpisodeRolloutBuffer:
         ]
 
     def get(self) -> BatchMeanSamples:
-        """Every recorded step once, env-major, then rollout, then time."""
+        """Every recorded step once (its own state, G = 1), env-major, then rollout, then time."""
         obs = [o for env in self.observations for rollout in env for o in rollout]
         actions = [a for env in self.actions for rollout in env for a in rollout]
         to = self._to_torch
         return BatchMeanSamples(
             observations=to(np.stack(obs).reshape(-1, *self.obs_shape)),
-            actions=to(np.stack(actions)),
-            advantages=to(np.concatenate(self.advantages)),
+            actions=to(np.stack(actions)[:, None]),
+            advantages=to(np.concatenate(self.advantages)[:, None]),
         )
 
     def _to_torch(self, array: np.ndarray) -> th.Tensor:
