@@ -110,3 +110,25 @@ def test_ppo_trains_saves_and_loads_with_each_extractor(name, tmp_path):
     np.testing.assert_allclose(
         loaded.predict(o, deterministic=True)[0], model.predict(o, deterministic=True)[0], atol=1e-6
     )
+
+
+def test_the_graph_adjacency_is_the_masked_normalised_gaussian(obs):
+    ext = _extractor("graph", obs)
+    _, slots, mask = ext_module.split_entities(obs)
+    nodes = th.cat([th.ones_like(mask[:, :1]), mask], dim=1)
+    pos = th.cat([th.zeros_like(slots[:, :1, :2]), slots[..., :2]], dim=1)
+    with th.no_grad():
+        weight, geometry = ext.adjacency(pos, nodes)
+    # The reference, directly: Gaussian of the pairwise distances, absent columns 0.
+    reference = th.exp(-(th.cdist(pos.double(), pos.double()) ** 2) / ext.length_scale**2)
+    reference = reference * nodes.unsqueeze(1)
+    reference = reference / reference.sum(-1, keepdim=True)
+    present = nodes.unsqueeze(-1).expand_as(weight)
+    th.testing.assert_close(weight[present].double(), reference[present], atol=1e-5, rtol=1e-4)
+    to_present_from_absent = nodes.unsqueeze(-1) & ~nodes.unsqueeze(1)
+    assert (weight[to_present_from_absent] == 0).all()  # an absent node sends nothing, exactly
+    offset = th.einsum("bij,bijk->bik", reference, pos.double().unsqueeze(1) - pos.double().unsqueeze(2))
+    mean_sq = (reference * th.cdist(pos.double(), pos.double()) ** 2).sum(-1)
+    th.testing.assert_close(geometry[nodes][:, :2].double(), offset[nodes], atol=1e-4, rtol=1e-4)
+    th.testing.assert_close(geometry[nodes][:, 2].double(), mean_sq[nodes], atol=1e-4, rtol=1e-4)
+    assert (~mask).any() and th.isfinite(weight).all() and th.isfinite(geometry).all()

@@ -166,17 +166,19 @@ class EntityGraphExtractor(_EntityExtractor):
     """Message passing over the graph of the agent and all its entities, weighted by distance.
 
     Node 0 is the agent (at the origin of its egocentric frame), nodes 1..S its
-    entities; every pair of present nodes is linked, with the weight
-    ``a_ij = exp(-|p_i - p_j| / length_scale)`` normalised over j (no self-loops, masked
-    nodes weigh 0): a Gaussian-free, distance-decaying adjacency, so that near entities
+    entities; every pair of present nodes is linked, self-loops included, with the
+    Gaussian weight ``a_ij = exp(-|p_i - p_j|^2 / length_scale^2)`` normalised over j
+    (masked nodes weigh exactly 0: they are placed far away), so that near entities
     dominate a node's messages (SchNet- and GCN-like). A round updates every node as
 
-        h_i <- h_i + relu(U h_i + sum_j a_ij V h_j + W sum_j a_ij (p_j - p_i, d_ij)),
+        h_i <- h_i + relu(U h_i + sum_j a_ij V h_j + W g_i),
 
-    ``n_layers`` rounds, then the output reads the agent node and the masked mean of all
-    nodes. The aggregation is two batched matrix products per round (no gather, no
-    top-k), which is what keeps batched inference within a few microseconds per agent;
-    the graph network the paper's future work proposes, in a few lines of torch (so
+    with ``g_i = (sum_j a_ij (p_j - p_i), sum_j a_ij |p_j - p_i|^2)`` the weighted relative
+    geometry. ``n_layers`` rounds, then the output reads the agent node and the masked
+    mean of all nodes. The adjacency is one batched matrix product and one exponential,
+    the aggregation one batched product per round (no gather, no top-k, no square
+    root), which is what keeps batched inference within 20 us per agent; the graph
+    network the paper's future work proposes, in a few lines of torch (so
     torch-geometric would add a dependency without earning its place).
 
     :param observation_space: an ``entities`` observation space
@@ -184,14 +186,14 @@ class EntityGraphExtractor(_EntityExtractor):
     :param embed_dim: node state size
     :param n_layers: rounds of message passing
     :param length_scale: distance (field-scaled units, as in the observation: 2 / field
-        length per metre) over which an edge's weight falls by e
+        length per metre) at which an edge's weight falls to 1/e
     """
 
     def __init__(
         self,
         observation_space: gym.spaces.Box,
         features_dim: int = 64,
-        embed_dim: int = 32,
+        embed_dim: int = 16,
         n_layers: int = 2,
         length_scale: float = 0.2,
     ) -> None:
@@ -207,20 +209,31 @@ class EntityGraphExtractor(_EntityExtractor):
         self.sender = nn.ModuleList(nn.Linear(embed_dim, embed_dim, bias=False) for _ in range(n_layers))
         self.out = _mlp([2 * embed_dim, features_dim])
 
+    def adjacency(self, pos: th.Tensor, nodes: th.Tensor) -> tuple[th.Tensor, th.Tensor]:
+        """Row-normalised Gaussian weights of (B, n, 2) positions and the geometry g.
+
+        :return: ``(a (B, n, n), g (B, n, 3))``; a masked node's column is exactly 0
+        """
+        # A masked node sits at least 20 length scales beyond the field (positions are
+        # within a few units): its weight exp(-(20 + ...)^2) underflows to exactly 0.
+        far = 20.0 * self.length_scale + 20.0
+        pos = pos.masked_fill(~nodes.unsqueeze(-1), far)
+        sq = (pos * pos).sum(-1, keepdim=True)  # (B, n, 1)
+        inv = 1.0 / self.length_scale**2
+        # -|p_i - p_j|^2 / l^2 = (2 p_i.p_j - |p_i|^2 - |p_j|^2) / l^2, clamped at 0 against rounding.
+        logits = th.baddbmm((sq + sq.transpose(1, 2)).mul_(-inv), pos, pos.transpose(1, 2), alpha=2.0 * inv)
+        weight = logits.clamp_(max=0.0).exp_()
+        weight = weight.div_(weight.sum(-1, keepdim=True))  # >= the self-loop's 1 in a present row
+        moments = th.bmm(weight, th.cat([pos, sq], dim=-1))  # sum_j a_ij (p_j, |p_j|^2)
+        mean_sq = moments[..., 2:] - 2.0 * (pos * moments[..., :2]).sum(-1, keepdim=True) + sq
+        return weight, th.cat([moments[..., :2] - pos, mean_sq], dim=-1)
+
     def encode(self, obs: th.Tensor) -> th.Tensor:
         own, slots, mask = split_entities(obs)
         h = th.cat([self.own(own).unsqueeze(1), self.entity(slots)], dim=1)  # (B, n = 1 + S, F)
         nodes = th.cat([th.ones_like(mask[:, :1]), mask], dim=1)  # the agent node is always there
         pos = th.cat([th.zeros_like(slots[:, :1, :2]), slots[..., :2]], dim=1)  # (B, n, 2)
-        n = pos.shape[1]
-        dist = th.cdist(pos, pos)  # (B, n, n)
-        weight = th.exp(dist * (-1.0 / self.length_scale))
-        absent = ~nodes.unsqueeze(1) | th.eye(n, dtype=th.bool, device=obs.device)  # and no self-loops
-        weight = weight.masked_fill_(absent, 0.0)
-        weight = weight / weight.sum(-1, keepdim=True).clamp(min=1e-12)  # rows of lone nodes stay 0
-        # sum_j a_ij (p_j - p_i, d_ij): the same for every round.
-        offset = th.bmm(weight, pos) - weight.sum(-1, keepdim=True) * pos
-        geometry = th.cat([offset, (weight * dist).sum(-1, keepdim=True)], dim=-1)  # (B, n, 3)
+        weight, geometry = self.adjacency(pos, nodes)
         for receiver, sender in zip(self.receiver, self.sender, strict=True):
             own_part = receiver(th.cat([h, geometry], dim=-1))
             h = h + th.relu(th.baddbmm(own_part, weight, sender(h)))
