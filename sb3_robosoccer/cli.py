@@ -437,14 +437,15 @@ def train(
     task = bar.add_task("train", total=None, stats="")
 
     def report(step: int, target: int, stats: dict[str, float]) -> None:
+        if not bar.live.is_started:  # shown from the first report: a run that fails to build shows none
+            bar.start()
         text = " ".join(f"{k} {v:.3g}" for k, v in stats.items())
         bar.update(task, completed=step, total=target, stats=text)
 
     try:
-        with bar:
-            result = run_training(
-                cfg, run_dir, resume=resume is not None, force=force, progress=report, verbose=verbose
-            )
+        result = run_training(
+            cfg, run_dir, resume=resume is not None, force=force, progress=report, verbose=verbose
+        )
     except TrainingInterrupted as exc:
         typer.echo(
             f"interrupted: checkpoint saved to {exc.checkpoint}; continue with: "
@@ -452,6 +453,9 @@ def train(
             err=True,
         )
         raise typer.Exit(130) from None
+    finally:
+        if bar.live.is_started:
+            bar.stop()
     typer.echo(
         f"trained {result.training_steps} steps ({result.num_timesteps} env steps) in "
         f"{result.wall_time_s:.1f} s: {result.model_path}"

@@ -318,6 +318,17 @@ def test_a_config_the_algorithm_rejects_leaves_no_config_behind(tmp_path):
     assert not (tmp_path / "run").exists()
 
 
+def test_a_config_the_algorithm_rejects_is_one_line_with_the_progress_bar_on(tmp_path):
+    """The bar starts with the first training step: a model that fails to build shows none."""
+    cfg = tmp_path / "tiny.yaml"
+    cfg.write_text(yaml.safe_dump({**TINY, "hyperparams": {"n_steps": 0}}))
+    result = runner.invoke(app, ["train", "--config", str(cfg), "--out", str(tmp_path / "run")])
+    assert result.exit_code == 1
+    assert result.output.splitlines() == [result.output.strip()]
+    assert result.output.startswith("error: cannot build the batch_mean_reinforce model: n_steps")
+    assert not (tmp_path / "run").exists()
+
+
 def test_a_bad_override_is_named_not_the_file(tmp_path):
     cfg = tmp_path / "tiny.yaml"
     cfg.write_text(yaml.safe_dump(TINY))
