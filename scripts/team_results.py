@@ -42,7 +42,7 @@ def _run(kind: str, path: str | None, domain, name: str, opponents=None) -> pd.D
 def _paired_rows(episodes: pd.DataFrame, a: str, b: str, **labels: str) -> list[dict]:
     paired = summarize(paired_differences(episodes, a, b).assign(policy=f"{a} - {b}"), METRICS)
     rows = []
-    for row in paired[paired.seed == "all"].itertuples():
+    for row in paired[paired.seed.isna()].itertuples():  # the rows over every seed
         excludes_zero = row.ci95_low > 0 or row.ci95_high < 0
         better = (a if (row.mean > 0) == HIGHER_IS_BETTER[row.metric] else b) if excludes_zero else "neither"
         rows.append(
