@@ -28,6 +28,8 @@ Default sizes are chosen for batched inference within 20 us per agent on one cor
 
 from __future__ import annotations
 
+import math
+
 import gymnasium as gym
 import torch as th
 from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
@@ -62,6 +64,10 @@ def _mlp(sizes: list[int], activation: type[nn.Module] = nn.ReLU) -> nn.Sequenti
         layers.append(activation())
     return nn.Sequential(*layers)
 
+
+#: The graph's log edge weight below which an edge weighs exactly 0 (e^-80 is about
+#: 1.8e-35, above float32's smallest normal number).
+WEIGHT_FLOOR = -80.0
 
 #: Rows per block in inference: the intermediates of a block of 128 agents with a few
 #: dozen slots stay in the cache, which makes batched inference about twice as fast.
@@ -168,7 +174,8 @@ class EntityGraphExtractor(_EntityExtractor):
     Node 0 is the agent (at the origin of its egocentric frame), nodes 1..S its
     entities; every pair of present nodes is linked, self-loops included, with the
     Gaussian weight ``a_ij = exp(-|p_i - p_j|^2 / length_scale^2)`` normalised over j
-    (masked nodes weigh exactly 0: they are placed far away), so that near entities
+    (masked nodes weigh exactly 0: they are placed far away; so does any edge whose
+    weight is below e^-80), so that near entities
     dominate a node's messages (SchNet- and GCN-like). A round updates every node as
 
         h_i <- h_i + relu(U h_i + sum_j a_ij V h_j + W g_i),
@@ -220,10 +227,12 @@ class EntityGraphExtractor(_EntityExtractor):
         pos = pos.masked_fill(~nodes.unsqueeze(-1), far)
         sq = (pos * pos).sum(-1, keepdim=True)  # (B, n, 1)
         inv = 1.0 / self.length_scale**2
-        # -|p_i - p_j|^2 / l^2 = (2 p_i.p_j - |p_i|^2 - |p_j|^2) / l^2, clamped at 0 against rounding.
+        # -|p_i - p_j|^2 / l^2 = (2 p_i.p_j - |p_i|^2 - |p_j|^2) / l^2, clamped at 0 against
+        # rounding, and at WEIGHT_FLOOR, whose weight is then subtracted: a weight below
+        # e^-80 is exactly 0 instead of a subnormal number (which would slow every product).
         logits = th.baddbmm((sq + sq.transpose(1, 2)).mul_(-inv), pos, pos.transpose(1, 2), alpha=2.0 * inv)
-        weight = logits.clamp_(max=0.0).exp_()
-        weight = weight.div_(weight.sum(-1, keepdim=True))  # >= the self-loop's 1 in a present row
+        weight = logits.clamp_(min=WEIGHT_FLOOR, max=0.0).exp_().sub_(math.exp(WEIGHT_FLOOR))
+        weight = weight.div_(weight.sum(-1, keepdim=True))  # about the self-loop's 1 or more in a present row
         moments = th.bmm(weight, th.cat([pos, sq], dim=-1))  # sum_j a_ij (p_j, |p_j|^2)
         mean_sq = moments[..., 2:] - 2.0 * (pos * moments[..., :2]).sum(-1, keepdim=True) + sq
         return weight, th.cat([moments[..., :2] - pos, mean_sq], dim=-1)
