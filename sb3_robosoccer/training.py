@@ -114,7 +114,9 @@ class TrainConfig:
     :param checkpoint_every: write a checkpoint every this many training steps
     :param log_interval: write the logs every this many training steps
     :param policy: the policy alias (``"MlpPolicy"``)
-    :param hyperparams: constructor arguments of the algorithm (``learning_rate``, ...)
+    :param hyperparams: constructor arguments of the algorithm (``learning_rate``, ...);
+        ``learning_rate``, ``clip_range`` and ``clip_range_vf`` also take rl-zoo3's
+        ``lin_X``: from X linearly down to 0 at the end of the run (:class:`LinearDecay`)
     :param policy_kwargs: arguments of the policy; ``activation_fn``,
         ``optimizer_class`` and ``features_extractor_class`` by name (``tanh``, ``relu``;
         ``adam``, ``adamw``, ``sgd``; ``deepsets``, ``attention``, ``graph``: the set and
@@ -246,10 +248,18 @@ def _validate(config: TrainConfig, source: str) -> TrainConfig:
         if key not in params or key in _RESERVED:
             allowed = ", ".join(sorted(set(params) - _RESERVED - {"_init_setup_model"}))
             raise err(f"hyperparams.{key}", f"unknown for {config.algorithm} (expected one of {allowed})")
-        if key == "learning_rate" and (
+        if key in SCHEDULED and isinstance(value, str):
+            start = _linear_start(value)
+            if start is None:
+                raise err(f"hyperparams.{key}", f"must be a number or lin_<number > 0>, got {value!r}")
+            if config.algorithm == "batch_mean_reinforce" and (
+                config.hyperparams.get("advantage", "branch") == "episode"
+            ):
+                raise err(f"hyperparams.{key}", "lin_ needs a known run length: not with advantage: episode")
+        elif key == "learning_rate" and (
             isinstance(value, bool) or not isinstance(value, (int, float)) or not value > 0
         ):
-            raise err("hyperparams.learning_rate", f"must be a number > 0, got {value!r}")
+            raise err("hyperparams.learning_rate", f"must be a number > 0 or lin_<number>, got {value!r}")
     _check_device(config.device, err)
     if config.policy not in config.algorithm_class.policy_aliases and config.policy not in POLICIES:
         allowed = [*config.algorithm_class.policy_aliases, *POLICIES]
@@ -389,8 +399,39 @@ def build_env(config: TrainConfig) -> VecEnv:
     return make_vec_env(config.domain_config(), n_envs=config.n_envs, seed=config.seed)
 
 
+#: Hyperparameters that take a schedule in a config: ``lin_X`` (:class:`LinearDecay`).
+SCHEDULED = ("learning_rate", "clip_range", "clip_range_vf")
+
+
+@dataclass(frozen=True)
+class LinearDecay:
+    """rl-zoo3's ``lin_X``: ``start`` times SB3's progress remaining, which SB3 moves after
+    each rollout, so the u-th of N training steps runs at ``X (1 - u / N)``, down to 0 at
+    the last (a resumed run continues the same line). Picklable: saved with the model."""
+
+    start: float
+
+    def __call__(self, progress_remaining: float) -> float:
+        return self.start * progress_remaining
+
+
+def _linear_start(value: str) -> float | None:
+    """X of ``lin_X`` (X a number > 0), else None."""
+    if not value.startswith("lin_"):
+        return None
+    try:
+        start = float(value[len("lin_") :])
+    except ValueError:
+        return None
+    return start if start > 0 and np.isfinite(start) else None
+
+
 def build_model(config: TrainConfig, env: VecEnv, tensorboard_log: str | None = None) -> BaseAlgorithm:
-    """A fresh model of the configured algorithm on ``env``."""
+    """A fresh model of the configured algorithm on ``env`` (``lin_X`` values as :class:`LinearDecay`)."""
+    hyperparams = {
+        key: LinearDecay(_linear_start(value)) if key in SCHEDULED and isinstance(value, str) else value
+        for key, value in config.hyperparams.items()
+    }
     return config.algorithm_class(
         POLICIES.get(config.policy, config.policy),
         env,
@@ -398,7 +439,7 @@ def build_model(config: TrainConfig, env: VecEnv, tensorboard_log: str | None = 
         device=config.device,
         tensorboard_log=tensorboard_log,
         policy_kwargs=_policy_kwargs(config) or None,
-        **config.hyperparams,
+        **hyperparams,
     )
 
 

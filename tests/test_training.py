@@ -8,6 +8,7 @@ import signal
 from pathlib import Path
 
 import numpy as np
+import pandas as pd
 import pytest
 import torch as th
 import yaml
@@ -17,8 +18,10 @@ from sb3_robosoccer.cli import app
 from sb3_robosoccer.config import ConfigError
 from sb3_robosoccer.reinforce import BatchMeanREINFORCE
 from sb3_robosoccer.training import (
+    LinearDecay,
     TrainingInterrupted,
     build_env,
+    build_model,
     builtin_train_config,
     list_checkpoints,
     load_train_config,
@@ -74,12 +77,18 @@ def test_paper_config_is_the_paper_protocol():
     assert c.domain_config().name == "simple" and c.domain_config().observation.n_closest == 10
 
 
+LIN, BADS = "lin_<number > 0>, got", ("lin_x", "lin_-1", "fast", "lin_inf")
 BAD = [
     ({"algorithm": "dqn"}, "algorithm: unknown algorithm 'dqn'"),
     ({"lerning_rate": 1.0}, "lerning_rate: unknown key"),
     ({"hyperparams": {"learning_rate": 0}}, "hyperparams.learning_rate: must be a number > 0"),
     ({"hyperparams": {"learning_rate": -1e-3}}, "hyperparams.learning_rate: must be a number > 0"),
     ({"hyperparams": {"clip_range": 0.2}}, "hyperparams.clip_range: unknown for batch_mean_reinforce"),
+    *[({"hyperparams": {"learning_rate": b}}, f"learning_rate: must be a number or {LIN}") for b in BADS],
+    (
+        {"hyperparams": {"learning_rate": "lin_1e-3", "advantage": "episode"}},
+        "hyperparams.learning_rate: lin_ needs a known run length",
+    ),
     ({"n_envs": 0}, "n_envs: must be >= 1"),
     ({"training_steps": "many"}, "training_steps: must be an integer"),
     ({"domain": "nowhere"}, "domain: unknown domain 'nowhere'"),
@@ -94,6 +103,25 @@ def test_bad_configs_are_one_line_errors(change, message):
         parse_train_config({**TINY, **change}, "run.yaml")
     assert message in str(info.value) and "\n" not in str(info.value)
     assert str(info.value).startswith("run.yaml")
+
+
+def test_lin_learning_rate_decays_to_zero_over_the_run_and_is_saved(tmp_path):
+    config = parse_train_config(
+        {**TINY, "hyperparams": {**TINY["hyperparams"], "learning_rate": "lin_2e-3"}}, "t"
+    )
+    assert config.hyperparams["learning_rate"] == "lin_2e-3"  # the config keeps rl-zoo3's notation
+    result = train(config, tmp_path / "run")
+    progress = pd.read_csv(tmp_path / "run" / "progress.csv")["train/learning_rate"].dropna().to_numpy()
+    steps = config.training_steps
+    # the u-th update (1-based) runs at 2e-3 * (1 - u / steps): SB3 moves its progress after each rollout
+    assert progress[0] == pytest.approx(2e-3 * (1 - 1 / steps)) and np.all(np.diff(progress) < 0)
+    model = BatchMeanREINFORCE.load(result.model_path, device="cpu")
+    assert model.lr_schedule(0.25) == pytest.approx(5e-4)
+    assert LinearDecay(2e-3)(1.0) == 2e-3 and LinearDecay(2e-3)(0.0) == 0.0
+    ppo = parse_train_config(
+        {"algorithm": "ppo", "domain": "simple", "n_envs": 2, "hyperparams": {"clip_range": "lin_0.2"}}, "p"
+    )
+    assert build_model(ppo, build_env(ppo)).clip_range(0.5) == pytest.approx(0.1)
 
 
 def test_missing_and_malformed_files(tmp_path):
