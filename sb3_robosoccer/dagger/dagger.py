@@ -39,20 +39,18 @@ from typing import Any, ClassVar
 
 import numpy as np
 import torch as th
-from gymnasium import spaces
 from stable_baselines3.common.buffers import RolloutBuffer
 from stable_baselines3.common.callbacks import BaseCallback
-from stable_baselines3.common.on_policy_algorithm import OnPolicyAlgorithm
 from stable_baselines3.common.policies import ActorCriticPolicy, BasePolicy
 from stable_baselines3.common.type_aliases import GymEnv, Schedule
 from stable_baselines3.common.utils import obs_as_tensor
 from stable_baselines3.common.vec_env import VecEnv
 
+from sb3_robosoccer.actor_only import ActorOnlyAlgorithm, radial_predict
 from sb3_robosoccer.dagger.policies import MlpPolicy
 from sb3_robosoccer.envs.multi_vec_env import MultiDomainVecEnv
 from sb3_robosoccer.envs.vec_env import RoboSoccerVecEnv
 from sb3_robosoccer.planners.mpc import MPCPolicy
-from sb3_robosoccer.reinforce.batch_mean_reinforce import radial_predict
 
 __all__ = ["EXPERTS", "DAgger", "expert_labels"]
 
@@ -90,7 +88,7 @@ def expert_labels(env: VecEnv, experts: list[Any]) -> np.ndarray:
     return labels
 
 
-class DAgger(OnPolicyAlgorithm):
+class DAgger(ActorOnlyAlgorithm):
     """DAgger with a state planner as the expert (see the module docstring).
 
     :param policy: the policy (``"MlpPolicy"``: SB3's ``ActorCriticPolicy``)
@@ -157,21 +155,13 @@ class DAgger(OnPolicyAlgorithm):
             env,
             learning_rate=learning_rate,
             n_steps=n_steps,
-            gamma=0.99,  # unused: no returns
-            gae_lambda=1.0,
-            ent_coef=0.0,
-            vf_coef=0.0,
-            max_grad_norm=max_grad_norm,  # type: ignore[arg-type]
-            use_sde=False,
-            sde_sample_freq=-1,
+            max_grad_norm=max_grad_norm,
             stats_window_size=stats_window_size,
             tensorboard_log=tensorboard_log,
             policy_kwargs=policy_kwargs,
             verbose=verbose,
             seed=seed,
             device=device,
-            _init_setup_model=False,
-            supported_action_spaces=(spaces.Box,),
         )
         self.batch_size = int(batch_size)
         self.gradient_steps = int(gradient_steps)
@@ -200,10 +190,7 @@ class DAgger(OnPolicyAlgorithm):
         self.rollout_buffer = RolloutBuffer(
             1, self.observation_space, self.action_space, device=self.device, n_envs=self.n_envs
         )
-        self.policy = self.policy_class(  # type: ignore[assignment]
-            self.observation_space, self.action_space, self.lr_schedule, use_sde=False, **self.policy_kwargs
-        )
-        self.policy = self.policy.to(self.device)
+        self._build_policy()
 
     def set_random_seed(self, seed: int | None = None) -> None:
         """Seed Python, numpy, torch, the env, and who follows the expert."""

@@ -7,16 +7,15 @@ from typing import Any, ClassVar, Literal, TypeVar
 
 import numpy as np
 import torch as th
-from gymnasium import spaces
 from stable_baselines3.common.buffers import RolloutBuffer
 from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.distributions import Distribution
-from stable_baselines3.common.on_policy_algorithm import OnPolicyAlgorithm
 from stable_baselines3.common.policies import BasePolicy
 from stable_baselines3.common.type_aliases import GymEnv, MaybeCallback, Schedule
 from stable_baselines3.common.utils import obs_as_tensor, safe_mean
 from stable_baselines3.common.vec_env import VecEnv
 
+from sb3_robosoccer.actor_only import ActorOnlyAlgorithm, radial_clip, radial_predict
 from sb3_robosoccer.reinforce.buffers import (
     BatchMeanSamples,
     BranchRolloutBuffer,
@@ -43,31 +42,7 @@ def batch_mean_loss(log_prob: th.Tensor, advantages: th.Tensor) -> th.Tensor:
     return -(advantages.detach() * log_prob).mean()
 
 
-def radial_predict(
-    policy: BasePolicy, observation: np.ndarray | dict[str, np.ndarray], deterministic: bool
-) -> np.ndarray:
-    """``policy``'s actions for ``observation`` (one or a batch), scaled to length at most
-    1 (:func:`radial_clip`) instead of SB3's clipping per component."""
-    policy.set_training_mode(False)
-    obs_tensor, vectorized = policy.obs_to_tensor(observation)
-    with th.no_grad():
-        actions = policy._predict(obs_tensor, deterministic=deterministic)
-    actions = radial_clip(actions.cpu().numpy().reshape((-1, *policy.action_space.shape)))  # type: ignore[misc]
-    return actions if vectorized else actions.squeeze(axis=0)
-
-
-def radial_clip(actions: np.ndarray) -> np.ndarray:
-    """Scale every action (last axis) down to length at most 1, keeping its direction.
-
-    The world applies exactly this clipping (``a / max(1, |a|)``), so a radially clipped
-    action moves the agent as the raw one does, and it lies inside ``Box(-1, 1)``.
-    """
-    actions = np.asarray(actions)
-    norm = np.linalg.norm(actions, axis=-1, keepdims=True)
-    return (actions / np.maximum(1.0, norm)).astype(actions.dtype, copy=False)
-
-
-class BatchMeanREINFORCE(OnPolicyAlgorithm):
+class BatchMeanREINFORCE(ActorOnlyAlgorithm):
     """Batch-mean advantage REINFORCE (the paper's learner, ``SPEC.md`` "Learning").
 
     **Branch mode** (``advantage="branch"``, the paper). At every decision, in every env,
@@ -208,20 +183,14 @@ class BatchMeanREINFORCE(OnPolicyAlgorithm):
             learning_rate=learning_rate,
             n_steps=n_steps,
             gamma=gamma,
-            gae_lambda=1.0,  # no value function, no GAE
             ent_coef=ent_coef,
-            vf_coef=0.0,  # the value head is unused
-            max_grad_norm=max_grad_norm,  # type: ignore[arg-type]
-            use_sde=False,
-            sde_sample_freq=-1,
+            max_grad_norm=max_grad_norm,
             stats_window_size=stats_window_size,
             tensorboard_log=tensorboard_log,
             policy_kwargs=policy_kwargs,
             verbose=verbose,
             seed=seed,
             device=device,
-            _init_setup_model=False,
-            supported_action_spaces=(spaces.Box,),
         )
         self.n_action_samples = int(n_action_samples)
         self.advantage = advantage
@@ -270,10 +239,7 @@ class BatchMeanREINFORCE(OnPolicyAlgorithm):
                 gamma=self.gamma,
                 device=self.device,
             )
-        self.policy = self.policy_class(  # type: ignore[assignment]
-            self.observation_space, self.action_space, self.lr_schedule, use_sde=False, **self.policy_kwargs
-        )
-        self.policy = self.policy.to(self.device)
+        self._build_policy()
         self._maybe_recommend_cpu(mlp_class_name=BatchMeanPolicy.__name__)
 
     def set_random_seed(self, seed: int | None = None) -> None:
