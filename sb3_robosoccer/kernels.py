@@ -489,6 +489,18 @@ def _agent_events(
     return gap_min, hit, got, r, count
 
 
+@njit(cache=True, inline="always")
+def _in_play_and_current(
+    b: int, progress: np.ndarray, agent_targets: np.ndarray, M: int, in_play: np.ndarray, current: np.ndarray
+) -> None:
+    """World ``b``'s agents in play (progress below M) and their current targets (the
+    last one for an agent done), from ``progress`` (B, A), into the scratch rows."""
+    for a in range(progress.shape[1]):
+        p = progress[b, a]
+        in_play[a] = p < M
+        current[a] = agent_targets[b, a, min(p, M - 1)]
+
+
 @njit(cache=True)
 def _step_world(
     b: int,
@@ -564,10 +576,8 @@ def _step_world(
     N = n_closest
     n = min(N, E)
     in_play, current, best_d, best_i = in_play_s[b], current_s[b], best_d_s[b], best_i_s[b]
+    _in_play_and_current(b, agent_progress, agent_targets, M, in_play, current)
     for a in range(A):
-        p = agent_progress[b, a]
-        in_play[a] = p < M
-        current[a] = agent_targets[b, a, min(p, M - 1)]
         in_play_out[b, a] = in_play[a]
     # Agents: radial clip, own step length, frozen once done, clipped to the field.
     for a in range(A):
@@ -619,10 +629,7 @@ def _step_world(
             nearest[b, a, k] = best_i[k] if k < count else -1
     # Validity for the next state: the new current targets, and who is still in play.
     if any_reached:
-        for a in range(A):
-            p = new_progress[b, a]
-            in_play[a] = p < M
-            current[a] = agent_targets[b, a, min(p, M - 1)]
+        _in_play_and_current(b, new_progress, agent_targets, M, in_play, current)
     for a in range(A):
         _write_valid(b, a, O, A, M, in_play, current[a], valid)
         if any_reached and observed[a]:
@@ -727,10 +734,7 @@ def _score_first_world(
     M = target_pos.shape[1]
     n = min(n_closest, O + A + M)
     in_play, current, best_d, best_i = in_play_s[b], current_s[b], best_d_s[b], best_i_s[b]
-    for a in range(A):
-        p = agent_progress[b, a]
-        in_play[a] = p < M
-        current[a] = agent_targets[b, a, min(p, M - 1)]
+    _in_play_and_current(b, agent_progress, agent_targets, M, in_play, current)
     for a in range(1, A):
         new_agent_pos[b, a, 0], new_agent_pos[b, a, 1] = _moved(
             agent_pos[b, a, 0], agent_pos[b, a, 1], actions[b, a, 0], actions[b, a, 1],
