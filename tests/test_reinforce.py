@@ -437,14 +437,16 @@ def test_radial_clip():
     assert radial_clip(actions).dtype == np.float32
 
 
-def test_multi_step_branch_scores_are_discounted_sums_of_the_rollout():
-    """score_actions over h steps equals stepping a copy h times by hand (hold)."""
+@pytest.mark.parametrize(("continuation", "hold"), [("hold", 1), ("baseline", 1), ("baseline", 3)])
+def test_multi_step_branch_scores_are_discounted_sums_of_the_rollout(continuation, hold):
+    """score_actions over h steps equals stepping a copy h times by hand: the candidate
+    for ``hold`` steps, then the continuation."""
     from sb3_robosoccer import make_vec_env as make_native
 
     venv = make_native("dynamic", n_envs=3, seed=4)
     venv.reset()
     cand = np.array([[[1.0, 0.0], [0.0, 1.0]]] * 3)
-    scores = venv.score_actions(cand, horizon=4, gamma=0.9, continuation="hold")
+    scores = venv.score_actions(cand, horizon=4, gamma=0.9, continuation=continuation, hold=hold)
     one = venv.score_actions(cand)
     start = venv.get_state()
     for k in range(2):
@@ -452,7 +454,8 @@ def test_multi_step_branch_scores_are_discounted_sums_of_the_rollout():
         total = np.zeros(3)
         for i in range(4):
             joint = baseline_actions(venv.world.state)
-            joint[:, 0] = cand[:, k]
+            if i < hold or continuation == "hold":
+                joint[:, 0] = cand[:, k]
             events = venv.world.step(joint, observed=slice(0, 1))
             total += 0.9**i * events.reward[:, 0]
             if i == 0:
@@ -474,3 +477,26 @@ def test_batch_mean_reinforce_learns_with_multi_step_branch_returns():
     assert any(not th.equal(a, b) for a, b in zip(before, model.policy.parameters(), strict=True))
     with pytest.raises(ValueError, match="branch_horizon must be at least 1"):
         BatchMeanREINFORCE("MlpPolicy", env, branch_horizon=0)
+    with pytest.raises(ValueError, match="branch_hold must be in"):
+        BatchMeanREINFORCE("MlpPolicy", env, branch_horizon=3, branch_hold=4)
+    with pytest.raises(ValueError, match="hold in"):
+        env.score_actions(np.zeros((8, 2, 2)), horizon=3, hold=0)
+
+
+def test_branch_hold_reaches_the_env():
+    """branch_hold > 1 is passed to score_actions as ``hold`` (1 is left out, so VecEnvs
+    without the keyword keep working)."""
+    from sb3_robosoccer import make_vec_env as make_native
+
+    env = make_native(load_domain("simple").replace(observation={"mode": "relative"}), n_envs=2, seed=3)
+    calls = []
+    real = env.score_actions
+    env.score_actions = lambda actions, **kw: calls.append(kw) or real(actions, **kw)
+    for hold in (1, 3):
+        model = BatchMeanREINFORCE(
+            "MlpPolicy", env, n_steps=2, branch_horizon=4, branch_hold=hold,
+            branch_continuation="baseline", action_clipping="radial", seed=3,
+        )  # fmt: skip
+        model.learn(total_timesteps=4)
+        expected = dict(horizon=4, gamma=model.gamma, continuation="baseline")
+        assert calls[-1] == (expected | {"hold": 3} if hold > 1 else expected)

@@ -80,18 +80,21 @@ def score_controlled(
     horizon: int = 1,
     gamma: float = 1.0,
     continuation: str = "hold",
+    hold: int = 1,
 ) -> np.ndarray:
     """(B, K) scores of agent 0 for K candidate actions (B, K, 2), teammates on the baseline.
 
     With ``horizon`` 1 the score is the step's reward. With h > 1 it is the discounted sum
     ``sum_i gamma^i r_i`` of agent 0's rewards over h steps of a copy of every world per
-    candidate: the candidate action first, then ``continuation`` (``"hold"``: the same
-    action again, ``"baseline"``: straight at its current target); a copy stops counting
-    once its episode ends. Nothing is committed.
+    candidate: the candidate action for the first ``hold`` steps, then ``continuation``
+    (``"hold"``: the same action again, ``"baseline"``: straight at its current target),
+    as the MPC reference's held headings (:class:`~sb3_robosoccer.planners.MPCPolicy`);
+    a copy stops counting once its episode ends. Nothing is committed.
     """
-    if horizon < 1 or continuation not in ("hold", "baseline"):
+    if horizon < 1 or continuation not in ("hold", "baseline") or not 1 <= hold <= horizon:
         raise ValueError(
-            f"horizon must be >= 1 and continuation hold or baseline, got {horizon}, {continuation!r}"
+            "horizon must be >= 1, continuation hold or baseline and hold in [1, horizon], "
+            f"got {horizon}, {continuation!r}, {hold}"
         )
     B, K = actions.shape[:2]
     if horizon == 1:  # one move of the world, K evaluations of agent 0: score_first_agent
@@ -107,7 +110,7 @@ def score_controlled(
     total, live, discount = np.zeros(B * K), np.ones(B * K, dtype=bool), 1.0
     for i in range(horizon):
         joint = baseline_actions(state)
-        if i == 0 or continuation == "hold":
+        if i < hold or continuation == "hold":
             joint[:, 0] = held
         state, events, _ = transition(
             world.config,
@@ -341,7 +344,12 @@ class RoboSoccerEnv(gym.Env[np.ndarray, np.ndarray]):
         self._obstacle_trail = [state.obstacle_pos[0].copy()]
 
     def score_actions(
-        self, actions: np.ndarray, horizon: int = 1, gamma: float = 1.0, continuation: str = "hold"
+        self,
+        actions: np.ndarray,
+        horizon: int = 1,
+        gamma: float = 1.0,
+        continuation: str = "hold",
+        hold: int = 1,
     ) -> np.ndarray:
         """Rewards of K candidate actions of the controlled agent from the current state.
 
@@ -351,7 +359,8 @@ class RoboSoccerEnv(gym.Env[np.ndarray, np.ndarray]):
         :param actions: (K, 2) candidate actions
         :param horizon: score over this many steps (:func:`score_controlled`)
         :param gamma: their discount
-        :param continuation: ``"hold"`` or ``"baseline"`` after the first step
+        :param continuation: ``"hold"`` or ``"baseline"`` after the candidate's steps
+        :param hold: steps the candidate is played before the continuation
         :return: (K,) rewards, each the reward :meth:`step` would return for that action
             (the discounted h-step sum with ``horizon`` h > 1)
         """
@@ -362,7 +371,7 @@ class RoboSoccerEnv(gym.Env[np.ndarray, np.ndarray]):
             raise ValueError(f"actions must have shape (K, 2), got {actions.shape}")
         if not np.isfinite(actions).all():
             raise ValueError("actions must be finite: got NaN or infinite values")
-        return score_controlled(self.world, actions[None], horizon, gamma, continuation)[0]
+        return score_controlled(self.world, actions[None], horizon, gamma, continuation, hold)[0]
 
     # -- helpers ------------------------------------------------------------------------
     def _observation(self) -> np.ndarray:

@@ -229,17 +229,23 @@ class RoboSoccerVecEnv(WorldProblems, SharedAttrs, VecEnv):
 
     # -- beyond the VecEnv API ------------------------------------------------------------------
     def score_actions(
-        self, actions: np.ndarray, horizon: int = 1, gamma: float = 1.0, continuation: str = "hold"
+        self,
+        actions: np.ndarray,
+        horizon: int = 1,
+        gamma: float = 1.0,
+        continuation: str = "hold",
+        hold: int = 1,
     ) -> np.ndarray:
         """Rewards of K candidate actions per sub-environment from the current states.
 
         :param actions: (n_envs, K, 2) candidate actions of every sub-environment
-        :param horizon: score over this many steps, ``gamma`` discounting, then
-            ``continuation`` (:func:`~sb3_robosoccer.envs.robosoccer_env.score_controlled`)
+        :param horizon: score over this many steps, ``gamma`` discounting: the candidate
+            for ``hold`` steps, then ``continuation``
+            (:func:`~sb3_robosoccer.envs.robosoccer_env.score_controlled`)
         :return: (n_envs, K) the reward each would get; nothing is committed
         """
         actions = candidate_actions(self.world.state, actions, self.num_envs)
-        return score_controlled(self.world, actions, horizon, gamma, continuation)
+        return score_controlled(self.world, actions, horizon, gamma, continuation, hold)
 
     def get_state(self, indices: VecEnvIndices = None) -> WorldState:
         """A copy of the states of the given sub-environments (all by default), batched."""

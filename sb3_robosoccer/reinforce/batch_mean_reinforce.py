@@ -120,8 +120,12 @@ class BatchMeanREINFORCE(ActorOnlyAlgorithm):
         steps of n_envs x K copies per decision (the env's ``score_actions(actions,
         horizon=h, gamma=..., continuation=...)``)
     :param branch_continuation: what the controlled agent does after the candidate's
-        first step: ``"hold"`` repeats the candidate action, ``"baseline"`` goes straight
-        at its current target
+        steps: ``"hold"`` repeats the candidate action, ``"baseline"`` goes straight at
+        its current target
+    :param branch_hold: the steps the candidate is played before ``branch_continuation``
+        (1 to ``branch_horizon``): with ``"baseline"``, a heading held for a few steps
+        and then the straight line, the candidates of the MPC reference
+        (:class:`~sb3_robosoccer.planners.MPCPolicy`, ``hold``)
     :param ent_coef: entropy bonus coefficient (0: the paper has none)
     :param max_grad_norm: clip the gradient to this norm; ``None`` (the paper) leaves it
     :param stats_window_size: episodes averaged by the ``rollout/`` logs
@@ -153,6 +157,7 @@ class BatchMeanREINFORCE(ActorOnlyAlgorithm):
         action_clipping: Literal["component", "radial"] = "component",
         branch_horizon: int = 1,
         branch_continuation: Literal["hold", "baseline"] = "hold",
+        branch_hold: int = 1,
         ent_coef: float = 0.0,
         max_grad_norm: float | None = None,
         stats_window_size: int = 100,
@@ -177,6 +182,10 @@ class BatchMeanREINFORCE(ActorOnlyAlgorithm):
             raise ValueError(
                 f"branch_continuation must be one of {BRANCH_CONTINUATIONS}, got {branch_continuation!r}"
             )
+        if not 1 <= int(branch_hold) <= int(branch_horizon):
+            raise ValueError(
+                f"branch_hold must be in [1, branch_horizon = {branch_horizon}], got {branch_hold}"
+            )
         super().__init__(
             policy,
             env,
@@ -198,6 +207,7 @@ class BatchMeanREINFORCE(ActorOnlyAlgorithm):
         self.action_clipping = action_clipping
         self.branch_horizon = int(branch_horizon)
         self.branch_continuation = branch_continuation
+        self.branch_hold = int(branch_hold)
 
         # The paper's optimizer, unless the user chose another (on a copy: not the caller's dict).
         self.policy_kwargs = dict(self.policy_kwargs)
@@ -364,6 +374,8 @@ class BatchMeanREINFORCE(ActorOnlyAlgorithm):
                     "continuation (sb3_robosoccer.make_vec_env)"
                 )
             multi = dict(horizon=self.branch_horizon, gamma=self.gamma, continuation=self.branch_continuation)
+            if self.branch_hold > 1:  # only then: VecEnvs without the keyword keep working
+                multi["hold"] = self.branch_hold
         if callable(batched) and chosen is not None and getattr(env, "scores_with_chosen", False):
             rewards = np.asarray(batched(actions, chosen=chosen), dtype=np.float64)
         elif callable(batched):
