@@ -128,7 +128,25 @@ def main() -> None:
     parser.add_argument("--problems", type=int, default=50)
     parser.add_argument("--out", type=Path, default=None)
     parser.add_argument("--save", type=Path, default=None, help="write the student's weights (torch.save)")
+    parser.add_argument(
+        "--load", type=Path, default=None,
+        help="evaluate a student written by --save (its observation, loss, headings) instead of training",
+    )  # fmt: skip
     args = parser.parse_args()
+    saved = None
+    if args.load is not None:
+        saved = th.load(args.load, weights_only=False)
+        for key in (
+            "train_domain",
+            "obs",
+            "loss",
+            "headings",
+            "teacher_horizon",
+            "rounds",
+            "grad_steps",
+            "seed",
+        ):
+            setattr(args, key, saved["args"][key])
     th.set_num_threads(1)
     th.manual_seed(args.seed)
     rng = np.random.default_rng(args.seed)
@@ -154,8 +172,10 @@ def main() -> None:
     student = Student(net, headings, target_index)
     optimizer = th.optim.Adam(net.parameters(), lr=1e-3)
     data_obs, data_choice, data_scores, recalls = [], [], [], []
+    if saved is not None:
+        net.load_state_dict(saved["state_dict"])
     start = time.perf_counter()
-    for r in range(args.rounds):
+    for r in range(args.rounds if saved is None else 0):
         for _ in range(args.steps_per_round):
             candidates = np.concatenate(
                 [baseline_actions(venv.world.state)[:, :1], np.broadcast_to(headings, (WORLDS, H, 2))], 1
@@ -198,10 +218,10 @@ def main() -> None:
             flush=True,
         )
         recalls.append(recall)
-    train_s = time.perf_counter() - start
+    train_s = time.perf_counter() - start if saved is None else saved.get("train_s", float("nan"))
     if args.save is not None:
         args.save.parent.mkdir(parents=True, exist_ok=True)
-        th.save({"state_dict": net.state_dict(), "args": vars(args)}, args.save)
+        th.save({"state_dict": net.state_dict(), "args": vars(args), "train_s": train_s}, args.save)
     seeds = [int(s) for s in args.eval_seeds.split(",")]
     rows = []
     for name in args.domains.split(","):
@@ -221,7 +241,8 @@ def main() -> None:
                 teacher_horizon=args.teacher_horizon,
                 rounds=args.rounds, grad_steps=args.grad_steps, seed=args.seed, train_s=round(train_s, 1),
                 minus_baseline=round(d["mean"], 2), ci95_low=round(d["ci95_low"], 2),
-                ci95_high=round(d["ci95_high"], 2), last_round_turn_recall=round(recalls[-1], 3),
+                ci95_high=round(d["ci95_high"], 2),
+                last_round_turn_recall=round(recalls[-1], 3) if recalls else None,
             )
         )  # fmt: skip
         print(rows[-1], flush=True)
