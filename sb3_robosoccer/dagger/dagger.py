@@ -20,7 +20,13 @@ Per update (``n_steps`` decisions of every sub-environment):
    ``buffer_size`` pairs (the oldest dropped first), and the policy's mean action,
    clipped radially as the env clips it (``v a / max(1, |a|)``), is fitted to the labels
    by ``gradient_steps`` steps of the policy's optimizer on minibatches of
-   ``batch_size`` pairs drawn uniformly from the whole dataset (squared error).
+   ``batch_size`` pairs drawn uniformly from the whole dataset (squared error). A
+   policy with its own ``imitation_loss`` is fitted by that instead:
+   :class:`~sb3_robosoccer.policies.HeadingChoicePolicy` (``policy:
+   HeadingChoicePolicy``), which picks one of the straight line and H headings, by
+   cross-entropy onto the move nearest the label. Its natural expert is ``greedy``
+   (:class:`~sb3_robosoccer.planners.greedy.GreedyPolicy`, the one-step planner over
+   the same moves), whose every label is one of them.
 
 Envs: the project's batched VecEnvs (:func:`~sb3_robosoccer.make_vec_env`, and
 :func:`~sb3_robosoccer.make_multi_vec_env`, one expert per domain), possibly under SB3
@@ -50,13 +56,16 @@ from sb3_robosoccer.actor_only import ActorOnlyAlgorithm, radial_predict
 from sb3_robosoccer.dagger.policies import MlpPolicy
 from sb3_robosoccer.envs.multi_vec_env import MultiDomainVecEnv
 from sb3_robosoccer.envs.vec_env import RoboSoccerVecEnv
+from sb3_robosoccer.planners.greedy import GreedyPolicy
 from sb3_robosoccer.planners.mpc import MPCPolicy
+from sb3_robosoccer.policies.choice import HeadingChoicePolicy
 
 __all__ = ["EXPERTS", "DAgger", "expert_labels"]
 
 #: Expert planners by name: ``factory(domain_config, **expert_kwargs)`` returns a
-#: callable ``(obs, state, agents) -> (B, A, 2)`` actions.
-EXPERTS: dict[str, Callable[..., Any]] = {"mpc": MPCPolicy}
+#: callable ``(obs, state, agents) -> (B, A, 2)`` actions. ``greedy``'s ``headings``
+#: defaults to those of a :class:`~sb3_robosoccer.policies.HeadingChoicePolicy`.
+EXPERTS: dict[str, Callable[..., Any]] = {"mpc": MPCPolicy, "greedy": GreedyPolicy}
 
 
 def _batched_parts(env: VecEnv) -> list[tuple[slice, RoboSoccerVecEnv]]:
@@ -114,8 +123,11 @@ class DAgger(ActorOnlyAlgorithm):
     :param _init_setup_model: build the network (False: ``load`` does it)
     """
 
-    policy_aliases: ClassVar[dict[str, type[BasePolicy]]] = {"MlpPolicy": MlpPolicy}
-    policy: ActorCriticPolicy
+    policy_aliases: ClassVar[dict[str, type[BasePolicy]]] = {
+        "MlpPolicy": MlpPolicy,
+        "HeadingChoicePolicy": HeadingChoicePolicy,
+    }
+    policy: ActorCriticPolicy | HeadingChoicePolicy
 
     def __init__(
         self,
@@ -200,7 +212,10 @@ class DAgger(ActorOnlyAlgorithm):
 
     def _build_experts(self, env: VecEnv) -> list[Any]:
         factory = EXPERTS[self.expert]
-        return [factory(vec.config, **self.expert_kwargs) for _, vec in _batched_parts(env)]
+        kwargs = dict(self.expert_kwargs)
+        if self.expert == "greedy" and isinstance(self.policy, HeadingChoicePolicy):
+            kwargs.setdefault("headings", self.policy.headings)
+        return [factory(vec.config, **kwargs) for _, vec in _batched_parts(env)]
 
     @property
     def beta(self) -> float:
@@ -232,10 +247,10 @@ class DAgger(ActorOnlyAlgorithm):
 
     # -- rollouts ---------------------------------------------------------------------------
     def policy_actions(self, obs: np.ndarray) -> np.ndarray:
-        """The policy's mean actions (what deterministic evaluation plays)."""
+        """The policy's deterministic actions (what deterministic evaluation plays)."""
         with th.no_grad():
             obs_tensor = obs_as_tensor(obs, self.device)  # type: ignore[arg-type]
-            return self.policy.get_distribution(obs_tensor).mode().cpu().numpy()
+            return self.policy._predict(obs_tensor, deterministic=True).cpu().numpy()
 
     def collect_rollouts(
         self,
@@ -274,7 +289,12 @@ class DAgger(ActorOnlyAlgorithm):
 
     # -- fitting ----------------------------------------------------------------------------
     def imitation_loss(self, obs: th.Tensor, labels: th.Tensor) -> th.Tensor:
-        """Mean squared distance between the policy's radially clipped mean and the labels."""
+        """The policy's own ``imitation_loss`` where it has one (:class:`HeadingChoicePolicy`:
+        cross-entropy onto the move nearest the label); otherwise the mean squared distance
+        between the policy's radially clipped mean and the labels."""
+        own_loss = getattr(self.policy, "imitation_loss", None)
+        if own_loss is not None:
+            return own_loss(obs, labels)
         mean = self.policy.get_distribution(obs).mode()
         clipped = mean / th.clamp(th.linalg.vector_norm(mean, dim=-1, keepdim=True), min=1.0)
         return ((clipped - labels) ** 2).sum(-1).mean()

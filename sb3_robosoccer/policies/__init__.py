@@ -12,11 +12,14 @@ A train config names them (``policy_kwargs: {features_extractor_class: attention
 :data:`EXTRACTORS`). :class:`StraightLineResidualPolicy` starts as the straight line
 and learns a residual on it; a train config names it ``policy: ResidualMlpPolicy``
 (:data:`POLICIES`), with any algorithm. The MLP policies of the learner stay in
-:mod:`sb3_robosoccer.reinforce.policies`.
+:mod:`sb3_robosoccer.reinforce.policies`. :class:`HeadingChoicePolicy` picks one of the
+straight line and H headings by scores over every entity; DAgger trains it
+(``algorithm: dagger``, ``policy: HeadingChoicePolicy``).
 """
 
 from __future__ import annotations
 
+from sb3_robosoccer.policies.choice import HeadingChoicePolicy
 from sb3_robosoccer.policies.extractors import (
     DeepSetsExtractor,
     EntityAttentionExtractor,
@@ -29,6 +32,7 @@ __all__ = [
     "EXTRACTORS",
     "POLICIES",
     "TARGET_INDICES",
+    "HeadingChoicePolicy",
     "StraightLineResidualPolicy",
     "DeepSetsExtractor",
     "EntityAttentionExtractor",

@@ -1,0 +1,197 @@
+"""A policy that picks one of H + 1 moves, scored per entity: the student of the greedy planner.
+
+:class:`HeadingChoicePolicy` acts with a ``Box`` action, as every policy of the project,
+but chooses it among H + 1 moves (:func:`~sb3_robosoccer.planners.greedy.heading_choices`):
+choice 0 is the straight line (the unit vector to the current target, read from the
+observation's ``dx_t, dy_t``), choices 1..H full-speed headings at the fixed angles
+``2 pi (k - 1) / H``. Its scores (logits) of the choices, over the ``entities``
+observation (:mod:`sb3_robosoccer.observation`), are
+
+    s(o) = psi(own) + max_e phi(own, slot_e),
+
+``psi`` and ``phi`` two MLPs with H + 1 outputs, the max over the entities in view
+(masked slots never count; no entity: ``psi`` alone). Every entity scores every move
+with the same network, so the policy runs on any number of slots, and the max lets the
+most threatening entity veto a move: the form of the one-step planner it imitates, whose
+score of a move is its progress minus the collisions it causes. Deterministic actions
+are the best-scored move; stochastic ones are drawn from ``softmax(s)``.
+
+It is trained by :class:`~sb3_robosoccer.dagger.DAgger` (``policy: HeadingChoicePolicy``),
+by cross-entropy onto the move nearest the expert's label
+(:meth:`HeadingChoicePolicy.imitation_loss`); with ``expert: greedy``
+(:class:`~sb3_robosoccer.planners.greedy.GreedyPolicy` over the same headings) every
+label is exactly one of the moves. It has no value function and no Gaussian, so PPO and
+BatchMeanREINFORCE do not train it. ``save``/``load``/``predict`` are SB3's; the fast
+numpy path (:class:`~sb3_robosoccer.inference.FastPolicy`) does not cover it, and team
+evaluation uses ``predict``, which runs in blocks of :data:`INFERENCE_BLOCK` agents.
+
+The weights of the first layer of ``phi`` are split into the own and the slot part (the
+same function as one layer over the concatenation), so the agent's own part is computed
+once, not once per slot.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import torch as th
+from gymnasium import spaces
+from stable_baselines3.common.policies import BasePolicy
+from stable_baselines3.common.type_aliases import PyTorchObs, Schedule
+from torch import nn
+
+from sb3_robosoccer.kernels import ENTITY_OWN, ENTITY_SLOT
+from sb3_robosoccer.planners.greedy import heading_choices
+from sb3_robosoccer.policies.extractors import INFERENCE_BLOCK, _slots_of
+from sb3_robosoccer.policies.residual import TARGET_INDICES
+
+__all__ = ["HeadingChoicePolicy"]
+
+
+def _layers(sizes: list[int], activation: type[nn.Module]) -> list[nn.Module]:
+    layers: list[nn.Module] = []
+    for i in range(len(sizes) - 1):
+        layers += [nn.Linear(sizes[i], sizes[i + 1]), activation()]
+    return layers
+
+
+class HeadingChoicePolicy(BasePolicy):
+    """The best of the straight line and H headings, scored per entity (module docstring).
+
+    :param observation_space: an ``entities`` observation space (13 own numbers, then
+        slots of 13)
+    :param action_space: a 2-D ``Box`` action space
+    :param lr_schedule: learning rate schedule (the optimizer starts at ``lr_schedule(1)``)
+    :param headings: H, the headings besides the straight line
+    :param net_arch: hidden widths of ``phi``, the per-entity scorer
+    :param own_arch: hidden widths of ``psi``, the scorer of the agent's own features
+    :param activation_fn: the activation of both
+    :param target_indices: the observation's indices of ``dx_t, dy_t``
+    :param use_sde: must be False (what the project's algorithms pass)
+    :param optimizer_class: the optimizer
+    :param optimizer_kwargs: its arguments besides the learning rate
+    :raises ValueError: another observation or action space, headings < 1, ``use_sde``
+    """
+
+    def __init__(
+        self,
+        observation_space: spaces.Space,
+        action_space: spaces.Space,
+        lr_schedule: Schedule,
+        headings: int = 16,
+        net_arch: list[int] | None = None,
+        own_arch: list[int] | None = None,
+        activation_fn: type[nn.Module] = nn.ReLU,
+        target_indices: tuple[int, int] | list[int] = TARGET_INDICES["entities"],
+        use_sde: bool = False,
+        optimizer_class: type[th.optim.Optimizer] = th.optim.Adam,
+        optimizer_kwargs: dict[str, Any] | None = None,
+    ) -> None:
+        super().__init__(
+            observation_space,
+            action_space,
+            optimizer_class=optimizer_class,
+            optimizer_kwargs=optimizer_kwargs,
+            normalize_images=False,
+        )
+        if use_sde:
+            raise ValueError("HeadingChoicePolicy has no Gaussian: use_sde must be False")
+        if not isinstance(action_space, spaces.Box) or action_space.shape != (2,):
+            raise ValueError(f"HeadingChoicePolicy needs a 2-D Box action space, got {action_space}")
+        if not isinstance(observation_space, spaces.Box):
+            raise ValueError(f"HeadingChoicePolicy needs the entities observation, got {observation_space}")
+        _slots_of(observation_space)
+        if isinstance(headings, bool) or int(headings) < 1:
+            raise ValueError(f"headings must be >= 1, got {headings}")
+        ix, iy = (int(i) for i in target_indices)
+        if not (0 <= ix < ENTITY_OWN and 0 <= iy < ENTITY_OWN):
+            raise ValueError(f"target_indices {tuple(target_indices)} outside the agent's own features")
+        self.headings = int(headings)
+        self.net_arch = [int(w) for w in (net_arch if net_arch is not None else [128, 128])]
+        self.own_arch = [int(w) for w in (own_arch if own_arch is not None else [64])]
+        if not self.net_arch or min(self.net_arch + self.own_arch, default=1) < 1:
+            raise ValueError(f"net_arch needs at least one layer and positive widths, got {self.net_arch}")
+        self.activation_fn = activation_fn
+        self.target_indices = (ix, iy)
+        choices = self.headings + 1
+        width = self.net_arch[0]
+        self.phi_own = nn.Linear(ENTITY_OWN, width)
+        self.phi_slot = nn.Linear(ENTITY_SLOT, width, bias=False)
+        self.phi = nn.Sequential(
+            activation_fn(), *_layers(self.net_arch, activation_fn), nn.Linear(self.net_arch[-1], choices)
+        )
+        own_sizes = [ENTITY_OWN, *self.own_arch]
+        self.psi = nn.Sequential(*_layers(own_sizes, activation_fn), nn.Linear(own_sizes[-1], choices))
+        self.register_buffer("choices", th.as_tensor(heading_choices(self.headings), dtype=th.float32))
+        self.optimizer = self.optimizer_class(self.parameters(), lr=lr_schedule(1), **self.optimizer_kwargs)
+
+    def _get_constructor_parameters(self) -> dict[str, Any]:
+        data = super()._get_constructor_parameters()
+        data.update(
+            lr_schedule=self._dummy_schedule,
+            headings=self.headings,
+            net_arch=self.net_arch,
+            own_arch=self.own_arch,
+            activation_fn=self.activation_fn,
+            target_indices=self.target_indices,
+            optimizer_class=self.optimizer_class,
+            optimizer_kwargs=self.optimizer_kwargs,
+        )
+        return data
+
+    @staticmethod
+    def _dummy_schedule(progress_remaining: float) -> float:
+        return 0.0
+
+    # -- scores and moves -------------------------------------------------------------
+    def _logits(self, obs: th.Tensor) -> th.Tensor:
+        obs = obs.float()
+        own = obs[:, :ENTITY_OWN]
+        slots = obs[:, ENTITY_OWN:].reshape(obs.shape[0], -1, ENTITY_SLOT)
+        mask = slots[..., -1] > 0.5
+        per_entity = self.phi(self.phi_own(own)[:, None] + self.phi_slot(slots))
+        pooled = per_entity.masked_fill(~mask[..., None], float("-inf")).amax(1)
+        pooled = th.where(mask.any(1, keepdim=True), pooled, th.zeros_like(pooled))
+        return self.psi(own) + pooled
+
+    def logits(self, obs: PyTorchObs) -> th.Tensor:
+        """(n, H + 1) the scores of the moves (blocks of :data:`INFERENCE_BLOCK` rows when
+        no gradient is recorded: the same numbers, every row is scored on its own)."""
+        assert isinstance(obs, th.Tensor)
+        if th.is_grad_enabled() or obs.shape[0] <= INFERENCE_BLOCK:
+            return self._logits(obs)
+        return th.cat([self._logits(block) for block in obs.split(INFERENCE_BLOCK)])
+
+    def moves(self, obs: PyTorchObs) -> th.Tensor:
+        """(n, H + 1, 2) the actions of the moves: the straight line (0 on a target), the headings."""
+        assert isinstance(obs, th.Tensor)
+        offset = obs[:, list(self.target_indices)].float()
+        straight = offset / th.clamp(th.linalg.vector_norm(offset, dim=-1, keepdim=True), min=1e-8)
+        return th.cat([straight[:, None], self.choices.expand(obs.shape[0], -1, -1)], 1)
+
+    def _predict(self, observation: PyTorchObs, deterministic: bool = False) -> th.Tensor:
+        logits = self.logits(observation)
+        if deterministic:
+            choice = logits.argmax(-1)
+        else:
+            choice = th.distributions.Categorical(logits=logits).sample()
+        moves = self.moves(observation)
+        return moves[th.arange(len(choice), device=moves.device), choice]
+
+    def forward(self, obs: th.Tensor, deterministic: bool = False) -> th.Tensor:
+        return self._predict(obs, deterministic=deterministic)
+
+    def label_choices(self, obs: th.Tensor, labels: th.Tensor) -> th.Tensor:
+        """(n,) the move nearest each label action (ties: the lower, the straight line first)."""
+        return th.linalg.vector_norm(self.moves(obs) - labels[:, None].float(), dim=-1).argmin(-1)
+
+    def imitation_loss(self, obs: th.Tensor, labels: th.Tensor) -> th.Tensor:
+        """Cross-entropy of the scores onto the move nearest each label (what DAgger fits)."""
+        return nn.functional.cross_entropy(self.logits(obs), self.label_choices(obs, labels))
+
+    def choice_probabilities(self, obs: np.ndarray) -> np.ndarray:
+        """(n, H + 1) ``softmax`` of the scores, for (n, D) observations (numpy)."""
+        with th.no_grad():
+            tensor = th.as_tensor(np.asarray(obs, dtype=np.float32), device=self.device)
+            return th.softmax(self.logits(tensor), -1).cpu().numpy()

@@ -1,0 +1,243 @@
+"""The one-step greedy planner and the heading policy that DAgger distils it into."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch as th
+from gymnasium import spaces
+
+from sb3_robosoccer import make_vec_env
+from sb3_robosoccer.baselines import baseline_actions
+from sb3_robosoccer.dagger import DAgger, expert_labels
+from sb3_robosoccer.domains import load_domain
+from sb3_robosoccer.evaluation import evaluate, make_policy
+from sb3_robosoccer.inference import FastPolicy
+from sb3_robosoccer.kernels import ENTITY_OWN, ENTITY_SLOT
+from sb3_robosoccer.models import load_model
+from sb3_robosoccer.planners.greedy import GreedyPolicy, heading_choices
+from sb3_robosoccer.planners.mpc import COLLISION_POINTS, TARGET_POINTS, remaining_route
+from sb3_robosoccer.policies import HeadingChoicePolicy
+from sb3_robosoccer.training import parse_train_config, train
+from sb3_robosoccer.world import transition
+
+ENTITIES = {"observation": {"mode": "entities"}}
+
+
+def _inner(env):
+    while hasattr(env, "venv"):
+        env = env.venv
+    return env
+
+
+def _state(domain="agile", n_envs=4, seed=3, steps=5):
+    env = make_vec_env(load_domain(domain).replace(**ENTITIES), n_envs=n_envs, seed=seed, monitor=False)
+    env.reset()
+    for _ in range(steps):  # off the start, so that some moves collide
+        env.step(np.zeros((n_envs, 2)))
+    return env, _inner(env).world.state
+
+
+def _policy(slots=3, headings=8, **kwargs):
+    space = spaces.Box(-np.inf, np.inf, (ENTITY_OWN + ENTITY_SLOT * slots,), np.float32)
+    th.manual_seed(0)
+    return HeadingChoicePolicy(space, spaces.Box(-1, 1, (2,)), lambda _: 1e-3, headings=headings, **kwargs)
+
+
+def _obs(n, slots, seed=0, filled=None):
+    rng = np.random.default_rng(seed)
+    obs = rng.normal(size=(n, ENTITY_OWN + ENTITY_SLOT * slots)).astype(np.float32)
+    mask = obs[:, ENTITY_OWN + ENTITY_SLOT - 1 :: ENTITY_SLOT]
+    mask[:] = 1.0 if filled is None else filled
+    return obs
+
+
+# -- the greedy planner -------------------------------------------------------------------
+def test_greedy_scores_are_one_hand_stepped_move_of_any_agent():
+    domain = load_domain("agile")
+    _, state = _state()
+    greedy = GreedyPolicy(domain, headings=6)
+    scores = greedy.scores(state)
+    moves = heading_choices(6)
+    B, A = state.agent_radius.shape
+    for b in range(B):
+        for a in range(A):
+            if state.done[b, a]:
+                assert np.all(scores[b, a] == -np.inf)
+                continue
+            for k in range(7):
+                joint = baseline_actions(state)
+                if k:
+                    joint[b, a] = moves[k - 1]
+                after, events, _ = transition(domain, state, joint)
+                expected = (
+                    TARGET_POINTS * events.reached[b, a]
+                    - COLLISION_POINTS * events.collided[b, a]
+                    - remaining_route(after, np.full(B, a))[b] / state.agent_speed[b, a]
+                )
+                assert scores[b, a, k] == pytest.approx(expected, abs=1e-9)
+
+
+def test_greedy_plays_its_best_move_and_only_for_the_given_agents():
+    _, state = _state("crowd", steps=8)
+    greedy = GreedyPolicy("crowd", headings=16)
+    scores = greedy.scores(state)
+    actions = greedy(None, state)
+    best = scores.argmax(-1)
+    headings = np.broadcast_to(heading_choices(16), (*best.shape, 16, 2))
+    moves = np.concatenate([baseline_actions(state)[..., None, :], headings], -2)
+    chosen = np.take_along_axis(moves, best[..., None, None], -2)[..., 0, :]
+    live = ~state.done
+    assert np.allclose(actions[live], chosen[live]) and np.all(actions[~live] == 0)
+    assert (best[live] > 0).any()  # in a crowd some agent turns off the straight line
+    mask = np.zeros_like(live)
+    mask[:, 0] = True
+    only = GreedyPolicy("crowd")(None, state, mask)
+    assert np.array_equal(only[:, 0], actions[:, 0]) and np.all(only[:, 1:] == 0)
+
+
+def test_greedy_ties_go_to_the_straight_line():
+    _, state = _state("simple", steps=0)
+    # One heading, +x; an agent with its target straight along +x has two equal moves.
+    state.agent_pos[:, 0, 1] = state.current_target_pos[:, 0, 1]  # the same y as its target
+    along = (state.current_target_pos[:, 0, 0] > state.agent_pos[:, 0, 0]) & ~state.done[:, 0]
+    assert along.any()
+    greedy = GreedyPolicy("simple", headings=1)
+    scores = greedy.scores(state)
+    assert np.all(scores[along, 0, 0] == scores[along, 0, 1])
+    assert np.array_equal(greedy(None, state)[along, 0], baseline_actions(state)[along, 0])
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "match"), [({"headings": 0}, "headings"), ({"terminal_weight": -1}, "terminal")]
+)
+def test_greedy_bad_arguments(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        GreedyPolicy("simple", **kwargs)
+
+
+# -- the heading policy ---------------------------------------------------------------------
+def test_scores_ignore_the_order_of_the_entities_and_the_padding():
+    policy = _policy(slots=4)
+    obs = _obs(6, 4, filled=np.array([1, 1, 1, 0], dtype=np.float32))
+    slots = obs[:, ENTITY_OWN:].reshape(6, 4, ENTITY_SLOT)
+    shuffled = np.concatenate([obs[:, :ENTITY_OWN], slots[:, [2, 0, 1, 3]].reshape(6, -1)], 1)
+    padded = obs.copy()
+    padded[:, -ENTITY_SLOT:-1] = 99.0  # a masked slot's numbers never count
+    fewer = obs[:, : ENTITY_OWN + 3 * ENTITY_SLOT]  # the same entities in 3 slots: any number of slots
+    with th.no_grad():
+        ref = policy.logits(th.as_tensor(obs))
+        for other in (shuffled, padded, fewer):
+            assert th.allclose(policy.logits(th.as_tensor(other)), ref, atol=1e-6)
+        nothing = _obs(2, 4, filled=0.0)
+        own_only = policy.psi(th.as_tensor(nothing[:, :ENTITY_OWN]))
+        assert th.allclose(policy.logits(th.as_tensor(nothing)), own_only)
+
+
+def test_actions_are_moves_and_labels_map_back_to_them():
+    policy = _policy(headings=8)
+    obs = _obs(50, 3, seed=1)
+    tensor = th.as_tensor(obs)
+    moves = policy.moves(tensor)
+    straight = obs[:, [6, 7]] / np.linalg.norm(obs[:, [6, 7]], axis=1, keepdims=True)
+    assert np.allclose(moves[:, 0].numpy(), straight, atol=1e-6)
+    assert np.allclose(moves[:, 1:].numpy(), heading_choices(8), atol=1e-6)
+    for k in range(9):
+        assert th.equal(policy.label_choices(tensor, moves[:, k]), th.full((50,), k))
+    actions, _ = policy.predict(obs, deterministic=True)
+    best = policy.logits(tensor).argmax(-1)
+    assert np.allclose(actions, moves[th.arange(50), best].detach().numpy(), atol=1e-6)
+    sampled, _ = policy.predict(obs, deterministic=False)
+    distance = np.linalg.norm(moves.detach().numpy() - sampled[:, None], axis=-1).min(1)
+    assert np.all(distance < 1e-5)
+    probabilities = policy.choice_probabilities(obs)
+    assert probabilities.shape == (50, 9) and np.allclose(probabilities.sum(1), 1.0)
+
+
+def test_batched_inference_in_blocks_gives_the_same_scores():
+    policy = _policy()
+    obs = th.as_tensor(_obs(300, 3, seed=2))
+    with th.no_grad():
+        blocked = policy.logits(obs)
+    assert th.allclose(blocked, policy._logits(obs), atol=1e-6)
+
+
+def test_imitation_loss_fits_labels():
+    policy = _policy()
+    obs = th.as_tensor(_obs(64, 3, seed=3))
+    target = th.as_tensor(np.random.default_rng(0).integers(0, 9, 64))
+    labels = policy.moves(obs)[th.arange(64), target].detach()
+    first = policy.imitation_loss(obs, labels).item()
+    for _ in range(150):
+        loss = policy.imitation_loss(obs, labels)
+        policy.optimizer.zero_grad()
+        loss.backward()
+        policy.optimizer.step()
+    assert loss.item() < 0.5 * first
+    assert (policy.logits(obs).argmax(-1) == target).float().mean() > 0.9
+
+
+@pytest.mark.parametrize(
+    ("space", "kwargs", "match"),
+    [
+        (spaces.Box(-1, 1, (7,)), {}, "entities observation"),
+        (None, {"headings": 0}, "headings"),
+        (None, {"use_sde": True}, "use_sde"),
+        (None, {"target_indices": (6, 40)}, "target_indices"),
+    ],
+)
+def test_policy_bad_arguments(space, kwargs, match):
+    space = space or spaces.Box(-np.inf, np.inf, (ENTITY_OWN + ENTITY_SLOT * 2,), np.float32)
+    with pytest.raises(ValueError, match=match):
+        HeadingChoicePolicy(space, spaces.Box(-1, 1, (2,)), lambda _: 1e-3, **kwargs)
+
+
+# -- DAgger with the greedy expert --------------------------------------------------------------
+def _dagger(env, **kwargs):
+    args = dict(n_steps=3, batch_size=16, gradient_steps=5, expert="greedy", seed=0, device="cpu")
+    policy_kwargs = {"headings": 8, "net_arch": [16], "own_arch": [8]}
+    return DAgger("HeadingChoicePolicy", env, policy_kwargs=policy_kwargs, **(args | kwargs))
+
+
+def test_greedy_labels_are_the_policys_moves_and_learning_is_reproducible(tmp_path):
+    env, _ = _state(n_envs=3)
+    model = _dagger(env)
+    model.learn(3 * 3 * 2)
+    experts = model._experts
+    assert experts is not None and experts[0].headings == 8  # the policy's headings
+    obs, labels = model.dataset()
+    moves = model.policy.moves(th.as_tensor(obs)).numpy()
+    assert np.allclose(np.linalg.norm(moves - labels[:, None], axis=-1).min(1), 0.0, atol=1e-6)
+    assert np.array_equal(expert_labels(env, experts), experts[0](None, _inner(env).world.state)[:, 0])
+    again = _dagger(_state(n_envs=3)[0])
+    again.learn(3 * 3 * 2)
+    for a, b in zip(model.policy.parameters(), again.policy.parameters(), strict=True):
+        assert th.equal(a, b)
+    model.save(tmp_path / "m.zip")
+    loaded = load_model(tmp_path / "m.zip")
+    assert isinstance(loaded, DAgger) and isinstance(loaded.policy, HeadingChoicePolicy)
+    x = env.reset()
+    assert np.array_equal(model.predict(x, deterministic=True)[0], loaded.predict(x, deterministic=True)[0])
+    with pytest.raises(ValueError):
+        FastPolicy.from_model(loaded)  # not an MLP: team evaluation uses predict
+
+
+TINY = {
+    "algorithm": "dagger",
+    "domain": "agile",
+    "domain_overrides": ENTITIES,
+    "n_envs": 2,
+    "training_steps": 3,
+    "seed": 4,
+    "policy": "HeadingChoicePolicy",
+    "hyperparams": {"n_steps": 2, "batch_size": 8, "gradient_steps": 3, "expert": "greedy"},
+    "policy_kwargs": {"headings": 4, "net_arch": [8], "own_arch": [8]},
+}
+
+
+def test_train_config_trains_a_heading_policy_that_evaluates_in_a_team(tmp_path):
+    run = train(parse_train_config(TINY, "tiny"), tmp_path / "run")
+    policy, domain, _ = make_policy("model", str(run.model_path), "agile")
+    assert domain.observation.mode == "entities"
+    frame = evaluate(policy, domain, seeds=[0], problems=2)
+    assert len(frame) == 2 and np.isfinite(frame.score).all()
