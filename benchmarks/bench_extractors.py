@@ -5,7 +5,9 @@
 On one core (one torch thread): an SB3 PPO policy (``MlpPolicy``, net_arch [128]) with
 each features extractor of :mod:`sb3_robosoccer.policies` with its default sizes, on
 the ``entities`` observations of 1024 agents of the crowd domain (44 entity slots; the
-agents of 205 problems of seed 0), and the 10-closest MLP (relative mode) for reference.
+agents of 205 problems of seed 0), the 10-closest MLP (relative mode) for reference, and
+the heading policy (:class:`~sb3_robosoccer.policies.HeadingChoicePolicy`, its default
+sizes, as DAgger trains it with ``configs/train/heading.yaml``).
 Per extractor, microseconds per agent of ``model.predict(obs (1024, D),
 deterministic=True)`` (what :class:`~sb3_robosoccer.evaluation.ModelPolicy` calls for
 these models), the median and minimum over ``--repeats`` runs after a warm-up.
@@ -29,6 +31,7 @@ import torch as th  # noqa: E402
 from stable_baselines3 import PPO  # noqa: E402
 
 from sb3_robosoccer import make_vec_env  # noqa: E402
+from sb3_robosoccer.dagger import DAgger  # noqa: E402
 from sb3_robosoccer.domains import load_domain  # noqa: E402
 from sb3_robosoccer.observation import observe  # noqa: E402
 from sb3_robosoccer.policies import EXTRACTORS  # noqa: E402
@@ -46,7 +49,7 @@ def observations(mode: str, n: int = 1024) -> np.ndarray:
     return obs.reshape(-1, obs.shape[-1])[:n]
 
 
-def time_predict(model: PPO, obs: np.ndarray, repeats: int) -> tuple[float, float]:
+def time_predict(model: PPO | DAgger, obs: np.ndarray, repeats: int) -> tuple[float, float]:
     model.predict(obs, deterministic=True)
     runs = []
     for _ in range(repeats):
@@ -65,11 +68,15 @@ def main() -> int:
     rows = []
     cases = [("mlp_10_closest", "relative", None)] + [
         (name, "entities", cls) for name, cls in EXTRACTORS.items()
-    ]
+    ] + [("heading_choice", "entities", "heading")]
     for name, mode, cls in cases:
         env = make_vec_env(load_domain("crowd").replace(observation={"mode": mode}), n_envs=1, seed=0)
-        kwargs = {"net_arch": [128]} | ({"features_extractor_class": cls} if cls else {})
-        model = PPO("MlpPolicy", env, policy_kwargs=kwargs, device="cpu", seed=0)
+        model: PPO | DAgger
+        if cls == "heading":
+            model = DAgger("HeadingChoicePolicy", env, expert="greedy", device="cpu", seed=0)
+        else:
+            kwargs = {"net_arch": [128]} | ({"features_extractor_class": cls} if cls else {})
+            model = PPO("MlpPolicy", env, policy_kwargs=kwargs, device="cpu", seed=0)
         obs = observations(mode)
         median, best = time_predict(model, obs, args.repeats)
         rows.append(dict(policy=name, observation=mode, batch=len(obs), obs_dim=obs.shape[1],

@@ -172,7 +172,7 @@ class PolicyKind(str, Enum):
     """What drives the agents: a model (``--model`` or the embedded one), the straight-line
     baseline, an untrained net, a classical planner (``orca``; ``rrtstar`` and
     ``rrtconnect`` need the ``classical`` extra), or the MPC reference (``mpc``, which
-    rolls out the world's own model)."""
+    rolls out the world's own model) and its one-step cut (``greedy``)."""
 
     model = "model"
     baseline = "baseline"
@@ -181,13 +181,14 @@ class PolicyKind(str, Enum):
     rrtstar = "rrtstar"
     rrtconnect = "rrtconnect"
     mpc = "mpc"
+    greedy = "greedy"
 
 
 PolicyOpt = Annotated[
     PolicyKind,
     typer.Option(
         help="What drives the agents (rrtstar, rrtconnect: the classical extra; mpc: an oracle "
-        "reference that knows the opponents' rules)."
+        "reference that knows the opponents' rules; greedy: its one-step cut)."
     ),
 ]
 PlanningMsOpt = Annotated[

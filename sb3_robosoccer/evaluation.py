@@ -502,7 +502,7 @@ class _Recorder:
         return out.sort_values(["seed", "problem", "step"], kind="stable", ignore_index=True)
 
 
-POLICY_KINDS = ("model", "baseline", "untrained", "orca", "rrtstar", "rrtconnect", "mpc")
+POLICY_KINDS = ("model", "baseline", "untrained", "orca", "rrtstar", "rrtconnect", "mpc", "greedy")
 
 
 def make_policy(
@@ -521,7 +521,7 @@ def make_policy(
         embedded default model when it is ``None``), ``"baseline"``, ``"untrained"`` (the
         default config's network, freshly initialized with the config's seed), or a
         planner (:func:`sb3_robosoccer.planners.make_planner`: ``"orca"``, ``"rrtstar"``,
-        ``"rrtconnect"``, ``"mpc"``)
+        ``"rrtconnect"``, ``"mpc"``, ``"greedy"``)
     :param planning_ms: RRT* / RRTConnect: planning time per decision (``None``: the
         first solution)
     :param planner_seed: RRT* / RRTConnect / MPC: the seed mixed into every plan

@@ -77,8 +77,8 @@ def test_rrt_without_the_extra_names_it(tmp_path, without_ompl, planner):
     assert render.exit_code == 1 and "classical" in render.output
 
 
-@pytest.mark.parametrize("planner", ["orca", "mpc"])
-def test_orca_and_mpc_need_no_extra(without_ompl, planner):
+@pytest.mark.parametrize("planner", ["orca", "mpc", "greedy"])
+def test_orca_mpc_and_greedy_need_no_extra(without_ompl, planner):
     policy, _, files = make_policy(planner, None, "simple")
     assert policy.name == planner and files["model_file"] == ""
 
@@ -130,3 +130,13 @@ def test_cli_bad_mpc_options_are_one_line_errors(tmp_path, args, message):
     assert result.exit_code == 1
     assert len(result.output.strip().splitlines()) == 1 and result.output.startswith(message)
     assert not (tmp_path / "x").exists()
+
+
+def test_greedy_eval_takes_its_headings_option(tmp_path):
+    out = tmp_path / "greedy"
+    args = ["eval", "--domain", "agile", "--policy", "greedy", "--planner-option", "headings=8"]
+    result = run(*args, "--seeds", "5", "--problems", "2", "-o", str(out))
+    assert result.exit_code == 0, result.output
+    assert (pd.read_csv(out / "episodes.csv").policy == "greedy").all()
+    bad = run("eval", "--policy", "greedy", "--planner-option", "headings=0", "-o", str(tmp_path / "bad"))
+    assert bad.exit_code != 0 and "error: headings must be >= 1, got 0" in bad.output

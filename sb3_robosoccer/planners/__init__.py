@@ -14,6 +14,9 @@ own, treating obstacles, teammates in play and unassigned targets as discs.
   control that rolls candidates out with the world's own transition. It knows the
   opponents' rules: an oracle reference for how much a planner can gain, not a fair
   competitor.
+- :class:`~sb3_robosoccer.planners.greedy.GreedyPolicy` (``greedy``): the MPC cut to one
+  step over the straight line and 16 fixed headings, also an oracle; the expert that
+  :class:`~sb3_robosoccer.dagger.DAgger` distils into the heading policy.
 
 :func:`planner_options` turns ``key=value`` strings (the CLI's ``--planner-option``) into
 keyword arguments of a planner's class, typed by its signature.
@@ -38,7 +41,7 @@ __all__ = [
     "planner_options",
 ]
 
-PLANNERS = ("orca", "rrtstar", "rrtconnect", "mpc")
+PLANNERS = ("orca", "rrtstar", "rrtconnect", "mpc", "greedy")
 
 #: Planners that take a seed (``make_planner(seed=...)``, the CLI's ``--planner-seed``).
 SEEDED_PLANNERS = ("rrtstar", "rrtconnect", "mpc")
@@ -62,7 +65,7 @@ def make_planner(
     """The planner ``name`` (one of :data:`PLANNERS`) as a team policy for ``domain``.
 
     :param planning_ms: RRT* / RRTConnect: the planning time per decision, milliseconds
-        (``None``: stop at the first solution); not used by ORCA or MPC
+        (``None``: stop at the first solution); not used by ORCA, MPC or greedy
     :param seed: RRT* / RRTConnect / MPC: mixed into the seed of every plan
     :param options: further keyword arguments of the planner's class
     :raises MissingExtraError: OMPL is not installed
@@ -71,7 +74,7 @@ def make_planner(
     cls = planner_class(name)
     if planning_ms is not None and name not in ("rrtstar", "rrtconnect"):
         raise ValueError(f"a planning time goes with rrtstar or rrtconnect, not {name}")
-    if name == "orca":
+    if name in ("orca", "greedy"):
         return cls(domain, **options)
     if name == "mpc":
         return cls(domain, seed=seed, **options)
@@ -92,6 +95,10 @@ def planner_class(name: str) -> type:
         from sb3_robosoccer.planners.mpc import MPCPolicy
 
         return MPCPolicy
+    if name == "greedy":
+        from sb3_robosoccer.planners.greedy import GreedyPolicy
+
+        return GreedyPolicy
     if name in ("rrtstar", "rrtconnect"):
         try:
             from sb3_robosoccer.planners.rrtstar import RRTStarPolicy
