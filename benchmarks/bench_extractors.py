@@ -66,9 +66,11 @@ def main() -> int:
     args = parser.parse_args()
     th.set_num_threads(1)
     rows = []
-    cases = [("mlp_10_closest", "relative", None)] + [
-        (name, "entities", cls) for name, cls in EXTRACTORS.items()
-    ] + [("heading_choice", "entities", "heading")]
+    cases = (
+        [("mlp_10_closest", "relative", None)]
+        + [(name, "entities", cls) for name, cls in EXTRACTORS.items()]
+        + [("heading_choice", "entities", "heading")]
+    )
     for name, mode, cls in cases:
         env = make_vec_env(load_domain("crowd").replace(observation={"mode": mode}), n_envs=1, seed=0)
         model: PPO | DAgger
