@@ -241,3 +241,20 @@ def test_train_config_trains_a_heading_policy_that_evaluates_in_a_team(tmp_path)
     assert domain.observation.mode == "entities"
     frame = evaluate(policy, domain, seeds=[0], problems=2)
     assert len(frame) == 2 and np.isfinite(frame.score).all()
+
+
+def test_new_label_agreement_is_measured_on_the_last_rollout_before_fitting():
+    env, _ = _state(n_envs=3)
+    model = _dagger(env, gradient_steps=0)  # no fitting: the numbers are the policy's on those labels
+    model.learn(3 * 3 * 2)
+    obs, labels = model.dataset()
+    newest = slice(len(obs) - 9, len(obs))  # the second rollout: 3 steps of 3 worlds, stored last
+    actions = model.policy_actions(obs[newest])
+    agreement = model.new_label_agreement()
+    assert agreement["new_label_error"] == pytest.approx(((actions - labels[newest]) ** 2).sum(-1).mean())
+    moves = model.policy.moves(th.as_tensor(obs[newest])).numpy()
+    chose = np.linalg.norm(moves - actions[:, None], axis=-1).argmin(1)
+    wanted = np.linalg.norm(moves - labels[newest][:, None], axis=-1).argmin(1)
+    assert agreement["new_label_accuracy"] == pytest.approx((chose == wanted).mean())
+    logged = model.logger.name_to_value["train/new_label_accuracy"]
+    assert logged == pytest.approx(agreement["new_label_accuracy"])

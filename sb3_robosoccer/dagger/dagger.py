@@ -52,7 +52,7 @@ from stable_baselines3.common.type_aliases import GymEnv, Schedule
 from stable_baselines3.common.utils import obs_as_tensor
 from stable_baselines3.common.vec_env import VecEnv
 
-from sb3_robosoccer.actor_only import ActorOnlyAlgorithm, radial_predict
+from sb3_robosoccer.actor_only import ActorOnlyAlgorithm, radial_clip, radial_predict
 from sb3_robosoccer.dagger.policies import MlpPolicy
 from sb3_robosoccer.envs.multi_vec_env import MultiDomainVecEnv
 from sb3_robosoccer.envs.vec_env import RoboSoccerVecEnv
@@ -189,6 +189,7 @@ class DAgger(ActorOnlyAlgorithm):
         self._data_labels: np.ndarray | None = None
         self._data_size = 0
         self._data_next = 0
+        self._rollout_pairs = 0  # pairs stored by the last collect_rollouts
         if _init_setup_model:
             self._setup_model()
 
@@ -269,6 +270,7 @@ class DAgger(ActorOnlyAlgorithm):
         self.policy.set_training_mode(False)
         callback.on_rollout_start()
         beta = self.beta
+        self._rollout_pairs = 0
         for _ in range(n_rollout_steps):
             labels = expert_labels(env, self._experts)
             obs = np.asarray(self._last_obs, dtype=np.float32)
@@ -281,6 +283,7 @@ class DAgger(ActorOnlyAlgorithm):
                 return False
             self._update_info_buffer(infos, dones)
             self._store(obs, labels)
+            self._rollout_pairs += len(obs)
             self._last_obs = new_obs  # type: ignore[assignment]
             self._last_episode_starts = dones
         callback.update_locals(locals())
@@ -299,8 +302,33 @@ class DAgger(ActorOnlyAlgorithm):
         clipped = mean / th.clamp(th.linalg.vector_norm(mean, dim=-1, keepdim=True), min=1.0)
         return ((clipped - labels) ** 2).sum(-1).mean()
 
+    def new_label_agreement(self) -> dict[str, float]:
+        """How the policy, before this update's fitting, does on the labels of the last
+        rollout (states it has not been fitted to yet: DAgger's on-policy imitation error):
+        ``new_label_error``, the mean squared distance between its radially clipped
+        deterministic action and the label; for a policy with ``label_choices`` (the heading
+        policy) also ``new_label_accuracy``, the share of labels whose move it chose."""
+        n = min(self._rollout_pairs, self._data_size)
+        if n == 0 or self._data_obs is None or self._data_labels is None:
+            return {}
+        index = (self._data_next - n + np.arange(n)) % self.buffer_size
+        obs, labels = self._data_obs[index], self._data_labels[index]
+        self.policy.set_training_mode(False)
+        actions = radial_clip(self.policy_actions(obs))
+        out = {"new_label_error": float(((actions - labels) ** 2).sum(-1).mean())}
+        label_choices = getattr(self.policy, "label_choices", None)
+        if label_choices is not None:
+            with th.no_grad():
+                tensor = th.as_tensor(obs, device=self.device)
+                wanted = label_choices(tensor, th.as_tensor(labels, device=self.device))
+                chosen = label_choices(tensor, th.as_tensor(actions, device=self.device))
+            out["new_label_accuracy"] = float((wanted == chosen).float().mean())
+        return out
+
     def train(self) -> None:
         """``gradient_steps`` minibatch steps on the aggregated dataset."""
+        for key, value in self.new_label_agreement().items():
+            self.logger.record(f"train/{key}", value)
         self.policy.set_training_mode(True)
         self._update_learning_rate(self.policy.optimizer)
         obs, labels = self.dataset()
@@ -364,5 +392,6 @@ class DAgger(ActorOnlyAlgorithm):
             "_data_labels",
             "_data_size",
             "_data_next",
+            "_rollout_pairs",
             "_mix_rng",
         ]
