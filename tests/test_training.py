@@ -51,7 +51,7 @@ def same(a: list[np.ndarray], b: list[np.ndarray]) -> bool:
     return all(np.array_equal(x, y) for x, y in zip(a, b, strict=True))
 
 
-@pytest.mark.parametrize("name", ["paper", "default", "ppo", "dagger"])
+@pytest.mark.parametrize("name", ["paper", "default", "ppo", "dagger", "heading"])
 def test_shipped_configs_load(name):
     config = load_train_config(builtin_train_config(name))
     assert config.total_timesteps == config.training_steps * config.n_steps * config.n_envs
