@@ -2,9 +2,10 @@
 
 The embedded default model makes evaluation work out of the box, with no ``--model``.
 
-``sb3_robosoccer/data/default_model.zip`` is a :class:`BatchMeanREINFORCE` model trained
-by the project's own ``robosoccer train --config default --seed 10``;
-``default_model.json`` beside it records the exact command, the package version, the
+``sb3_robosoccer/data/default_model.zip`` is a :class:`~sb3_robosoccer.dagger.DAgger`
+model (a :class:`~sb3_robosoccer.policies.HeadingChoicePolicy`) trained by the project's
+own ``robosoccer train --config heading --seed 1``; ``default_model.json`` beside it
+records the exact command, the package version, the algorithm and policy, the
 observation settings and the file's sha256. ``scripts/make_default_model.py``
 regenerates both; rerun it whenever the observation or the algorithm changes (a test
 checks that the model still fits the current observation space).
@@ -109,9 +110,10 @@ def default_model_info() -> dict[str, Any]:
     return json.loads(_data("default_model.json").read_text(encoding="utf-8"))
 
 
-def load_default_model(device: str = "cpu") -> BatchMeanREINFORCE:
-    """The embedded model, through SB3's ordinary ``load``."""
-    return BatchMeanREINFORCE.load(default_model_path(), device=device)
+def load_default_model(device: str = "cpu") -> BaseAlgorithm:
+    """The embedded model, through SB3's ordinary ``load`` of its algorithm
+    (:func:`load_model`; ``default_model.json`` names it)."""
+    return load_model(default_model_path(), device=device)
 
 
 def portable_name(path: str | Path | None) -> str:

@@ -1,14 +1,19 @@
 """Regenerate the embedded default model (sb3_robosoccer/data/default_model.zip and .json).
 
-    python scripts/make_default_model.py
+    python scripts/make_default_model.py [--config heading --seed 1] [--from-run runs/heading_seed1]
 
-runs the command recorded in the JSON file, ``robosoccer train --config default --seed 10
---out runs/default_seed10 --force``, then copies the model into the package and records
-the command, the package version, the wall time, the observation settings and the sha256.
+runs ``robosoccer train --config CONFIG --seed SEED --out runs/CONFIG_seedSEED --force``,
+then copies the model into the package and records the command, the package version,
+the wall time, the algorithm, the policy, the observation settings and the sha256. The
+defaults are the embedded model's own config and seed (the command recorded in the JSON
+file). ``--from-run`` takes the model of a finished run folder instead of training
+again, after checking that the run's config is that command's config (training is
+deterministic: the command gives the same weights); the wall time is then the run's.
 """
 
 from __future__ import annotations
 
+import argparse
 import hashlib
 import json
 import platform
@@ -21,29 +26,48 @@ from datetime import date
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-COMMAND = "robosoccer train --config default --seed 10 --out runs/default_seed10 --force --no-progress"
 
 
 def main() -> int:
-    start = time.perf_counter()
-    subprocess.run(shlex.split(COMMAND), cwd=ROOT, check=True)
-    wall = time.perf_counter() - start
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--config", default="heading", help="a built-in train config or a YAML file")
+    parser.add_argument("--seed", type=int, default=1)
+    parser.add_argument("--from-run", type=Path, default=None, help="a finished run of that config and seed")
+    args = parser.parse_args()
+    import pandas as pd
+
     import sb3_robosoccer
     from sb3_robosoccer.fileio import atomic_path
-    from sb3_robosoccer.reinforce import BatchMeanREINFORCE
+    from sb3_robosoccer.models import load_model
+    from sb3_robosoccer.training import builtin_train_config, builtin_train_configs, load_train_config
 
-    source = ROOT / "runs" / "default_seed10" / "model.zip"
+    out = f"runs/{Path(args.config).stem}_seed{args.seed}"
+    command = f"robosoccer train --config {args.config} --seed {args.seed} --out {out} --force --no-progress"
+    if args.from_run is None:
+        start = time.perf_counter()
+        subprocess.run(shlex.split(command), cwd=ROOT, check=True)
+        wall = time.perf_counter() - start
+        source = ROOT / out / "model.zip"
+    else:
+        path = builtin_train_config(args.config) if args.config in builtin_train_configs() else args.config
+        wanted = load_train_config(path, [f"seed={args.seed}"])
+        if load_train_config(args.from_run / "config.yaml") != wanted:
+            print(f"error: {args.from_run} was not trained with {args.config} and seed {args.seed}")
+            return 1
+        wall = float(pd.read_csv(args.from_run / "progress.csv")["time/time_elapsed"].iloc[-1])
+        source = args.from_run / "model.zip"
     target = ROOT / "sb3_robosoccer" / "data" / "default_model.zip"
     with atomic_path(target) as tmp:
         shutil.copyfile(source, tmp)
-    model = BatchMeanREINFORCE.load(target, device="cpu")
+    model = load_model(target)
     info = {
-        "command": COMMAND,
+        "command": command,
         "package_version": sb3_robosoccer.__version__,
         "date": date.today().isoformat(),
         "machine": f"{platform.machine()}, {platform.python_implementation()} {platform.python_version()}",
         "wall_time_s": round(wall, 1),
-        "algorithm": "BatchMeanREINFORCE",
+        "algorithm": type(model).__name__,
+        "policy": type(model.policy).__name__,
         "observation": model.robosoccer_observation,
         "observation_shape": list(model.observation_space.shape),
         "num_timesteps": int(model.num_timesteps),

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -74,3 +76,14 @@ def world_with(state: WorldState, domain="simple", **changes) -> World:
 @pytest.fixture
 def rng() -> np.random.Generator:
     return np.random.default_rng(1234)
+
+
+#: A trained BatchMeanREINFORCE MLP on the relative observation (tests/data/README.md).
+MLP_MODEL = Path(__file__).parent / "data" / "mlp_relative_simple.zip"
+
+
+def load_mlp_model():
+    """The trained MLP of :data:`MLP_MODEL`, a BatchMeanREINFORCE model."""
+    from sb3_robosoccer.reinforce import BatchMeanREINFORCE
+
+    return BatchMeanREINFORCE.load(MLP_MODEL, device="cpu")

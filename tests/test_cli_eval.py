@@ -8,6 +8,7 @@ import json
 import numpy as np
 import pandas as pd
 import pytest
+from conftest import MLP_MODEL, load_mlp_model
 from typer.testing import CliRunner
 
 from sb3_robosoccer.cli import app
@@ -59,7 +60,8 @@ def test_embedded_model_loads_and_fits_the_current_observation():
         np.testing.assert_array_equal(model.observation_space.low, low)
         np.testing.assert_array_equal(model.observation_space.high, high)
     assert info["sha256"] == __import__("hashlib").sha256(default_model_path().read_bytes()).hexdigest()
-    assert "robosoccer train --config default --seed 10" in info["command"]
+    assert info["command"].startswith("robosoccer train --config ")
+    assert info["algorithm"] == type(model).__name__ and info["policy"] == type(model.policy).__name__
 
 
 def test_eval_writes_spreadsheet_csv(tmp_path):
@@ -73,8 +75,8 @@ def test_eval_writes_spreadsheet_csv(tmp_path):
     text = (out / "episodes.csv").read_text(encoding="utf-8")
     assert "e-0" not in text and "e+0" not in text  # plain decimals
     assert not text.startswith(",")  # no index column
-    assert (episodes.observation_mode == "relative").all()  # the embedded model's settings
-    assert (episodes.observation_n_closest == 10).all()
+    for key, value in default_model_info()["observation"].items():  # the embedded model's settings
+        assert (episodes[f"observation_{key}"] == value).all(), key
     assert (episodes.model_file == "sb3_robosoccer:data/default_model.zip").all()  # not a site-packages path
     assert (episodes.model_sha256 == default_model_info()["sha256"]).all()
     assert "decision_ms" not in episodes  # one batch-wide value: timing.csv has it, once
@@ -217,9 +219,8 @@ def test_bad_input_is_one_line_and_writes_nothing(tmp_path, args, message):
 
 
 def test_model_file_info_is_json():
-    assert (
-        json.loads(default_model_path().with_suffix(".json").read_text())["algorithm"] == "BatchMeanREINFORCE"
-    )
+    info = json.loads(default_model_path().with_suffix(".json").read_text())
+    assert info["algorithm"] == type(load_default_model()).__name__
 
 
 def test_curves_on_tiny_runs(tmp_path):
@@ -278,15 +279,18 @@ def test_a_model_file_is_named_portably(tmp_path, monkeypatch):
 
 
 def test_a_domain_asking_for_other_observations_than_the_models_is_an_error(tmp_path):
+    model_args = ["--model", str(MLP_MODEL)]  # a model on the relative observation of the 10 closest
     for n in (3, 20):
         path = tmp_path / f"n{n}.yaml"
         path.write_text(f"n_obstacles: 10\nobservation: {{mode: relative, n_closest: {n}}}\n")
         out = tmp_path / f"out{n}"
-        result = run("eval", "--domain", str(path), "--problems", "1", "--seeds", "10", "--out", str(out))
+        result = run(
+            "eval", "--domain", str(path), *model_args, "--problems", "1", "--seeds", "10", "--out", str(out)
+        )
         assert result.exit_code == 1, result.output
         assert f"n_closest {n}" in result.output and "n_closest 10" in result.output
         assert "mode relative" in result.output and not out.exists()
-    model = load_default_model()
+    model = load_mlp_model()
     path = tmp_path / "same.yaml"  # the model's own settings, or none: fine
     path.write_text("observation: {mode: relative, n_closest: 10}\n")
     assert domain_for_model(str(path), model).observation.n_closest == 10

@@ -10,6 +10,7 @@ import gymnasium as gym
 import numpy as np
 import pytest
 import torch as th
+from conftest import load_mlp_model
 from gymnasium import spaces
 from stable_baselines3 import PPO
 from stable_baselines3.common.torch_layers import BaseFeaturesExtractor, FlattenExtractor
@@ -19,7 +20,6 @@ import sb3_robosoccer
 from sb3_robosoccer.domains import load_domain
 from sb3_robosoccer.evaluation import ModelPolicy
 from sb3_robosoccer.inference import FastPolicy, parameters_version
-from sb3_robosoccer.models import load_default_model
 from sb3_robosoccer.observation import observe
 from sb3_robosoccer.reinforce import BatchMeanREINFORCE
 from sb3_robosoccer.world import World
@@ -103,8 +103,8 @@ def test_batch_mean_reinforce_radial_clipping_relative_observations():
     assert np.linalg.norm(fast(obs), axis=1).max() <= 1 + 1e-6
 
 
-def test_the_embedded_default_model():
-    model = load_default_model()
+def test_a_trained_mlp_model():
+    model = load_mlp_model()
     obs = observations(model.observation_space)
     clipping_matters(model, obs, radial=True, both=False)  # a trained model's raw actions are long
     assert_same_as_predict(model, obs)
@@ -173,7 +173,7 @@ def test_asymmetric_action_bounds_and_gsde_squashing():
 # -- shapes, dtypes, copies -----------------------------------------------------------------
 @pytest.fixture(scope="module")
 def default():
-    model = load_default_model()
+    model = load_mlp_model()
     return model, FastPolicy.from_model(model)
 
 
@@ -331,7 +331,7 @@ def predicted(model, obs: np.ndarray, deterministic: bool = True) -> np.ndarray:
 
 
 def test_model_policy_uses_the_fast_path_with_the_same_actions():
-    model = load_default_model()
+    model = load_mlp_model()
     policy = ModelPolicy(model, "default_model")
     assert isinstance(policy.fast, FastPolicy)
     obs, state = team_observations(model)
@@ -358,7 +358,7 @@ def test_model_policy_follows_new_weights():
 
 
 def test_model_policy_samples_through_predict():
-    model = load_default_model()
+    model = load_mlp_model()
     policy = ModelPolicy(model, deterministic=False)
     assert policy.fast is None
     obs, state = team_observations(model)

@@ -9,6 +9,8 @@ from typer.testing import CliRunner
 
 from sb3_robosoccer.cli import app
 from sb3_robosoccer.domains import DomainError, load_domain
+from sb3_robosoccer.evaluation import domain_for_model
+from sb3_robosoccer.models import load_default_model
 from sb3_robosoccer.results import paired_differences
 from sb3_robosoccer.scaling import (
     TABLE_COLUMNS,
@@ -18,6 +20,14 @@ from sb3_robosoccer.scaling import (
     scaling_policies,
     write_scaling,
 )
+
+
+def embedded_layout() -> tuple[str, int]:
+    """The embedded model's observation mode and the slots it sees (in any domain: its own)."""
+    config = domain_for_model("crowd", load_default_model())
+    mode = config.observation.mode
+    return mode, config.entity_slots if mode == "entities" else config.observation.n_closest
+
 
 TINY = dict(agents=(1, 2), opponents=(5, 10), seeds=(10,), problems=2)
 
@@ -82,7 +92,8 @@ def test_table_columns_and_paired_differences(tiny_run):
     crowd = table[table.domain == "crowd"]
     assert (crowd.agents == 5).all() and (crowd.opponents == 30).all() and (~crowd.in_grid).all()
     model = table[table.policy == "default_model"]
-    assert (model.observation_mode == "relative").all() and (model.observation_slots == 10).all()
+    mode, slots = embedded_layout()
+    assert (model.observation_mode == mode).all() and (model.observation_slots == slots).all()
     assert table[table.policy == "baseline"].observation_slots.isna().all()
     assert table[table.policy == "baseline"].score_minus_baseline.isna().all()
     for row in table[table.policy != "baseline"].itertuples():
@@ -111,7 +122,8 @@ def test_files_are_written(tiny_run, tmp_path):
     back = pd.read_csv(tmp_path / "scaling.csv")
     assert list(back.columns) == list(TABLE_COLUMNS) and len(back) == 15
     assert "crowd" in set(back.domain)
-    assert "## default_model (relative observations, 10 slots)" in (tmp_path / "scaling.md").read_text()
+    mode, slots = embedded_layout()
+    assert f"## default_model ({mode} observations, {slots} slots)" in (tmp_path / "scaling.md").read_text()
 
 
 def test_results_do_not_depend_on_the_number_of_jobs(tiny_run):
