@@ -45,3 +45,21 @@ def test_team_results_pairs_over_every_seed():
     assert score["n"] == 8 and score["mean"] == pytest.approx(diff.mean())
     assert score["ci95_low"] < score["mean"] < score["ci95_high"] and score["better"] == "team"
     assert (rows.trained_on == "agile").all() and (rows.comparison == "team - single").all()
+
+
+def test_scaling_paired_compares_two_policies_per_cell():
+    scaling_paired = _script("scaling_paired")
+    episodes = pd.concat([_episodes().assign(domain=d) for d in ("a1", "a2")], ignore_index=True)
+    episodes.loc[episodes.domain == "a2", "score"] -= 4.0 * (episodes.policy == "team")  # a2: no clear winner
+    table = pd.DataFrame(
+        [dict(domain=d, policy=p, agents=1, opponents=5, entities_per_agent=12, observation_slots=s)
+         for d in ("a1", "a2") for p, s in (("team", 22), ("single", 10))]
+    )  # fmt: skip
+    out = scaling_paired.paired_cells(episodes, table, "team", "single")
+    assert out.domain.tolist() == ["a1", "a2"] and (out.problems == 8).all()
+    for row in out.itertuples():
+        cell = episodes[episodes.domain == row.domain].set_index(["policy", "seed", "problem"]).score
+        assert row.a_minus_b == pytest.approx((cell["team"] - cell["single"]).mean())
+        assert row.ci95_low < row.a_minus_b < row.ci95_high
+    assert out.a_better.tolist() == [True, False] and not out.b_better.any()
+    assert out.slots_team.tolist() == [22, 22] and out.slots_single.tolist() == [10, 10]
