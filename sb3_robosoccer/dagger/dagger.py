@@ -100,7 +100,8 @@ def expert_labels(env: VecEnv, experts: list[Any]) -> np.ndarray:
 class DAgger(ActorOnlyAlgorithm):
     """DAgger with a state planner as the expert (see the module docstring).
 
-    :param policy: the policy (``"MlpPolicy"``: SB3's ``ActorCriticPolicy``)
+    :param policy: the policy (``"MlpPolicy"``: SB3's ``ActorCriticPolicy``;
+        ``"HeadingChoicePolicy"``: :class:`~sb3_robosoccer.policies.HeadingChoicePolicy`)
     :param env: a batched robosoccer VecEnv (:func:`~sb3_robosoccer.make_vec_env`,
         :func:`~sb3_robosoccer.make_multi_vec_env`), possibly wrapped
     :param learning_rate: the optimizer's learning rate, or a schedule of progress
@@ -110,9 +111,10 @@ class DAgger(ActorOnlyAlgorithm):
     :param buffer_size: the most (observation, label) pairs the dataset keeps
     :param beta_start: share of sub-environments that follow the expert in the first update
     :param beta_decay: factor on that share after every update (DAgger's ``beta_i = p^i``)
-    :param expert: the expert's name in :data:`EXPERTS`
+    :param expert: the expert's name in :data:`EXPERTS` (``"mpc"``, ``"greedy"``)
     :param expert_kwargs: the expert's constructor arguments (for the MPC: ``candidates``,
-        ``horizon``, ...)
+        ``horizon``, ...; for the greedy planner: ``headings``, by default the heading
+        policy's)
     :param max_grad_norm: clip the gradient norm (``None``: no clipping)
     :param stats_window_size: episodes averaged in the ``rollout/`` logs
     :param tensorboard_log: tensorboard folder (``None``: none)
