@@ -258,3 +258,13 @@ def test_new_label_agreement_is_measured_on_the_last_rollout_before_fitting():
     assert agreement["new_label_accuracy"] == pytest.approx((chose == wanted).mean())
     logged = model.logger.name_to_value["train/new_label_accuracy"]
     assert logged == pytest.approx(agreement["new_label_accuracy"])
+
+
+def test_the_policy_alone_saves_and_loads(tmp_path):
+    policy = _policy(slots=2, headings=5, net_arch=[8, 8], own_arch=[4])
+    policy.save(tmp_path / "policy.pt")
+    loaded = HeadingChoicePolicy.load(tmp_path / "policy.pt")
+    obs = th.as_tensor(_obs(7, 2, seed=4))
+    assert loaded.headings == 5 and loaded.net_arch == [8, 8] and loaded.own_arch == [4]
+    with th.no_grad():
+        assert th.equal(loaded.logits(obs), policy.logits(obs))

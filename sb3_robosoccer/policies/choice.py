@@ -130,6 +130,7 @@ class HeadingChoicePolicy(BasePolicy):
 
     def _get_constructor_parameters(self) -> dict[str, Any]:
         data = super()._get_constructor_parameters()
+        data.pop("normalize_images", None)  # no images: always False
         data.update(
             lr_schedule=self._dummy_schedule,
             headings=self.headings,
@@ -141,10 +142,6 @@ class HeadingChoicePolicy(BasePolicy):
             optimizer_kwargs=self.optimizer_kwargs,
         )
         return data
-
-    @staticmethod
-    def _dummy_schedule(progress_remaining: float) -> float:
-        return 0.0
 
     # -- scores and moves -------------------------------------------------------------
     def _logits(self, obs: th.Tensor) -> th.Tensor:
