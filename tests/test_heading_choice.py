@@ -117,8 +117,9 @@ def test_greedy_bad_arguments(kwargs, match):
 
 
 # -- the heading policy ---------------------------------------------------------------------
-def test_scores_ignore_the_order_of_the_entities_and_the_padding():
-    policy = _policy(slots=4)
+@pytest.mark.parametrize("pooling", ["max", "sum", "maxsum"])
+def test_scores_ignore_the_order_of_the_entities_and_the_padding(pooling):
+    policy = _policy(slots=4, pooling=pooling)
     obs = _obs(6, 4, filled=np.array([1, 1, 1, 0], dtype=np.float32))
     slots = obs[:, ENTITY_OWN:].reshape(6, 4, ENTITY_SLOT)
     shuffled = np.concatenate([obs[:, :ENTITY_OWN], slots[:, [2, 0, 1, 3]].reshape(6, -1)], 1)
@@ -184,6 +185,7 @@ def test_imitation_loss_fits_labels():
         (None, {"headings": 0}, "headings"),
         (None, {"use_sde": True}, "use_sde"),
         (None, {"target_indices": (6, 40)}, "target_indices"),
+        (None, {"pooling": "mean"}, "pooling must be one of max, sum, maxsum"),
     ],
 )
 def test_policy_bad_arguments(space, kwargs, match):
@@ -268,3 +270,13 @@ def test_the_policy_alone_saves_and_loads(tmp_path):
     assert loaded.headings == 5 and loaded.net_arch == [8, 8] and loaded.own_arch == [4]
     with th.no_grad():
         assert th.equal(loaded.logits(obs), policy.logits(obs))
+
+
+def test_sum_pooling_adds_up_every_entity():
+    policy = _policy(slots=3, pooling="sum")
+    obs = th.as_tensor(_obs(5, 3, seed=5, filled=np.array([1, 1, 0], dtype=np.float32)))
+    with th.no_grad():
+        own = obs[:, :ENTITY_OWN]
+        slots = obs[:, ENTITY_OWN:].reshape(5, 3, ENTITY_SLOT)
+        each = [policy.phi(policy.phi_own(own) + policy.phi_slot(slots[:, j])) for j in range(2)]
+        assert th.allclose(policy.logits(obs), policy.psi(own) + each[0] + each[1], atol=1e-5)

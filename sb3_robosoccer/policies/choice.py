@@ -46,7 +46,12 @@ from sb3_robosoccer.planners.greedy import heading_choices
 from sb3_robosoccer.policies.extractors import INFERENCE_BLOCK, _slots_of
 from sb3_robosoccer.policies.residual import TARGET_INDICES
 
-__all__ = ["HeadingChoicePolicy"]
+__all__ = ["POOLINGS", "HeadingChoicePolicy"]
+
+#: How the per-entity scores are pooled: the most threatening entity (``max``), every
+#: entity's share added up (``sum``, the form of a collision count), or both (``maxsum``,
+#: two sets of per-entity scores).
+POOLINGS = ("max", "sum", "maxsum")
 
 
 def _layers(sizes: list[int], activation: type[nn.Module]) -> list[nn.Module]:
@@ -70,6 +75,7 @@ class HeadingChoicePolicy(BasePolicy):
     :param own_arch: hidden widths of ``psi``, the scorer of the agent's own features
     :param activation_fn: the activation of both
     :param target_indices: the observation's indices of ``dx_t, dy_t``
+    :param pooling: over the entities, one of :data:`POOLINGS`
     :param use_sde: must be False (what the project's algorithms pass)
     :param optimizer_class: the optimizer
     :param optimizer_kwargs: its arguments besides the learning rate
@@ -86,6 +92,7 @@ class HeadingChoicePolicy(BasePolicy):
         own_arch: list[int] | None = None,
         activation_fn: type[nn.Module] = nn.ReLU,
         target_indices: tuple[int, int] | list[int] = TARGET_INDICES["entities"],
+        pooling: str = "max",
         use_sde: bool = False,
         optimizer_class: type[th.optim.Optimizer] = th.optim.Adam,
         optimizer_kwargs: dict[str, Any] | None = None,
@@ -106,6 +113,8 @@ class HeadingChoicePolicy(BasePolicy):
         _slots_of(observation_space)
         if isinstance(headings, bool) or int(headings) < 1:
             raise ValueError(f"headings must be >= 1, got {headings}")
+        if pooling not in POOLINGS:
+            raise ValueError(f"pooling must be one of {', '.join(POOLINGS)}, got {pooling!r}")
         ix, iy = (int(i) for i in target_indices)
         if not (0 <= ix < ENTITY_OWN and 0 <= iy < ENTITY_OWN):
             raise ValueError(f"target_indices {tuple(target_indices)} outside the agent's own features")
@@ -116,12 +125,16 @@ class HeadingChoicePolicy(BasePolicy):
             raise ValueError(f"net_arch needs at least one layer and positive widths, got {self.net_arch}")
         self.activation_fn = activation_fn
         self.target_indices = (ix, iy)
+        self.pooling = pooling
         choices = self.headings + 1
+        pools = 2 if pooling == "maxsum" else 1
         width = self.net_arch[0]
         self.phi_own = nn.Linear(ENTITY_OWN, width)
         self.phi_slot = nn.Linear(ENTITY_SLOT, width, bias=False)
         self.phi = nn.Sequential(
-            activation_fn(), *_layers(self.net_arch, activation_fn), nn.Linear(self.net_arch[-1], choices)
+            activation_fn(),
+            *_layers(self.net_arch, activation_fn),
+            nn.Linear(self.net_arch[-1], choices * pools),
         )
         own_sizes = [ENTITY_OWN, *self.own_arch]
         self.psi = nn.Sequential(*_layers(own_sizes, activation_fn), nn.Linear(own_sizes[-1], choices))
@@ -138,6 +151,7 @@ class HeadingChoicePolicy(BasePolicy):
             own_arch=self.own_arch,
             activation_fn=self.activation_fn,
             target_indices=self.target_indices,
+            pooling=self.pooling,
             optimizer_class=self.optimizer_class,
             optimizer_kwargs=self.optimizer_kwargs,
         )
@@ -150,9 +164,14 @@ class HeadingChoicePolicy(BasePolicy):
         slots = obs[:, ENTITY_OWN:].reshape(obs.shape[0], -1, ENTITY_SLOT)
         mask = slots[..., -1] > 0.5
         per_entity = self.phi(self.phi_own(own)[:, None] + self.phi_slot(slots))
-        pooled = per_entity.masked_fill(~mask[..., None], float("-inf")).amax(1)
-        pooled = th.where(mask.any(1, keepdim=True), pooled, th.zeros_like(pooled))
-        return self.psi(own) + pooled
+        K = self.headings + 1
+        out = self.psi(own)
+        if self.pooling in ("max", "maxsum"):
+            top = per_entity[..., :K].masked_fill(~mask[..., None], float("-inf")).amax(1)
+            out = out + th.where(mask.any(1, keepdim=True), top, th.zeros_like(top))
+        if self.pooling in ("sum", "maxsum"):
+            out = out + (per_entity[..., -K:] * mask[..., None]).sum(1)
+        return out
 
     def logits(self, obs: PyTorchObs) -> th.Tensor:
         """(n, H + 1) the scores of the moves (blocks of :data:`INFERENCE_BLOCK` rows when
