@@ -13,7 +13,9 @@ observation (:mod:`sb3_robosoccer.observation`), are
 (masked slots never count; no entity: ``psi`` alone). Every entity scores every move
 with the same network, so the policy runs on any number of slots, and the max lets the
 most threatening entity veto a move: the form of the one-step planner it imitates, whose
-score of a move is its progress minus the collisions it causes. Deterministic actions
+score of a move is its progress minus the collisions it causes. ``pooling="sum"`` adds
+the entities' scores up instead (the form of a collision count), ``"maxsum"`` does both
+with two sets of per-entity scores. Deterministic actions
 are the best-scored move; stochastic ones are drawn from ``softmax(s)``.
 
 It is trained by :class:`~sb3_robosoccer.dagger.DAgger` (``policy: HeadingChoicePolicy``),
