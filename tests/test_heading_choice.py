@@ -280,3 +280,88 @@ def test_sum_pooling_adds_up_every_entity():
         slots = obs[:, ENTITY_OWN:].reshape(5, 3, ENTITY_SLOT)
         each = [policy.phi(policy.phi_own(own) + policy.phi_slot(slots[:, j])) for j in range(2)]
         assert th.allclose(policy.logits(obs), policy.psi(own) + each[0] + each[1], atol=1e-5)
+
+
+# -- cost-sensitive imitation: the greedy planner's scores of every move ---------------------------
+def test_regrets_are_clipped_losses_against_the_best_move():
+    from sb3_robosoccer.policies.choice import REGRET_CLIP, regrets
+
+    scores = th.tensor([[1.0, 0.5, -9.0], [2.0, 2.0, 1.75], [0.0, -np.inf, 1.0]])
+    out = regrets(scores)
+    assert th.allclose(out[0], th.tensor([0.0, 0.5, REGRET_CLIP]))
+    assert th.allclose(out[1], th.tensor([0.0, 0.0, 0.25]))
+    assert th.equal(out[2], th.zeros(3))  # an agent the expert did not plan for
+
+
+def test_imitation_loss_adds_the_expected_regret():
+    from sb3_robosoccer.policies.choice import regrets
+
+    policy = _policy()
+    obs = th.as_tensor(_obs(32, 3, seed=6))
+    rng = np.random.default_rng(1)
+    scores = th.as_tensor(rng.normal(size=(32, 9)), dtype=th.float32)
+    labels = policy.moves(obs)[th.arange(32), scores.argmax(-1)].detach()
+    plain = policy.imitation_loss(obs, labels)
+    assert th.equal(policy.imitation_loss(obs, labels, scores, 0.0), plain)
+    expected = (th.softmax(policy.logits(obs), -1) * regrets(scores)).sum(-1).mean()
+    assert th.allclose(policy.imitation_loss(obs, labels, scores, 2.5), plain + 2.5 * expected)
+
+
+def test_expert_labels_with_scores_are_the_greedy_choices():
+    env, state = _state(n_envs=5)
+    greedy = GreedyPolicy("agile", headings=8)
+    labels, scores = expert_labels(env, [greedy], with_scores=True)
+    assert scores.shape == (5, 9) and np.isfinite(scores).all()
+    assert np.array_equal(labels, expert_labels(env, [greedy]))
+    agents = np.zeros(state.agent_radius.shape, dtype=bool)
+    agents[:, 0] = True
+    assert np.array_equal(scores, greedy.scores(state, agents)[:, 0])
+
+
+def test_dagger_with_regret_weight_keeps_scores_logs_regret_and_resumes():
+    env, _ = _state(n_envs=3)
+    model = _dagger(env, regret_weight=1.0)
+    model.learn(3 * 3 * 2)
+    assert model._data_scores is not None and np.isfinite(model._data_scores[: model.dataset_size]).all()
+    obs, labels = model.dataset()
+    newest = slice(len(obs) - 9, len(obs))
+    agreement = model.new_label_agreement()
+    chose = model.policy.label_choices(
+        th.as_tensor(obs[newest]), th.as_tensor(model.policy_actions(obs[newest]))
+    )
+    scores = model._data_scores[newest].astype(np.float64)
+    picked = scores[np.arange(9), chose.numpy()]
+    assert agreement["new_label_regret"] == pytest.approx((scores.max(-1) - picked).mean())
+    assert agreement["new_label_regret"] >= 0.0
+    assert "train/new_label_regret" in model.logger.name_to_value
+    state = model.checkpoint_state()
+    other = _dagger(_state(n_envs=3)[0], regret_weight=1.0)
+    other.restore_checkpoint_state(state)
+    assert np.array_equal(other._data_scores[: other.dataset_size], model._data_scores[: model.dataset_size])
+    plain = _dagger(_state(n_envs=3)[0])
+    plain.learn(3 * 3 * 2)
+    assert plain._data_scores is None and "new_label_regret" not in plain.new_label_agreement()
+    differs = any(
+        not th.equal(a, b) for a, b in zip(model.policy.parameters(), plain.policy.parameters(), strict=True)
+    )
+    assert differs  # the regret term changes the fit
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [
+        ({"regret_weight": -1.0}, "regret_weight must be a number >= 0"),
+        ({"regret_weight": float("nan")}, "regret_weight must be a number >= 0"),
+        ({"regret_weight": 1.0, "expert": "mpc"}, "expert greedy"),
+    ],
+)
+def test_dagger_bad_regret_weight(kwargs, match):
+    env, _ = _state(n_envs=2)
+    with pytest.raises(ValueError, match=match):
+        _dagger(env, **kwargs)
+
+
+def test_regret_weight_needs_the_heading_policy():
+    env, _ = _state(n_envs=2)
+    with pytest.raises(ValueError, match="HeadingChoicePolicy"):
+        DAgger("MlpPolicy", env, expert="greedy", regret_weight=1.0, device="cpu")

@@ -26,7 +26,10 @@ Per update (``n_steps`` decisions of every sub-environment):
    HeadingChoicePolicy``), which picks one of the straight line and H headings, by
    cross-entropy onto the move nearest the label. Its natural expert is ``greedy``
    (:class:`~sb3_robosoccer.planners.greedy.GreedyPolicy`, the one-step planner over
-   the same moves), whose every label is one of them.
+   the same moves), whose every label is one of them. With ``regret_weight > 0`` the
+   dataset also keeps the greedy planner's scores of all the moves, and the loss adds
+   that weight times the expected regret of the policy's choice (cost-sensitive
+   imitation, as in AggreVaTe: a mistake counts by the points it loses).
 
 Envs: the project's batched VecEnvs (:func:`~sb3_robosoccer.make_vec_env`, and
 :func:`~sb3_robosoccer.make_multi_vec_env`, one expert per domain), possibly under SB3
@@ -83,18 +86,31 @@ def _batched_parts(env: VecEnv) -> list[tuple[slice, RoboSoccerVecEnv]]:
     )
 
 
-def expert_labels(env: VecEnv, experts: list[Any]) -> np.ndarray:
+def expert_labels(
+    env: VecEnv, experts: list[Any], with_scores: bool = False
+) -> np.ndarray | tuple[np.ndarray, np.ndarray]:
     """(n_envs, 2) the experts' actions for the controlled agent (agent 0) of every
-    sub-environment of ``env``, one expert per batched world (:func:`_batched_parts`)."""
+    sub-environment of ``env``, one expert per batched world (:func:`_batched_parts`).
+
+    ``with_scores``: also (n_envs, K) the experts' scores of their K choices (experts with
+    ``scores`` and ``choose``, the greedy planner; -inf where agent 0 is done)."""
     labels = np.zeros((env.num_envs, 2))
+    scores: np.ndarray | None = None
     for (part, vec), expert in zip(_batched_parts(env), experts, strict=True):
         state = vec.world.state
         if state is None:
             raise RuntimeError("call reset() before asking the expert")
         agents = np.zeros(state.agent_radius.shape, dtype=bool)
         agents[:, 0] = True
-        labels[part] = expert(None, state, agents)[:, 0]
-    return labels
+        if with_scores:
+            part_scores = expert.scores(state, agents)
+            labels[part] = expert.choose(state, part_scores)[:, 0]
+            if scores is None:
+                scores = np.full((env.num_envs, part_scores.shape[-1]), -np.inf)
+            scores[part] = part_scores[:, 0]
+        else:
+            labels[part] = expert(None, state, agents)[:, 0]
+    return (labels, scores) if with_scores else labels
 
 
 class DAgger(ActorOnlyAlgorithm):
@@ -115,6 +131,8 @@ class DAgger(ActorOnlyAlgorithm):
     :param expert_kwargs: the expert's constructor arguments (for the MPC: ``candidates``,
         ``horizon``, ...; for the greedy planner: ``headings``, by default the heading
         policy's)
+    :param regret_weight: weight of the expected regret in the loss (0: cross-entropy
+        only); above 0 it needs ``expert: greedy`` and the HeadingChoicePolicy
     :param max_grad_norm: clip the gradient norm (``None``: no clipping)
     :param stats_window_size: episodes averaged in the ``rollout/`` logs
     :param tensorboard_log: tensorboard folder (``None``: none)
@@ -144,6 +162,7 @@ class DAgger(ActorOnlyAlgorithm):
         beta_decay: float = 0.5,
         expert: str = "mpc",
         expert_kwargs: dict[str, Any] | None = None,
+        regret_weight: float = 0.0,
         max_grad_norm: float | None = None,
         stats_window_size: int = 100,
         tensorboard_log: str | None = None,
@@ -164,6 +183,12 @@ class DAgger(ActorOnlyAlgorithm):
             raise ValueError(f"beta_start must be in [0, 1], got {beta_start}")
         if not 0.0 <= beta_decay <= 1.0:
             raise ValueError(f"beta_decay must be in [0, 1], got {beta_decay}")
+        if not np.isfinite(regret_weight) or regret_weight < 0.0:
+            raise ValueError(f"regret_weight must be a number >= 0, got {regret_weight}")
+        if regret_weight > 0.0 and expert != "greedy":
+            raise ValueError(
+                f"regret_weight needs the expert's scores of the moves: expert greedy, got {expert!r}"
+            )
         super().__init__(
             policy,
             env,
@@ -184,11 +209,13 @@ class DAgger(ActorOnlyAlgorithm):
         self.beta_decay = float(beta_decay)
         self.expert = expert
         self.expert_kwargs = dict(expert_kwargs or {})
+        self.regret_weight = float(regret_weight)
         self.updates = 0
         self._mix_rng = np.random.default_rng(seed)
         self._experts: list[Any] | None = None
         self._data_obs: np.ndarray | None = None
         self._data_labels: np.ndarray | None = None
+        self._data_scores: np.ndarray | None = None  # the expert's scores (regret_weight > 0)
         self._data_size = 0
         self._data_next = 0
         self._rollout_pairs = 0  # pairs stored by the last collect_rollouts
@@ -206,6 +233,11 @@ class DAgger(ActorOnlyAlgorithm):
             1, self.observation_space, self.action_space, device=self.device, n_envs=self.n_envs
         )
         self._build_policy()
+        if self.regret_weight > 0.0 and not isinstance(self.policy, HeadingChoicePolicy):
+            raise ValueError(
+                f"regret_weight needs a policy that picks the expert's moves (HeadingChoicePolicy), "
+                f"got {type(self.policy).__name__}"
+            )
 
     def set_random_seed(self, seed: int | None = None) -> None:
         """Seed Python, numpy, torch, the env, and who follows the expert."""
@@ -236,15 +268,19 @@ class DAgger(ActorOnlyAlgorithm):
             return np.zeros((0, *shape), dtype=np.float32), np.zeros((0, 2), dtype=np.float32)
         return self._data_obs[: self._data_size], self._data_labels[: self._data_size]  # type: ignore[index]
 
-    def _store(self, obs: np.ndarray, labels: np.ndarray) -> None:
+    def _store(self, obs: np.ndarray, labels: np.ndarray, scores: np.ndarray | None = None) -> None:
         n = len(obs)
         if self._data_obs is None:
             self._data_obs = np.zeros((self.buffer_size, *obs.shape[1:]), dtype=np.float32)
             self._data_labels = np.zeros((self.buffer_size, 2), dtype=np.float32)
+        if scores is not None and self._data_scores is None:
+            self._data_scores = np.full((self.buffer_size, scores.shape[-1]), -np.inf, dtype=np.float32)
         assert self._data_labels is not None
         index = (self._data_next + np.arange(n)) % self.buffer_size
         self._data_obs[index] = obs
         self._data_labels[index] = labels
+        if self._data_scores is not None:
+            self._data_scores[index] = -np.inf if scores is None else scores
         self._data_next = int((self._data_next + n) % self.buffer_size)
         self._data_size = min(self.buffer_size, self._data_size + n)
 
@@ -273,8 +309,13 @@ class DAgger(ActorOnlyAlgorithm):
         callback.on_rollout_start()
         beta = self.beta
         self._rollout_pairs = 0
+        with_scores = self.regret_weight > 0.0
         for _ in range(n_rollout_steps):
-            labels = expert_labels(env, self._experts)
+            scores = None
+            if with_scores:
+                labels, scores = expert_labels(env, self._experts, with_scores=True)
+            else:
+                labels = expert_labels(env, self._experts)
             obs = np.asarray(self._last_obs, dtype=np.float32)
             follow = self._mix_rng.random(env.num_envs) < beta
             actions = labels if follow.all() else np.where(follow[:, None], labels, self.policy_actions(obs))
@@ -284,7 +325,7 @@ class DAgger(ActorOnlyAlgorithm):
             if not callback.on_step():
                 return False
             self._update_info_buffer(infos, dones)
-            self._store(obs, labels)
+            self._store(obs, labels, scores)
             self._rollout_pairs += len(obs)
             self._last_obs = new_obs  # type: ignore[assignment]
             self._last_episode_starts = dones
@@ -293,13 +334,18 @@ class DAgger(ActorOnlyAlgorithm):
         return True
 
     # -- fitting ----------------------------------------------------------------------------
-    def imitation_loss(self, obs: th.Tensor, labels: th.Tensor) -> th.Tensor:
+    def imitation_loss(
+        self, obs: th.Tensor, labels: th.Tensor, expert_scores: th.Tensor | None = None
+    ) -> th.Tensor:
         """The policy's own ``imitation_loss`` where it has one (:class:`HeadingChoicePolicy`:
-        cross-entropy onto the move nearest the label); otherwise the mean squared distance
+        cross-entropy onto the move nearest the label, plus ``regret_weight`` times the
+        expected regret under ``expert_scores``); otherwise the mean squared distance
         between the policy's radially clipped mean and the labels."""
         own_loss = getattr(self.policy, "imitation_loss", None)
         if own_loss is not None:
-            return own_loss(obs, labels)
+            if expert_scores is None:
+                return own_loss(obs, labels)
+            return own_loss(obs, labels, expert_scores, self.regret_weight)
         mean = self.policy.get_distribution(obs).mode()
         clipped = mean / th.clamp(th.linalg.vector_norm(mean, dim=-1, keepdim=True), min=1.0)
         return ((clipped - labels) ** 2).sum(-1).mean()
@@ -309,7 +355,9 @@ class DAgger(ActorOnlyAlgorithm):
         rollout (states it has not been fitted to yet: DAgger's on-policy imitation error):
         ``new_label_error``, the mean squared distance between its radially clipped
         deterministic action and the label; for a policy with ``label_choices`` (the heading
-        policy) also ``new_label_accuracy``, the share of labels whose move it chose."""
+        policy) also ``new_label_accuracy``, the share of labels whose move it chose, and,
+        where the expert's scores are kept, ``new_label_regret``, the mean points its
+        chosen move loses in one step against the expert's (unclipped)."""
         n = min(self._rollout_pairs, self._data_size)
         if n == 0 or self._data_obs is None or self._data_labels is None:
             return {}
@@ -325,6 +373,12 @@ class DAgger(ActorOnlyAlgorithm):
                 wanted = label_choices(tensor, th.as_tensor(labels, device=self.device))
                 chosen = label_choices(tensor, th.as_tensor(actions, device=self.device))
             out["new_label_accuracy"] = float((wanted == chosen).float().mean())
+            if self._data_scores is not None:
+                scores = self._data_scores[index].astype(np.float64)
+                finite = np.isfinite(scores).all(-1)
+                if finite.any():
+                    picked = np.take_along_axis(scores, chosen.cpu().numpy()[:, None], -1)[:, 0]
+                    out["new_label_regret"] = float((scores.max(-1) - picked)[finite].mean())
         return out
 
     def train(self) -> None:
@@ -334,11 +388,14 @@ class DAgger(ActorOnlyAlgorithm):
         self.policy.set_training_mode(True)
         self._update_learning_rate(self.policy.optimizer)
         obs, labels = self.dataset()
+        scores = None if self._data_scores is None else self._data_scores[: self._data_size]
         losses = []
         for _ in range(self.gradient_steps if len(obs) else 0):
             index = self._mix_rng.integers(len(obs), size=min(self.batch_size, len(obs)))
             loss = self.imitation_loss(
-                th.as_tensor(obs[index], device=self.device), th.as_tensor(labels[index], device=self.device)
+                th.as_tensor(obs[index], device=self.device),
+                th.as_tensor(labels[index], device=self.device),
+                None if scores is None else th.as_tensor(scores[index], device=self.device),
             )
             self.policy.optimizer.zero_grad()
             loss.backward()
@@ -371,6 +428,7 @@ class DAgger(ActorOnlyAlgorithm):
         return {
             "obs": obs.copy(),
             "labels": labels.copy(),
+            "scores": None if self._data_scores is None else self._data_scores[: self._data_size].copy(),
             "next": self._data_next,
             "experts": self._experts,
             "mix_rng": self._mix_rng,
@@ -378,10 +436,10 @@ class DAgger(ActorOnlyAlgorithm):
 
     def restore_checkpoint_state(self, state: dict[str, Any]) -> None:
         """Put back what :meth:`checkpoint_state` returned."""
-        self._data_obs = self._data_labels = None
+        self._data_obs = self._data_labels = self._data_scores = None
         self._data_size = self._data_next = 0
         if len(state["obs"]):
-            self._store(state["obs"], state["labels"])
+            self._store(state["obs"], state["labels"], state.get("scores"))
         self._data_next = int(state["next"])
         self._experts = state["experts"]
         self._mix_rng = state["mix_rng"]
@@ -392,6 +450,7 @@ class DAgger(ActorOnlyAlgorithm):
             "_experts",
             "_data_obs",
             "_data_labels",
+            "_data_scores",
             "_data_size",
             "_data_next",
             "_rollout_pairs",

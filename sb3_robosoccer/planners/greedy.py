@@ -96,7 +96,11 @@ class GreedyPolicy(MPCPolicy):
     ) -> np.ndarray:
         """(B, A, 2) the best choice of every agent (``obs`` is not used); zero actions for
         agents done or outside ``agents`` ((B, A) bool, default every agent)."""
-        scores = self.scores(state, agents)
+        return self.choose(state, self.scores(state, agents))
+
+    def choose(self, state: WorldState, scores: np.ndarray) -> np.ndarray:
+        """(B, A, 2) the actions of the best-scored choices (``scores`` from :meth:`scores`;
+        zero actions where they are -inf)."""
         best = np.argmax(scores, axis=-1)  # ties: the lower choice, the straight line first
         heading = self._choices[np.maximum(best - 1, 0)]
         out = np.where((best == 0)[..., None], baseline_actions(state), heading)

@@ -48,12 +48,28 @@ from sb3_robosoccer.planners.greedy import heading_choices
 from sb3_robosoccer.policies.extractors import INFERENCE_BLOCK, _slots_of
 from sb3_robosoccer.policies.residual import TARGET_INDICES
 
-__all__ = ["POOLINGS", "HeadingChoicePolicy"]
+__all__ = ["POOLINGS", "REGRET_CLIP", "HeadingChoicePolicy", "regrets"]
 
 #: How the per-entity scores are pooled: the most threatening entity (``max``), every
 #: entity's share added up (``sum``, the form of a collision count), or both (``maxsum``,
 #: two sets of per-entity scores).
 POOLINGS = ("max", "sum", "maxsum")
+
+
+#: The most a move's regret counts (points): one step can lose at most two step lengths of
+#: route and one collision (3 points) unless the best move reaches a target (10 points),
+#: which the cross-entropy already teaches; the clip keeps those rare rows from dominating.
+REGRET_CLIP = 3.0
+
+
+def regrets(expert_scores: th.Tensor, clip: float = REGRET_CLIP) -> th.Tensor:
+    """(n, K) ``min(clip, max_j s_j - s_k)`` of (n, K) expert scores; rows that are not all
+    finite (an agent the expert did not plan for) regret nothing."""
+    scores = expert_scores.float()
+    finite = th.isfinite(scores).all(-1, keepdim=True)
+    safe = th.where(finite, scores, th.zeros_like(scores))
+    out = (safe.amax(-1, keepdim=True) - safe).clamp(0.0, float(clip))
+    return th.where(finite, out, th.zeros_like(out))
 
 
 def _layers(sizes: list[int], activation: type[nn.Module]) -> list[nn.Module]:
@@ -206,9 +222,25 @@ class HeadingChoicePolicy(BasePolicy):
         """(n,) the move nearest each label action (ties: the lower, the straight line first)."""
         return th.linalg.vector_norm(self.moves(obs) - labels[:, None].float(), dim=-1).argmin(-1)
 
-    def imitation_loss(self, obs: th.Tensor, labels: th.Tensor) -> th.Tensor:
-        """Cross-entropy of the scores onto the move nearest each label (what DAgger fits)."""
-        return nn.functional.cross_entropy(self.logits(obs), self.label_choices(obs, labels))
+    def imitation_loss(
+        self,
+        obs: th.Tensor,
+        labels: th.Tensor,
+        expert_scores: th.Tensor | None = None,
+        regret_weight: float = 0.0,
+    ) -> th.Tensor:
+        """What DAgger fits: the cross-entropy of the scores onto the move nearest each label,
+        plus, with the expert's own scores of the moves (``expert_scores``, (n, H + 1), the
+        greedy planner's), ``regret_weight`` times the expected regret of the policy's
+        softmax, ``sum_k p_k regret_k`` (:func:`regrets`): the cost-sensitive part, which
+        weighs a mistake by what it costs (a missed turn into a collision against a
+        neighbouring heading) instead of counting every mistake the same."""
+        logits = self.logits(obs)
+        loss = nn.functional.cross_entropy(logits, self.label_choices(obs, labels))
+        if expert_scores is not None and regret_weight:
+            expected = (th.softmax(logits, -1) * regrets(expert_scores)).sum(-1).mean()
+            loss = loss + float(regret_weight) * expected
+        return loss
 
     def choice_probabilities(self, obs: np.ndarray) -> np.ndarray:
         """(n, H + 1) ``softmax`` of the scores, for (n, D) observations (numpy)."""
