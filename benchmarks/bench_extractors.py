@@ -7,7 +7,8 @@ each features extractor of :mod:`sb3_robosoccer.policies` with its default sizes
 the ``entities`` observations of 1024 agents of the crowd domain (44 entity slots; the
 agents of 205 problems of seed 0), the 10-closest MLP (relative mode) for reference, and
 the heading policy (:class:`~sb3_robosoccer.policies.HeadingChoicePolicy`, its default
-sizes, as DAgger trains it with ``configs/train/heading.yaml``).
+sizes, as DAgger trains it with ``configs/train/heading.yaml``; and with ``pooling:
+maxsum``, as ``configs/train/heading_maxsum.yaml`` trains it).
 Per extractor, microseconds per agent of ``model.predict(obs (1024, D),
 deterministic=True)`` (what :class:`~sb3_robosoccer.evaluation.ModelPolicy` calls for
 these models), the median and minimum over ``--repeats`` runs after a warm-up.
@@ -69,13 +70,16 @@ def main() -> int:
     cases = (
         [("mlp_10_closest", "relative", None)]
         + [(name, "entities", cls) for name, cls in EXTRACTORS.items()]
-        + [("heading_choice", "entities", "heading")]
+        + [("heading_choice", "entities", "heading"), ("heading_choice_maxsum", "entities", "heading_maxsum")]
     )
     for name, mode, cls in cases:
         env = make_vec_env(load_domain("crowd").replace(observation={"mode": mode}), n_envs=1, seed=0)
         model: PPO | DAgger
-        if cls == "heading":
-            model = DAgger("HeadingChoicePolicy", env, expert="greedy", device="cpu", seed=0)
+        if cls in ("heading", "heading_maxsum"):
+            kwargs = {"pooling": "maxsum"} if cls == "heading_maxsum" else {}
+            model = DAgger(
+                "HeadingChoicePolicy", env, expert="greedy", policy_kwargs=kwargs, device="cpu", seed=0
+            )
         else:
             kwargs = {"net_arch": [128]} | ({"features_extractor_class": cls} if cls else {})
             model = PPO("MlpPolicy", env, policy_kwargs=kwargs, device="cpu", seed=0)

@@ -63,3 +63,16 @@ def test_scaling_paired_compares_two_policies_per_cell():
         assert row.ci95_low < row.a_minus_b < row.ci95_high
     assert out.a_better.tolist() == [True, False] and not out.b_better.any()
     assert out.slots_team.tolist() == [22, 22] and out.slots_single.tolist() == [10, 10]
+
+
+def test_regenerate_embedded_refuses_an_unknown_step_before_running_anything():
+    import subprocess
+
+    script = SCRIPTS / "regenerate_embedded.sh"
+    assert subprocess.run(["bash", "-n", str(script)], check=False).returncode == 0
+    done = subprocess.run(["bash", str(script), "bench", "nope"], capture_output=True, text=True, check=False)
+    assert done.returncode == 2
+    assert "==" not in done.stdout  # the valid step before it did not start
+    assert (
+        done.stderr.strip() == "error: unknown step 'nope' (compare quality scaling headroom pursuit bench)"
+    )

@@ -1,0 +1,58 @@
+#!/usr/bin/env bash
+# Regenerate every committed result that depends on the embedded default model
+# (sb3_robosoccer/data/default_model.zip), after scripts/make_default_model.py changed it.
+# Run from the repository root in the dev venv; about an hour on the 2-core dev machine.
+#
+#   bash scripts/regenerate_embedded.sh [STEP ...]   # steps: compare quality scaling headroom pursuit bench
+#
+# quality needs runs/previous_default/model.zip (a copy of tests/data/mlp_relative_simple.zip,
+# the previous embedded model) and runs/q_crowd_mlp/model.zip (the crowd-trained 10-closest
+# MLP, trained by the command in docs/experiments.md, "Entity policies again, with the per-state update"); the
+# script copies the first and skips the second's column if it is missing.
+# The numbers in README.md, docs/experiments.md and docs/performance.md that quote these
+# files are edited by hand from them afterwards.
+set -euo pipefail
+steps=("$@")
+[ ${#steps[@]} -gt 0 ] || steps=(compare quality scaling headroom pursuit bench)
+known=" compare quality scaling headroom pursuit bench "
+for step in "${steps[@]}"; do
+    if [[ "$known" != *" $step "* ]]; then
+        echo "error: unknown step '$step' (compare quality scaling headroom pursuit bench)" >&2
+        exit 2
+    fi
+done
+export NUMBA_NUM_THREADS=${NUMBA_NUM_THREADS:-1}
+for step in "${steps[@]}"; do
+    echo "== $step ($(date -u +%H:%M:%S))"
+    case $step in
+    compare)
+        for domain in simple dynamic large; do
+            robosoccer compare-baseline --domain "$domain" --out "results/compare/$domain"
+        done
+        ;;
+    quality)
+        mkdir -p runs/previous_default
+        cp tests/data/mlp_relative_simple.zip runs/previous_default/model.zip
+        models=(--model default --model runs/previous_default/model.zip)
+        [ -f runs/q_crowd_mlp/model.zip ] && models+=(--model runs/q_crowd_mlp/model.zip)
+        python scripts/quality_targets.py "${models[@]}" --out results/quality/quality.csv
+        ;;
+    scaling)
+        robosoccer scaling --policy model --policy orca --model sb3_robosoccer/data/default_model.zip \
+            --model tests/data/mlp_relative_simple.zip --out results/scaling
+        python scripts/scaling_paired.py results/scaling default_model mlp_relative_simple \
+            --out results/scaling/paired_default_model_vs_mlp_relative_simple.csv
+        ;;
+    headroom)
+        robosoccer bench --sections headroom --out results/headroom
+        ;;
+    pursuit)
+        bash results/team/train_pursuers.sh
+        ;;
+    bench)
+        taskset -c 0 python benchmarks/bench_eval.py --out results/bench/eval.csv
+        taskset -c 0 python benchmarks/bench_extractors.py --out results/bench/extractors.csv
+        robosoccer bench --sections planners
+        ;;
+    esac
+done
