@@ -83,7 +83,7 @@ __all__ = [
 _OWN = {"paper": 4, "relative": 7, "entities": kernels.ENTITY_OWN}
 _SLOT = {"paper": 4, "relative": 5, "entities": kernels.ENTITY_SLOT}
 #: ``entities`` mode: velocities are reported in field-scaled metres per second.
-_STEPS_PER_SECOND = 10.0
+STEPS_PER_SECOND = 10.0
 
 
 def _scale(config: DomainConfig) -> tuple[float, np.ndarray, float]:
@@ -116,7 +116,7 @@ def observation_bounds(config: DomainConfig) -> tuple[np.ndarray, np.ndarray]:
         slot_lo, slot_hi = [-xh, -yh, 0.0, 0.0], [xh, yh, r_max, diag]
     elif mode == "entities":
         ra, va = config.agent_radius[1] * s, config.agent_speed[1] * s
-        vb = va * max(1.0, config.obstacle_speed[1]) * _STEPS_PER_SECOND
+        vb = va * max(1.0, config.obstacle_speed[1]) * STEPS_PER_SECOND
         rel_lo, rel_hi = [-2 * xh, -2 * yh, 0.0], [2 * xh, 2 * yh, diag]
         own_lo = [-xh, -yh, 0.0, 0.0, -vb, -vb, *rel_lo, *rel_lo, 0.0]
         own_hi = [xh, yh, va, ra, vb, vb, *rel_hi, *rel_hi, 1.0]
@@ -207,7 +207,7 @@ def observe(
         int(state.obstacle_radius.shape[1]),
         c(current),
         c(following),
-        float(s * _STEPS_PER_SECOND),
+        float(s * STEPS_PER_SECOND),
         out,
         np.empty((B, N), dtype=np.int64),
         np.empty((B, N)),

@@ -365,3 +365,49 @@ def test_regret_weight_needs_the_heading_policy():
     env, _ = _state(n_envs=2)
     with pytest.raises(ValueError, match="HeadingChoicePolicy"):
         DAgger("MlpPolicy", env, expert="greedy", regret_weight=1.0, device="cpu")
+
+
+# -- the clearance inputs: every move's one-step gap to every entity -------------------------------
+def test_clearance_is_the_true_gap_after_the_move_among_static_obstacles():
+    from sb3_robosoccer.observation import observe
+    from sb3_robosoccer.world import World
+
+    config = load_domain("simple").replace(**ENTITIES)
+    world = World(config)
+    world.reset(0, np.arange(6))
+    state = world.state
+    obs = th.as_tensor(observe(config, state, world.entities())[:, 0])
+    slots = (obs.shape[1] - ENTITY_OWN) // ENTITY_SLOT
+    policy = _policy(slots=slots, headings=8, clearance=True)
+    own = obs[:, :ENTITY_OWN]
+    view = obs[:, ENTITY_OWN:].reshape(len(obs), slots, ENTITY_SLOT)
+    clear = policy._clearances(obs, own, view).numpy()
+    moves = policy.moves(obs).numpy()
+    s = 2.0 / config.field.length
+    checked = 0
+    for k in (0, 2, 5):
+        actions = np.zeros(state.agent_pos.shape)
+        actions[:, 0] = moves[:, k]
+        after = transition(config, state, actions)[0].agent_pos[:, 0]
+        for b in range(len(obs)):
+            for j in np.nonzero(view[b, :, 7].numpy() > 0.5)[0]:  # opponents
+                offset = (state.obstacle_pos[b] - state.agent_pos[b, 0]) * s
+                o = np.argmin(np.linalg.norm(offset - view[b, j, :2].numpy(), axis=-1))
+                true = np.linalg.norm(state.obstacle_pos[b, o] - after[b]) - state.obstacle_radius[b, o]
+                true = (true - state.agent_radius[b, 0]) * s
+                assert clear[b, j, k] == pytest.approx(true, abs=1e-5)
+                checked += 1
+    assert checked > 50
+
+
+def test_clearance_policy_saves_loads_and_scores_any_number_of_slots(tmp_path):
+    policy = _policy(slots=4, headings=6, clearance=True, pooling="maxsum")
+    assert policy.phi_slot.in_features == ENTITY_SLOT + 7
+    policy.save(tmp_path / "policy.pt")
+    loaded = HeadingChoicePolicy.load(tmp_path / "policy.pt")
+    assert loaded.clearance
+    obs = th.as_tensor(_obs(5, 4, seed=7, filled=np.array([1, 1, 0, 0], dtype=np.float32)))
+    with th.no_grad():
+        assert th.equal(loaded.logits(obs), policy.logits(obs))
+        fewer = obs[:, : ENTITY_OWN + 2 * ENTITY_SLOT]  # the empty slots dropped: the same scores
+        assert th.allclose(policy.logits(fewer), policy.logits(obs), atol=1e-6)

@@ -27,6 +27,12 @@ BatchMeanREINFORCE do not train it. ``save``/``load``/``predict`` are SB3's; the
 numpy path (:class:`~sb3_robosoccer.inference.FastPolicy`) does not cover it, and team
 evaluation uses ``predict``, which runs in blocks of :data:`INFERENCE_BLOCK` agents.
 
+``clearance=True`` adds, per entity, the one-step geometry the planner scores: for every
+move k the predicted gap ``|p_e + v_e - s_a u_k| - r_e - r_a`` between the agent after
+the move (its step length ``s_a`` along the move's unit vector ``u_k``) and the entity
+after one step at its observed velocity (constant-velocity prediction, what the
+observation allows), H + 1 more inputs of ``phi``, computed from the slot's own numbers.
+
 The weights of the first layer of ``phi`` are split into the own and the slot part (the
 same function as one layer over the concatenation), so the agent's own part is computed
 once, not once per slot.
@@ -44,6 +50,7 @@ from stable_baselines3.common.type_aliases import PyTorchObs, Schedule
 from torch import nn
 
 from sb3_robosoccer.kernels import ENTITY_OWN, ENTITY_SLOT
+from sb3_robosoccer.observation import STEPS_PER_SECOND
 from sb3_robosoccer.planners.greedy import heading_choices
 from sb3_robosoccer.policies.extractors import INFERENCE_BLOCK, _slots_of
 from sb3_robosoccer.policies.residual import TARGET_INDICES
@@ -94,6 +101,8 @@ class HeadingChoicePolicy(BasePolicy):
     :param activation_fn: the activation of both
     :param target_indices: the observation's indices of ``dx_t, dy_t``
     :param pooling: over the entities, one of :data:`POOLINGS`
+    :param clearance: add every move's predicted one-step gap to each entity to the
+        inputs of ``phi`` (module docstring)
     :param use_sde: must be False (what the project's algorithms pass)
     :param optimizer_class: the optimizer
     :param optimizer_kwargs: its arguments besides the learning rate
@@ -111,6 +120,7 @@ class HeadingChoicePolicy(BasePolicy):
         activation_fn: type[nn.Module] = nn.ReLU,
         target_indices: tuple[int, int] | list[int] = TARGET_INDICES["entities"],
         pooling: str = "max",
+        clearance: bool = False,
         use_sde: bool = False,
         optimizer_class: type[th.optim.Optimizer] = th.optim.Adam,
         optimizer_kwargs: dict[str, Any] | None = None,
@@ -144,11 +154,12 @@ class HeadingChoicePolicy(BasePolicy):
         self.activation_fn = activation_fn
         self.target_indices = (ix, iy)
         self.pooling = pooling
+        self.clearance = bool(clearance)
         choices = self.headings + 1
         pools = 2 if pooling == "maxsum" else 1
         width = self.net_arch[0]
         self.phi_own = nn.Linear(ENTITY_OWN, width)
-        self.phi_slot = nn.Linear(ENTITY_SLOT, width, bias=False)
+        self.phi_slot = nn.Linear(ENTITY_SLOT + (choices if self.clearance else 0), width, bias=False)
         self.phi = nn.Sequential(
             activation_fn(),
             *_layers(self.net_arch, activation_fn),
@@ -170,6 +181,7 @@ class HeadingChoicePolicy(BasePolicy):
             activation_fn=self.activation_fn,
             target_indices=self.target_indices,
             pooling=self.pooling,
+            clearance=self.clearance,
             optimizer_class=self.optimizer_class,
             optimizer_kwargs=self.optimizer_kwargs,
         )
@@ -181,6 +193,8 @@ class HeadingChoicePolicy(BasePolicy):
         own = obs[:, :ENTITY_OWN]
         slots = obs[:, ENTITY_OWN:].reshape(obs.shape[0], -1, ENTITY_SLOT)
         mask = slots[..., -1] > 0.5
+        if self.clearance:
+            slots = th.cat([slots, self._clearances(obs, own, slots)], -1)
         per_entity = self.phi(self.phi_own(own)[:, None] + self.phi_slot(slots))
         K = self.headings + 1
         out = self.psi(own)
@@ -190,6 +204,15 @@ class HeadingChoicePolicy(BasePolicy):
         if self.pooling in ("sum", "maxsum"):
             out = out + (per_entity[..., -K:] * mask[..., None]).sum(1)
         return out
+
+    def _clearances(self, obs: th.Tensor, own: th.Tensor, slots: th.Tensor) -> th.Tensor:
+        """(n, S, H + 1) every move's predicted gap to every slot's entity after one step."""
+        after = slots[..., :2] + slots[..., 5:7] / STEPS_PER_SECOND  # the entity, one step on
+        agent = own[:, 2, None, None] * self.moves(obs)  # (n, K, 2) the agent's displacement
+        # |a - m|^2 = |a|^2 - 2 a.m + |m|^2, without the (n, S, K, 2) differences
+        square = (after**2).sum(-1, keepdim=True) - 2.0 * after @ agent.transpose(1, 2)
+        square = square + (agent**2).sum(-1)[:, None]
+        return th.sqrt(square.clamp(min=0.0)) - slots[..., 4:5] - own[:, 3, None, None]
 
     def logits(self, obs: PyTorchObs) -> th.Tensor:
         """(n, H + 1) the scores of the moves (blocks of :data:`INFERENCE_BLOCK` rows when
