@@ -411,3 +411,22 @@ def test_clearance_policy_saves_loads_and_scores_any_number_of_slots(tmp_path):
         assert th.equal(loaded.logits(obs), policy.logits(obs))
         fewer = obs[:, : ENTITY_OWN + 2 * ENTITY_SLOT]  # the empty slots dropped: the same scores
         assert th.allclose(policy.logits(fewer), policy.logits(obs), atol=1e-6)
+
+
+def test_progress_inputs_are_each_moves_change_of_the_distance_to_the_target():
+    policy = _policy(slots=2, headings=4, progress=True)
+    assert policy.psi[0].in_features == ENTITY_OWN + 5
+    obs = th.as_tensor(_obs(3, 2, seed=8))
+    obs[:, 2] = 0.1  # step length
+    obs[:, 6:8] = th.tensor([[1.0, 0.0], [0.0, -0.05], [-0.3, 0.4]])  # target offsets
+    got = policy._progress(obs, obs[:, :ENTITY_OWN])
+    # straight: a full step closer, or past a target nearer than a step
+    assert th.allclose(got[:, 0], th.tensor([-1.0, 0.0, -1.0]), atol=1e-5)
+    # heading 0 (+x) toward the first target, heading 2 (-x) away from it
+    assert got[0, 1].item() == pytest.approx(-1.0, abs=1e-5) and got[0, 3].item() == pytest.approx(
+        1.0, abs=1e-5
+    )
+    d = np.hypot(-0.3, 0.4)
+    assert got[2, 2].item() == pytest.approx((np.hypot(-0.3, 0.3) - d) / 0.1, abs=1e-4)  # heading 1: +y
+    policy_kwargs = policy._get_constructor_parameters()
+    assert policy_kwargs["progress"] is True

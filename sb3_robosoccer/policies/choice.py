@@ -32,6 +32,9 @@ move k the predicted gap ``|p_e + v_e - s_a u_k| - r_e - r_a`` between the agent
 the move (its step length ``s_a`` along the move's unit vector ``u_k``) and the entity
 after one step at its observed velocity (constant-velocity prediction, what the
 observation allows), H + 1 more inputs of ``phi``, computed from the slot's own numbers.
+``progress=True`` adds the other half of the planner's score to ``psi``'s inputs: every
+move's change of the distance to the current target, in step lengths
+(``(|t - s_a u_k| - |t|) / s_a``, -1 straight at a target farther than a step).
 
 The weights of the first layer of ``phi`` are split into the own and the slot part (the
 same function as one layer over the concatenation), so the agent's own part is computed
@@ -103,6 +106,8 @@ class HeadingChoicePolicy(BasePolicy):
     :param pooling: over the entities, one of :data:`POOLINGS`
     :param clearance: add every move's predicted one-step gap to each entity to the
         inputs of ``phi`` (module docstring)
+    :param progress: add every move's one-step change of the distance to the current
+        target to the inputs of ``psi`` (module docstring)
     :param use_sde: must be False (what the project's algorithms pass)
     :param optimizer_class: the optimizer
     :param optimizer_kwargs: its arguments besides the learning rate
@@ -121,6 +126,7 @@ class HeadingChoicePolicy(BasePolicy):
         target_indices: tuple[int, int] | list[int] = TARGET_INDICES["entities"],
         pooling: str = "max",
         clearance: bool = False,
+        progress: bool = False,
         use_sde: bool = False,
         optimizer_class: type[th.optim.Optimizer] = th.optim.Adam,
         optimizer_kwargs: dict[str, Any] | None = None,
@@ -155,6 +161,7 @@ class HeadingChoicePolicy(BasePolicy):
         self.target_indices = (ix, iy)
         self.pooling = pooling
         self.clearance = bool(clearance)
+        self.progress = bool(progress)
         choices = self.headings + 1
         pools = 2 if pooling == "maxsum" else 1
         width = self.net_arch[0]
@@ -165,7 +172,7 @@ class HeadingChoicePolicy(BasePolicy):
             *_layers(self.net_arch, activation_fn),
             nn.Linear(self.net_arch[-1], choices * pools),
         )
-        own_sizes = [ENTITY_OWN, *self.own_arch]
+        own_sizes = [ENTITY_OWN + (choices if self.progress else 0), *self.own_arch]
         self.psi = nn.Sequential(*_layers(own_sizes, activation_fn), nn.Linear(own_sizes[-1], choices))
         self.register_buffer("choices", th.as_tensor(heading_choices(self.headings), dtype=th.float32))
         self.optimizer = self.optimizer_class(self.parameters(), lr=lr_schedule(1), **self.optimizer_kwargs)
@@ -182,6 +189,7 @@ class HeadingChoicePolicy(BasePolicy):
             target_indices=self.target_indices,
             pooling=self.pooling,
             clearance=self.clearance,
+            progress=self.progress,
             optimizer_class=self.optimizer_class,
             optimizer_kwargs=self.optimizer_kwargs,
         )
@@ -197,13 +205,20 @@ class HeadingChoicePolicy(BasePolicy):
             slots = th.cat([slots, self._clearances(obs, own, slots)], -1)
         per_entity = self.phi(self.phi_own(own)[:, None] + self.phi_slot(slots))
         K = self.headings + 1
-        out = self.psi(own)
+        out = self.psi(th.cat([own, self._progress(obs, own)], -1) if self.progress else own)
         if self.pooling in ("max", "maxsum"):
             top = per_entity[..., :K].masked_fill(~mask[..., None], float("-inf")).amax(1)
             out = out + th.where(mask.any(1, keepdim=True), top, th.zeros_like(top))
         if self.pooling in ("sum", "maxsum"):
             out = out + (per_entity[..., -K:] * mask[..., None]).sum(1)
         return out
+
+    def _progress(self, obs: th.Tensor, own: th.Tensor) -> th.Tensor:
+        """(n, H + 1) every move's change of the distance to the current target, in steps."""
+        step = own[:, 2, None].clamp(min=1e-8)
+        target = own[:, list(self.target_indices)]  # (n, 2)
+        after = th.linalg.vector_norm(target[:, None] - step[..., None] * self.moves(obs), dim=-1)
+        return (after - th.linalg.vector_norm(target, dim=-1, keepdim=True)) / step
 
     def _clearances(self, obs: th.Tensor, own: th.Tensor, slots: th.Tensor) -> th.Tensor:
         """(n, S, H + 1) every move's predicted gap to every slot's entity after one step."""
