@@ -8,7 +8,9 @@ the ``entities`` observations of 1024 agents of the crowd domain (44 entity slot
 agents of 205 problems of seed 0), the 10-closest MLP (relative mode) for reference, and
 the heading policy (:class:`~sb3_robosoccer.policies.HeadingChoicePolicy`, its default
 sizes, as DAgger trains it with ``configs/train/heading.yaml``; and with ``pooling:
-maxsum``, as ``configs/train/heading_maxsum.yaml`` trains it).
+maxsum``, as ``configs/train/heading_maxsum.yaml`` trains it), and the embedded model's
+own network (``default_model``: its ``policy_kwargs``, on the 44 slots; the time does not
+depend on the weights).
 Per extractor, microseconds per agent of ``model.predict(obs (1024, D),
 deterministic=True)`` (what :class:`~sb3_robosoccer.evaluation.ModelPolicy` calls for
 these models), the median and minimum over ``--repeats`` runs after a warm-up.
@@ -34,6 +36,7 @@ from stable_baselines3 import PPO  # noqa: E402
 from sb3_robosoccer import make_vec_env  # noqa: E402
 from sb3_robosoccer.dagger import DAgger  # noqa: E402
 from sb3_robosoccer.domains import load_domain  # noqa: E402
+from sb3_robosoccer.models import load_default_model  # noqa: E402
 from sb3_robosoccer.observation import observe  # noqa: E402
 from sb3_robosoccer.policies import EXTRACTORS  # noqa: E402
 from sb3_robosoccer.results import write_csv  # noqa: E402
@@ -71,12 +74,15 @@ def main() -> int:
         [("mlp_10_closest", "relative", None)]
         + [(name, "entities", cls) for name, cls in EXTRACTORS.items()]
         + [("heading_choice", "entities", "heading"), ("heading_choice_maxsum", "entities", "heading_maxsum")]
+        + [("default_model", "entities", "default")]
     )
     for name, mode, cls in cases:
         env = make_vec_env(load_domain("crowd").replace(observation={"mode": mode}), n_envs=1, seed=0)
         model: PPO | DAgger
-        if cls in ("heading", "heading_maxsum"):
+        if cls in ("heading", "heading_maxsum", "default"):
             kwargs = {"pooling": "maxsum"} if cls == "heading_maxsum" else {}
+            if cls == "default":  # the embedded model's network, on crowd's 44 slots
+                kwargs = dict(load_default_model().policy_kwargs)
             model = DAgger(
                 "HeadingChoicePolicy", env, expert="greedy", policy_kwargs=kwargs, device="cpu", seed=0
             )

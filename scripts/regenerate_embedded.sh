@@ -27,7 +27,7 @@ for step in "${steps[@]}"; do
     case $step in
     compare)
         for domain in simple dynamic large; do
-            robosoccer compare-baseline --domain "$domain" --out "results/compare/$domain"
+            robosoccer compare-baseline --domain "$domain" --out "results/compare/$domain" --force --no-progress
         done
         ;;
     quality)
@@ -39,7 +39,7 @@ for step in "${steps[@]}"; do
         ;;
     scaling)
         robosoccer scaling --policy model --policy orca --model sb3_robosoccer/data/default_model.zip \
-            --model tests/data/mlp_relative_simple.zip --out results/scaling
+            --model tests/data/mlp_relative_simple.zip --out results/scaling --force --no-progress
         python scripts/scaling_paired.py results/scaling default_model mlp_relative_simple \
             --out results/scaling/paired_default_model_vs_mlp_relative_simple.csv
         ;;
