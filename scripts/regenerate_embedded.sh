@@ -52,7 +52,7 @@ for step in "${steps[@]}"; do
     bench)
         taskset -c 0 python benchmarks/bench_eval.py --out results/bench/eval.csv
         taskset -c 0 python benchmarks/bench_extractors.py --out results/bench/extractors.csv
-        robosoccer bench --sections planners
+        robosoccer bench --sections planners --out results/bench
         ;;
     esac
 done
