@@ -1,6 +1,7 @@
 """Regenerate the embedded default model (sb3_robosoccer/data/default_model.zip and .json).
 
-    python scripts/make_default_model.py [--config heading --seed 1] [--from-run runs/heading_seed1]
+    python scripts/make_default_model.py [--config heading_geometry --seed 1] \
+        [--from-run runs/heading_progress]
 
 runs ``robosoccer train --config CONFIG --seed SEED --out runs/CONFIG_seedSEED --force``,
 then copies the model into the package and records the command, the package version,
@@ -30,7 +31,7 @@ ROOT = Path(__file__).resolve().parents[1]
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--config", default="heading", help="a built-in train config or a YAML file")
+    parser.add_argument("--config", default="heading_geometry", help="a built-in train config or a YAML file")
     parser.add_argument("--seed", type=int, default=1)
     parser.add_argument("--from-run", type=Path, default=None, help="a finished run of that config and seed")
     args = parser.parse_args()
