@@ -1,6 +1,6 @@
 """Regenerate the embedded default model (sb3_robosoccer/data/default_model.zip and .json).
 
-    python scripts/make_default_model.py [--config heading_geometry --seed 1] \
+    python scripts/make_default_model.py [--config heading_geometry --seed 1] \\
         [--from-run runs/heading_progress]
 
 runs ``robosoccer train --config CONFIG --seed SEED --out runs/CONFIG_seedSEED --force``,
