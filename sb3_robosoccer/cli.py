@@ -230,6 +230,25 @@ VecNormalizeOpt = Annotated[
 ]
 
 
+class EntitySlots(str, Enum):
+    """What an ``entities`` model sees (:data:`sb3_robosoccer.evaluation.ENTITY_SLOTS`)."""
+
+    auto = "auto"
+    model = "model"
+    all = "all"
+
+
+EntitySlotsOpt = Annotated[
+    EntitySlots,
+    typer.Option(
+        "--entity-slots",
+        help="What an entities model sees: auto (every entity where its policy scores any number of "
+        "slots, as the embedded model; its training slots otherwise), model (its training slots, "
+        "the closest entities), all.",
+    ),
+]
+
+
 def _choose_policy(
     policy: PolicyKind,
     model: Path | None,
@@ -239,6 +258,7 @@ def _choose_policy(
     planner_option: list[str] | None = None,
     deterministic: bool = True,
     vecnormalize: Path | None = None,
+    entity_slots: EntitySlots = EntitySlots.auto,
 ) -> tuple:
     """make_policy, after the checks of the flags that go with one policy only."""
     from sb3_robosoccer.evaluation import make_policy
@@ -248,6 +268,8 @@ def _choose_policy(
         raise CliError("--model goes with --policy model (the default); drop one of them")
     if vecnormalize is not None and (policy is not PolicyKind.model or model is None):
         raise CliError("--vecnormalize goes with --model")
+    if entity_slots is not EntitySlots.auto and policy is not PolicyKind.model:
+        raise CliError("--entity-slots goes with --policy model (the default)")
     planning = policy in (PolicyKind.rrtstar, PolicyKind.rrtconnect)
     if planning_ms is not None and not planning:
         raise CliError("--planning-ms goes with --policy rrtstar or rrtconnect")
@@ -265,6 +287,7 @@ def _choose_policy(
         planner_seed=planner_seed,
         planner_options=options,
         vecnormalize=vecnormalize,
+        entity_slots=entity_slots.value,
     )
     if chosen[2].get("vecnormalize"):
         typer.echo(f"observations normalized with {chosen[2]['vecnormalize']} (VecNormalize)", err=True)
@@ -305,6 +328,7 @@ def render(
     planning_ms: PlanningMsOpt = None,
     planner_seed: PlannerSeedOpt = 0,
     planner_option: PlannerOptionOpt = None,
+    entity_slots: EntitySlotsOpt = EntitySlots.auto,
     fps: Annotated[int, typer.Option(min=1, help="GIF only: frames per second (10 is real time).")] = 10,
     max_frames: Annotated[
         int | None,
@@ -342,6 +366,7 @@ def render(
         planner_seed,
         planner_option,
         vecnormalize=vecnormalize,
+        entity_slots=entity_slots,
     )
     episode = record_episode(config, seed, problem, StatePolicy(team, config))
     try:
@@ -551,6 +576,7 @@ def eval_(
     planning_ms: PlanningMsOpt = None,
     planner_seed: PlannerSeedOpt = 0,
     planner_option: PlannerOptionOpt = None,
+    entity_slots: EntitySlotsOpt = EntitySlots.auto,
     seeds: SeedsOpt = "10,11,12",  # type: ignore[assignment]
     problems: ProblemsOpt = 100,
     out: Annotated[
@@ -583,6 +609,7 @@ def eval_(
         planner_option,
         deterministic=not stochastic,
         vecnormalize=vecnormalize,
+        entity_slots=entity_slots,
     )
     episodes, paths = _run_with_progress([chosen], seeds, problems, trajectories, progress)
     summary = summarize(episodes)
@@ -624,6 +651,7 @@ def compare_baseline(
     planning_ms: PlanningMsOpt = None,
     planner_seed: PlannerSeedOpt = 0,
     planner_option: PlannerOptionOpt = None,
+    entity_slots: EntitySlotsOpt = EntitySlots.auto,
     seeds: SeedsOpt = "10,11,12",  # type: ignore[assignment]
     problems: ProblemsOpt = 100,
     out: Annotated[
@@ -654,7 +682,14 @@ def compare_baseline(
     names = ["episodes.csv", "paired.csv", "summary.csv", "timing.csv"]
     check_out_dir(out, names, force)
     trained = _choose_policy(
-        policy, model, domain, planning_ms, planner_seed, planner_option, vecnormalize=vecnormalize
+        policy,
+        model,
+        domain,
+        planning_ms,
+        planner_seed,
+        planner_option,
+        vecnormalize=vecnormalize,
+        entity_slots=entity_slots,
     )
     baseline = make_policy("baseline", None, domain)
     episodes, _ = _run_with_progress([trained, baseline], seeds, problems, False, progress)
@@ -898,6 +933,7 @@ def scaling_(
     extra: Annotated[
         str, typer.Option(help="Comma-separated domains evaluated as cells of their own, or 'none'.")
     ] = "crowd",
+    entity_slots: EntitySlotsOpt = EntitySlots.auto,
     seeds: SeedsOpt = "10",  # type: ignore[assignment]
     problems: ProblemsOpt = 30,
     jobs: Annotated[int, typer.Option(min=1, help="Worker processes (results do not depend on it).")] = 1,
@@ -919,7 +955,9 @@ def scaling_(
     if model and "model" not in kinds:
         raise CliError("--model goes with --policy model (the default); drop one of them")
     extras = [] if extra.strip() == "none" else _domain_list(extra)
-    specs = scaling_policies(kinds, model or [])
+    if entity_slots is not EntitySlots.auto and "model" not in kinds:
+        raise CliError("--entity-slots goes with --policy model (the default)")
+    specs = scaling_policies(kinds, model or [], entity_slots.value)
     check_out_dir(out, scaling_files(specs), force)
     with _progress_bar(progress, "scaling") as bar:
         task = bar.add_task("scaling", total=None)

@@ -52,6 +52,7 @@ from sb3_robosoccer.world import World, WorldState, entity_distances
 
 __all__ = [
     "CHUNK_WORLDS",
+    "ENTITY_SLOTS",
     "POLICY_KINDS",
     "SEED_MAX",
     "BaselinePolicy",
@@ -60,6 +61,7 @@ __all__ = [
     "TeamPolicy",
     "check_fits",
     "check_seeds",
+    "any_entity_slots",
     "domain_for_model",
     "evaluate",
     "evaluate_state",
@@ -176,7 +178,22 @@ def _describe_observation(observation: ObservationConfig | dict[str, Any]) -> st
     return ", ".join(f"{k} {v}" for k, v in items.items())
 
 
-def domain_for_model(domain: str | DomainConfig, model: Any) -> DomainConfig:
+#: What an ``entities`` model sees of a domain (:func:`domain_for_model`): ``auto``, every
+#: entity where the model's policy scores any number of slots and its training slots
+#: otherwise; ``model``, always its training slots (the closest entities fill them);
+#: ``all``, every entity (an error for a policy with a fixed observation size).
+ENTITY_SLOTS = ("auto", "model", "all")
+
+
+def any_entity_slots(model: Any) -> bool:
+    """Whether the model is an ``entities`` model whose policy scores observations of any
+    number of entity slots (``policy.any_entity_slots``, as the HeadingChoicePolicy)."""
+    recorded = model_observation(model) or {}
+    policy = getattr(model, "policy", model)
+    return recorded.get("mode") == "entities" and bool(getattr(policy, "any_entity_slots", False))
+
+
+def domain_for_model(domain: str | DomainConfig, model: Any, entity_slots: str = "auto") -> DomainConfig:
     """The domain, with the observation settings the model was trained with.
 
     A model sees what it was trained on. A domain that leaves the observation at its
@@ -184,17 +201,35 @@ def domain_for_model(domain: str | DomainConfig, model: Any) -> DomainConfig:
     ``observation`` section) takes the model's settings; a domain that asks for other
     settings than the model's is an error, never silently replaced.
 
+    ``entity_slots`` (:data:`ENTITY_SLOTS`): an ``entities`` model whose policy scores any
+    number of slots (:func:`any_entity_slots`) sees every entity of the domain by default
+    (``auto``; train small, test big: on a domain larger than its training domains it
+    sees the opponents its slots would have dropped), or its training slots (``model``).
+    A domain that asks for ``entities`` with its own ``max_entities`` gets those for such
+    a model.
+
     :raises ValueError: the domain asks for other observation settings than the model's,
-        or the model's observation space does not fit the domain
+        the model's observation space does not fit the domain, an unknown
+        ``entity_slots``, or ``all`` for a model with a fixed observation size
     """
+    if entity_slots not in ENTITY_SLOTS:
+        raise ValueError(f"entity_slots must be one of {', '.join(ENTITY_SLOTS)}, got {entity_slots!r}")
+    flexible = any_entity_slots(model)
+    if entity_slots == "all" and not flexible:
+        raise ValueError(
+            "entity slots 'all' needs an entities model whose policy scores any number of slots "
+            "(HeadingChoicePolicy); this model's observation has a fixed size"
+        )
     config = load_domain(domain)
     recorded = model_observation(model)
     if recorded:
+        asked = config.observation.layout() != ObservationConfig().layout()
         wanted = config.replace(observation=recorded)
+        if flexible and entity_slots != "model":
+            slots = config.observation.max_entities if asked else config.n_entities  # every entity
+            wanted = wanted.replace(observation={"max_entities": slots})
         # Only the layout is the model's; partial observability stays the domain's.
-        if config.observation.layout() != ObservationConfig().layout() and (
-            config.observation_layout() != wanted.observation_layout()
-        ):
+        if asked and config.observation_layout() != wanted.observation_layout():
             raise ValueError(
                 f"domain {config.name!r} asks for observations with "
                 f"{_describe_observation(config.observation_layout())}, but the model was trained with "
@@ -203,7 +238,7 @@ def domain_for_model(domain: str | DomainConfig, model: Any) -> DomainConfig:
             )
         config = wanted
     shape = tuple(model.observation_space.shape)
-    if shape != (observation_size(config),):
+    if shape != (observation_size(config),) and not flexible:
         raise ValueError(
             f"the model's observations have shape {shape}, but domain {config.name!r} gives "
             f"({observation_size(config)},) ({config.observation.mode} mode, N = "
@@ -514,6 +549,7 @@ def make_policy(
     planner_seed: int = 0,
     planner_options: dict[str, Any] | None = None,
     vecnormalize: str | Path | None = None,
+    entity_slots: str = "auto",
 ) -> tuple[TeamPolicy, DomainConfig, dict[str, str]]:
     """The policy to evaluate, the domain with its observation settings, and its model file.
 
@@ -531,6 +567,8 @@ def make_policy(
         by default the file saved with the model if there is one
         (:func:`~sb3_robosoccer.models.vecnormalize_beside`), whose observation
         normalization is then applied
+    :param entity_slots: what an ``entities`` model sees, one of :data:`ENTITY_SLOTS`
+        (:func:`domain_for_model`; ignored for the baseline and the planners)
     :return: (policy, domain config, ``{"model_file": ..., "model_sha256": ...,
         "vecnormalize": ...}``), the last the statistics file used (or empty)
     :raises ModelFileError: the model file is missing or corrupt
@@ -568,7 +606,7 @@ def make_policy(
     path = Path(model_path) if model_path is not None else models.default_model_path()
     model = models.load_model(path)
     name = "default_model" if model_path is None else type(model).__name__
-    config = domain_for_model(config, model)
+    config = domain_for_model(config, model, entity_slots)
     if vecnormalize is None and model_path is not None:
         vecnormalize = models.vecnormalize_beside(path)
     normalize = None

@@ -9,8 +9,10 @@ same problems of every cell, so a cell's paired difference against the straight-
 baseline compares like with like.
 
 A model sees what it was trained on (:func:`~sb3_robosoccer.evaluation.domain_for_model`):
-an ``entities`` model keeps its slot count (on a bigger domain the closest entities fill
-them), a ``paper`` or ``relative`` model its N closest. The table records both what
+an ``entities`` model whose policy scores any number of slots (the HeadingChoicePolicy)
+sees every entity of the cell, another ``entities`` model keeps its slot count (on a
+bigger domain the closest entities fill them; ``entity_slots="model"`` asks for that for
+every model), a ``paper`` or ``relative`` model its N closest. The table records both what
 exists (``entities_per_agent``: opponents, teammates, targets) and what the policy sees
 (``observation_slots``).
 
@@ -112,11 +114,14 @@ class PolicySpec:
     :param kind: one of :data:`~sb3_robosoccer.evaluation.POLICY_KINDS`
     :param model: ``kind == "model"``: the model file (``None``: the embedded model)
     :param label: its name in the table and in file names (unique in a run)
+    :param entity_slots: what an ``entities`` model sees
+        (:data:`~sb3_robosoccer.evaluation.ENTITY_SLOTS`)
     """
 
     kind: str
     model: Path | None = None
     label: str = ""
+    entity_slots: str = "auto"
 
 
 def _counts(values: Sequence[int], what: str) -> list[int]:
@@ -183,18 +188,21 @@ def _file_label(text: str) -> str:
 
 
 def scaling_policies(
-    kinds: Sequence[str] = ("model",), models: Sequence[str | Path] = ()
+    kinds: Sequence[str] = ("model",), models: Sequence[str | Path] = (), entity_slots: str = "auto"
 ) -> list[PolicySpec]:
     """The run's policies: the baseline first (always: the reference), then ``kinds`` in
-    order, ``"model"`` standing for every file of ``models`` (or the embedded model).
+    order, ``"model"`` standing for every file of ``models`` (or the embedded model), each
+    model seeing ``entity_slots`` (:func:`~sb3_robosoccer.evaluation.domain_for_model`).
 
     Labels: the kind (``orca``, ``mpc``); ``default_model`` for the embedded model; a
     model file's stem (``_2``, ``_3`` appended to a label already taken).
 
     :raises ValueError: an unknown kind, or model files without the kind ``model``
     """
-    from sb3_robosoccer.evaluation import POLICY_KINDS
+    from sb3_robosoccer.evaluation import ENTITY_SLOTS, POLICY_KINDS
 
+    if entity_slots not in ENTITY_SLOTS:
+        raise ValueError(f"entity_slots must be one of {', '.join(ENTITY_SLOTS)}, got {entity_slots!r}")
     kinds = list(dict.fromkeys(kinds))
     unknown = [k for k in kinds if k not in POLICY_KINDS]
     if unknown:
@@ -208,9 +216,12 @@ def scaling_policies(
         if kind != "model":
             specs.append(PolicySpec(kind, label=kind))
         elif not models:
-            specs.append(PolicySpec("model", label="default_model"))
+            specs.append(PolicySpec("model", label="default_model", entity_slots=entity_slots))
         else:
-            specs += [PolicySpec("model", Path(m), _file_label(Path(m).stem)) for m in models]
+            specs += [
+                PolicySpec("model", Path(m), _file_label(Path(m).stem), entity_slots=entity_slots)
+                for m in models
+            ]
     taken: set[str] = set()
     unique = []
     for spec in specs:
@@ -240,7 +251,7 @@ def _cell(spec: PolicySpec, cell: ScalingCell, seeds: Sequence[int], problems: i
     """One policy on the problems of one cell: the eval episodes, labelled."""
     from sb3_robosoccer.evaluation import evaluate, make_policy
 
-    policy, config, files = make_policy(spec.kind, spec.model, cell.domain)
+    policy, config, files = make_policy(spec.kind, spec.model, cell.domain, entity_slots=spec.entity_slots)
     start = time.perf_counter()
     episodes = evaluate(policy, config, seeds=seeds, problems=problems)
     episodes["policy"] = spec.label
@@ -295,7 +306,7 @@ def run_scaling(
     seeds = [int(s) for s in seeds]
     cells = scaling_grid(base_domain, agents, opponents, extra, seeds=seeds, problems=problems)
     for spec in policies:  # fail early: a bad file, a model that fits no domain
-        make_policy(spec.kind, spec.model, cells[0].domain)
+        make_policy(spec.kind, spec.model, cells[0].domain, entity_slots=spec.entity_slots)
     tasks = [(spec, cell) for cell in cells if not cell.skipped for spec in policies]
     frames: list[pd.DataFrame] = []
 
@@ -530,8 +541,12 @@ def scaling_markdown(table: pd.DataFrame, seeds: Sequence[int] = (), problems: i
         first = part.iloc[0]
         seen = ""
         if first.observation_mode:
-            slots = part.observation_slots.dropna()
-            seen = f" ({first.observation_mode} observations, {slots.iloc[0] if len(slots) else '?'} slots)"
+            slots = sorted(set(part.observation_slots.dropna().astype(int)))
+            shown = "?" if not slots else str(slots[0]) if len(slots) == 1 else f"{slots[0]}-{slots[-1]}"
+            every = (part.observation_slots == part.entities_per_agent).all() and len(slots) > 1
+            seen = (
+                f" ({first.observation_mode} observations, {shown} slots{': every entity' if every else ''})"
+            )
         lines += [f"## {policy}{seen}", ""]
         grid = part[part.in_grid]
         opponents = sorted(set(grid.opponents))

@@ -55,7 +55,7 @@ def test_embedded_model_loads_and_fits_the_current_observation():
     info = default_model_info()
     assert info["observation"] == model.robosoccer_observation
     for name in ("simple", "dynamic", "large"):
-        config = domain_for_model(name, model)
+        config = domain_for_model(name, model, entity_slots="model")
         low, high = observation_bounds(config)
         np.testing.assert_array_equal(model.observation_space.low, low)
         np.testing.assert_array_equal(model.observation_space.high, high)
@@ -75,8 +75,10 @@ def test_eval_writes_spreadsheet_csv(tmp_path):
     text = (out / "episodes.csv").read_text(encoding="utf-8")
     assert "e-0" not in text and "e+0" not in text  # plain decimals
     assert not text.startswith(",")  # no index column
-    for key, value in default_model_info()["observation"].items():  # the embedded model's settings
+    seen = domain_for_model("dynamic", load_default_model()).observation_layout()
+    for key, value in seen.items():  # the embedded model's settings, its slots resolved for the domain
         assert (episodes[f"observation_{key}"] == value).all(), key
+    assert seen["mode"] == default_model_info()["observation"]["mode"]
     assert (episodes.model_file == "sb3_robosoccer:data/default_model.zip").all()  # not a site-packages path
     assert (episodes.model_sha256 == default_model_info()["sha256"]).all()
     assert "decision_ms" not in episodes  # one batch-wide value: timing.csv has it, once

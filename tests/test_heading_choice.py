@@ -430,3 +430,77 @@ def test_progress_inputs_are_each_moves_change_of_the_distance_to_the_target():
     assert got[2, 2].item() == pytest.approx((np.hypot(-0.3, 0.3) - d) / 0.1, abs=1e-4)  # heading 1: +y
     policy_kwargs = policy._get_constructor_parameters()
     assert policy_kwargs["progress"] is True
+
+
+# -- every entity at evaluation ------------------------------------------------------------
+def test_predict_takes_any_number_of_slots_and_rejects_other_widths():
+    policy = _policy(slots=4, pooling="maxsum", clearance=True)
+    assert policy.any_entity_slots
+    obs = _obs(5, 4, seed=2, filled=np.array([1, 1, 1, 0], dtype=np.float32))
+    actions, _ = policy.predict(obs, deterministic=True)
+    fewer, _ = policy.predict(obs[:, : ENTITY_OWN + 3 * ENTITY_SLOT], deterministic=True)
+    more = np.concatenate([obs, _obs(5, 3, seed=4, filled=0.0)[:, ENTITY_OWN:]], 1)  # 7 slots, 3 empty
+    assert more.shape[1] == ENTITY_OWN + 7 * ENTITY_SLOT
+    padded, _ = policy.predict(more, deterministic=True)
+    np.testing.assert_allclose(fewer, actions, atol=1e-6)
+    np.testing.assert_allclose(padded, actions, atol=1e-6)
+    with pytest.raises(ValueError):
+        policy.predict(obs[:, :-1])  # not 13 own numbers and whole slots
+
+
+def _mlp_model():
+    return load_model("tests/data/mlp_relative_simple.zip")
+
+
+def test_domain_for_model_shows_an_any_slot_model_every_entity():
+    from sb3_robosoccer.evaluation import any_entity_slots, domain_for_model
+    from sb3_robosoccer.models import load_default_model
+
+    model = load_default_model()
+    if not any_entity_slots(model):
+        pytest.skip("the embedded model has a fixed observation size")
+    trained = model.robosoccer_observation["max_entities"]
+    crowd = load_domain("crowd")
+    assert domain_for_model("crowd", model).entity_slots == crowd.n_entities > trained
+    assert domain_for_model("crowd", model, "all").entity_slots == crowd.n_entities
+    assert domain_for_model("crowd", model, "model").entity_slots == trained
+    asked = crowd.replace(observation={"mode": "entities", "max_entities": 30})
+    assert domain_for_model(asked, model).entity_slots == 30  # the domain's own request
+    with pytest.raises(ValueError, match="trained with"):
+        domain_for_model(asked, model, "model")
+    with pytest.raises(ValueError, match="entity_slots must be one of"):
+        domain_for_model("crowd", model, "every")
+    # the same scores as the model's own slots where the domain has fewer entities
+    simple_all = make_policy("model", None, "simple")
+    simple_model = make_policy("model", None, "simple", entity_slots="model")
+    assert simple_all[1].entity_slots == load_domain("simple").n_entities < trained
+    a = evaluate(simple_all[0], simple_all[1], seeds=[0], problems=3)
+    b = evaluate(simple_model[0], simple_model[1], seeds=[0], problems=3)
+    assert a.score.tolist() == b.score.tolist()
+
+
+def test_every_entity_needs_a_policy_that_takes_any_number_of_slots():
+    from sb3_robosoccer.evaluation import any_entity_slots, domain_for_model
+
+    model = _mlp_model()
+    assert not any_entity_slots(model)
+    assert domain_for_model("crowd", model).observation.n_closest == 10  # auto: its own N closest
+    with pytest.raises(ValueError, match="fixed size"):
+        domain_for_model("crowd", model, "all")
+
+
+def test_cli_entity_slots_flag(tmp_path):
+    from typer.testing import CliRunner
+
+    from sb3_robosoccer.cli import app
+
+    runner = CliRunner()
+    common = ["--domain", "crowd", "--seeds", "0", "--problems", "1", "--no-progress", "--out", str(tmp_path)]
+    bad = runner.invoke(
+        app, ["eval", *common, "--model", "tests/data/mlp_relative_simple.zip", "--entity-slots", "all"]
+    )
+    assert bad.exit_code != 0 and "fixed size" in bad.output and "Traceback" not in bad.output
+    wrong = runner.invoke(app, ["eval", *common, "--policy", "baseline", "--entity-slots", "model"])
+    assert wrong.exit_code != 0 and "--entity-slots goes with --policy model" in wrong.output
+    typo = runner.invoke(app, ["compare-baseline", *common, "--entity-slots", "every"])
+    assert typo.exit_code == 2

@@ -8,8 +8,8 @@ import pytest
 from typer.testing import CliRunner
 
 from sb3_robosoccer.cli import app
-from sb3_robosoccer.domains import DomainError, load_domain
-from sb3_robosoccer.evaluation import domain_for_model
+from sb3_robosoccer.domains import DomainConfig, DomainError, load_domain
+from sb3_robosoccer.evaluation import any_entity_slots, domain_for_model
 from sb3_robosoccer.models import load_default_model
 from sb3_robosoccer.results import paired_differences
 from sb3_robosoccer.scaling import (
@@ -22,9 +22,9 @@ from sb3_robosoccer.scaling import (
 )
 
 
-def embedded_layout() -> tuple[str, int]:
-    """The embedded model's observation mode and the slots it sees (in any domain: its own)."""
-    config = domain_for_model("crowd", load_default_model())
+def embedded_layout(domain: str | DomainConfig = "crowd") -> tuple[str, int]:
+    """The embedded model's observation mode and the slots it sees in ``domain``."""
+    config = domain_for_model(domain, load_default_model())
     mode = config.observation.mode
     return mode, config.entity_slots if mode == "entities" else config.observation.n_closest
 
@@ -92,8 +92,12 @@ def test_table_columns_and_paired_differences(tiny_run):
     crowd = table[table.domain == "crowd"]
     assert (crowd.agents == 5).all() and (crowd.opponents == 30).all() and (~crowd.in_grid).all()
     model = table[table.policy == "default_model"]
-    mode, slots = embedded_layout()
-    assert (model.observation_mode == mode).all() and (model.observation_slots == slots).all()
+    cells = {c.domain.name: c.domain for c in scaling_grid("agile", TINY["agents"], TINY["opponents"])}
+    for row in model.itertuples():  # what it sees in each cell: every entity there (any-slot policy)
+        mode, slots = embedded_layout(cells[row.domain])
+        assert row.observation_mode == mode and row.observation_slots == slots
+    if any_entity_slots(load_default_model()):
+        assert (model.observation_slots == model.entities_per_agent).all()
     assert table[table.policy == "baseline"].observation_slots.isna().all()
     assert table[table.policy == "baseline"].score_minus_baseline.isna().all()
     for row in table[table.policy != "baseline"].itertuples():
@@ -123,7 +127,11 @@ def test_files_are_written(tiny_run, tmp_path):
     assert list(back.columns) == list(TABLE_COLUMNS) and len(back) == 15
     assert "crowd" in set(back.domain)
     mode, slots = embedded_layout()
-    assert f"## default_model ({mode} observations, {slots} slots)" in (tmp_path / "scaling.md").read_text()
+    text = (tmp_path / "scaling.md").read_text()
+    if any_entity_slots(load_default_model()):  # every entity of each cell: 10 to 44 here
+        assert f"## default_model ({mode} observations, 10-{slots} slots: every entity)" in text
+    else:
+        assert f"## default_model ({mode} observations, {slots} slots)" in text
 
 
 def test_results_do_not_depend_on_the_number_of_jobs(tiny_run):

@@ -11,7 +11,9 @@ observation (:mod:`sb3_robosoccer.observation`), are
 
 ``psi`` and ``phi`` two MLPs with H + 1 outputs, the max over the entities in view
 (masked slots never count; no entity: ``psi`` alone). Every entity scores every move
-with the same network, so the policy runs on any number of slots, and the max lets the
+with the same network, so the policy runs on any number of slots (``predict`` takes
+observations of any slot count: :attr:`HeadingChoicePolicy.any_entity_slots`; evaluation
+shows it every entity of the domain), and the max lets the
 most threatening entity veto a move: the form of the one-step planner it imitates, whose
 score of a move is its progress minus the collisions it causes. ``pooling="sum"`` adds
 the entities' scores up instead (the form of a collision count), ``"maxsum"`` does both
@@ -176,6 +178,24 @@ class HeadingChoicePolicy(BasePolicy):
         self.psi = nn.Sequential(*_layers(own_sizes, activation_fn), nn.Linear(own_sizes[-1], choices))
         self.register_buffer("choices", th.as_tensor(heading_choices(self.headings), dtype=th.float32))
         self.optimizer = self.optimizer_class(self.parameters(), lr=lr_schedule(1), **self.optimizer_kwargs)
+
+    #: The policy scores observations of any number of entity slots (13 own numbers, then
+    #: slots of 13), not only its observation space's: evaluation shows it every entity of
+    #: the domain it runs on (:func:`~sb3_robosoccer.evaluation.domain_for_model`).
+    any_entity_slots = True
+
+    def obs_to_tensor(self, observation: Any) -> tuple[PyTorchObs, bool]:
+        """SB3's, and also ``(n, 13 + 13 S)`` batches of any slot count ``S >= 1`` (the
+        network is the same for every entity); anything else goes to SB3's shape check."""
+        if isinstance(observation, np.ndarray) and observation.ndim == 2:
+            width = observation.shape[1]
+            if (
+                width != self.observation_space.shape[0]
+                and width > ENTITY_OWN
+                and ((width - ENTITY_OWN) % ENTITY_SLOT == 0)
+            ):
+                return th.as_tensor(observation, dtype=th.float32, device=self.device), True
+        return super().obs_to_tensor(observation)
 
     def _get_constructor_parameters(self) -> dict[str, Any]:
         data = super()._get_constructor_parameters()
