@@ -8,7 +8,7 @@
 # quality needs runs/previous_default/model.zip (a copy of tests/data/mlp_relative_simple.zip,
 # the previous embedded model) and runs/q_crowd_mlp/model.zip (the crowd-trained 10-closest
 # MLP, trained by the command in docs/experiments.md, "Entity policies again, with the per-state update"); the
-# script copies the first and skips the second's column if it is missing.
+# script copies the first and skips the second's column (and scaling its paired grid) if it is missing.
 # The numbers in README.md, docs/experiments.md and docs/performance.md that quote these
 # files are edited by hand from them afterwards.
 set -euo pipefail
@@ -42,6 +42,15 @@ for step in "${steps[@]}"; do
             --model tests/data/mlp_relative_simple.zip --out results/scaling --force --no-progress
         python scripts/scaling_paired.py results/scaling default_model mlp_relative_simple \
             --out results/scaling/paired_default_model_vs_mlp_relative_simple.csv
+        if [ -f runs/q_crowd_mlp/model.zip ]; then  # the crowd-trained 10-closest MLP, paired per cell
+            tmp=$(mktemp -d)
+            cp runs/q_crowd_mlp/model.zip "$tmp/q_crowd_mlp.zip"  # labelled by its file name
+            robosoccer scaling --policy model --model sb3_robosoccer/data/default_model.zip \
+                --model "$tmp/q_crowd_mlp.zip" --out "$tmp/scaling" --no-progress > /dev/null
+            python scripts/scaling_paired.py "$tmp/scaling" default_model q_crowd_mlp \
+                --out results/scaling/paired_default_model_vs_q_crowd_mlp.csv
+            rm -rf "$tmp"
+        fi
         ;;
     headroom)
         robosoccer bench --sections headroom --out results/headroom
