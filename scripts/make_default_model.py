@@ -8,13 +8,16 @@ then copies the model into the package and records the command, the package vers
 the wall time, the algorithm, the policy, the observation settings and the sha256. The
 defaults are the embedded model's own config and seed (the command recorded in the JSON
 file). ``--from-run`` takes the model of a finished run folder instead of training
-again, after checking that the run's config is that command's config (training is
-deterministic: the command gives the same weights); the wall time is then the run's.
+again, after checking that the run's config is that command's config up to the
+wall-time limit, and that it finished every training step (training is deterministic, and
+a resumed run continues bit for bit: the command gives the same weights); the wall time
+is then the run's, summed over its resumes.
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import hashlib
 import json
 import platform
@@ -25,8 +28,16 @@ import sys
 import time
 from datetime import date
 from pathlib import Path
+from typing import Any
 
 ROOT = Path(__file__).resolve().parents[1]
+
+
+def run_wall_time(elapsed: Any) -> float:
+    """A run's training wall time from progress.csv's ``time/time_elapsed``, which starts
+    again from 0 when a run is resumed: the sum of each segment's last value."""
+    values = [float(v) for v in elapsed]
+    return sum(a for a, b in zip(values, values[1:], strict=False) if b < a) + values[-1]
 
 
 def main() -> int:
@@ -52,10 +63,17 @@ def main() -> int:
     else:
         path = builtin_train_config(args.config) if args.config in builtin_train_configs() else args.config
         wanted = load_train_config(path, [f"seed={args.seed}"])
-        if load_train_config(args.from_run / "config.yaml") != wanted:
+        ran = load_train_config(args.from_run / "config.yaml")
+        # The wall-time limit decides only when a run stops, not its weights: a run that
+        # finished every training step under another limit (or resumed past it) is the same.
+        if dataclasses.replace(ran, max_wall_time_s=wanted.max_wall_time_s) != wanted:
             print(f"error: {args.from_run} was not trained with {args.config} and seed {args.seed}")
             return 1
-        wall = float(pd.read_csv(args.from_run / "progress.csv")["time/time_elapsed"].iloc[-1])
+        progress = pd.read_csv(args.from_run / "progress.csv")
+        if int(progress["time/iterations"].max()) < wanted.training_steps:
+            print(f"error: {args.from_run} stopped before its {wanted.training_steps} training steps")
+            return 1
+        wall = run_wall_time(progress["time/time_elapsed"])
         source = args.from_run / "model.zip"
     target = ROOT / "sb3_robosoccer" / "data" / "default_model.zip"
     with atomic_path(target) as tmp:

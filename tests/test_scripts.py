@@ -76,3 +76,9 @@ def test_regenerate_embedded_refuses_an_unknown_step_before_running_anything():
     assert (
         done.stderr.strip() == "error: unknown step 'nope' (compare quality scaling headroom pursuit bench)"
     )
+
+
+def test_make_default_model_sums_the_wall_time_over_resumes():
+    run_wall_time = _script("make_default_model").run_wall_time
+    assert run_wall_time([12.0, 30.0, 41.5]) == 41.5  # one uninterrupted run
+    assert run_wall_time([12.0, 30.0, 6.0, 20.0, 3.0]) == 53.0  # resumed twice
