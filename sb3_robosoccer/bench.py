@@ -439,6 +439,7 @@ def run_bench(
 ) -> dict[str, Path]:
     """Run the sections, each in a child process; write CSVs, plots and ``bench_meta.json``."""
     from sb3_robosoccer.results import write_csv
+    from sb3_robosoccer.tasks import exit_with_parent
 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
@@ -459,7 +460,8 @@ def run_bench(
             kwargs |= {"domains": list(domains), "problems": planner_problems}
         start = time.perf_counter()
         # A process pool's workers are not daemons: a section may start processes of its own.
-        with ProcessPoolExecutor(1, mp_context=ctx) as pool:
+        # The worker (and so the section's own workers) ends if this process is killed.
+        with ProcessPoolExecutor(1, mp_context=ctx, initializer=exit_with_parent) as pool:
             rows, peak_kib = pool.submit(_child, name, kwargs).result()
         memory.append(dict(section=name, peak_rss_mib=peak_kib / 1024, wall_s=time.perf_counter() - start))
         files[name] = write_csv(pd.DataFrame(rows), out / f"bench_{name}.csv")

@@ -25,12 +25,23 @@ from __future__ import annotations
 import contextlib
 import os
 import socket
+import threading
+import time
 from collections import deque
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
 from typing import Any, Literal
 
-__all__ = ["BACKENDS", "BackendError", "TaskResult", "check_ray", "ray_available", "ray_session", "run_tasks"]
+__all__ = [
+    "BACKENDS",
+    "BackendError",
+    "TaskResult",
+    "check_ray",
+    "exit_with_parent",
+    "ray_available",
+    "ray_session",
+    "run_tasks",
+]
 
 Backend = Literal["serial", "process", "ray"]
 #: The ways :func:`run_tasks` can run tasks.
@@ -146,8 +157,31 @@ def ray_session(address: str | None = None, num_cpus: int | None = None) -> Iter
         ray.shutdown()
 
 
+#: How often a worker checks that the process that started it is still there, seconds.
+PARENT_POLL_S = 0.5
+
+
+def exit_with_parent() -> None:
+    """Process-pool initializer: the worker exits when the process that started it is gone.
+
+    A pool's workers outlive a parent killed by SIGTERM or SIGKILL (it cannot shut its pool
+    down), and would go on computing what nobody collects; a daemon thread polls the
+    parent's pid and ends the worker when it changes (the worker was re-parented).
+    """
+    parent = os.getppid()
+
+    def watch() -> None:
+        while os.getppid() == parent:
+            time.sleep(PARENT_POLL_S)
+        os._exit(1)
+
+    threading.Thread(target=watch, name="exit-with-parent", daemon=True).start()
+
+
 def _one_core(counter: Any) -> None:
-    """Process-pool initializer: one core per worker (round robin), one thread for the math."""
+    """Process-pool initializer: one core per worker (round robin), one thread for the math;
+    the worker exits with its parent (:func:`exit_with_parent`)."""
+    exit_with_parent()
     for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMBA_NUM_THREADS"):
         os.environ[var] = "1"
     if hasattr(os, "sched_setaffinity"):

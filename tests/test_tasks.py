@@ -3,6 +3,9 @@
 from __future__ import annotations
 
 import os
+import subprocess
+import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -78,3 +81,46 @@ def test_configs_can_hold_lists():
         build_config(C, {"seeds": [1, "x"]}, "f.yaml")
     with pytest.raises(ConfigError, match="f.yaml: seeds: must be a list"):
         build_config(C, {"seeds": 3}, "f.yaml")
+
+
+def record_and_sleep(path: str, seconds: float) -> None:
+    """Writes its worker's pid, then sleeps."""
+    Path(path).write_text(str(os.getpid()))
+    time.sleep(seconds)
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    status = Path(f"/proc/{pid}/status")  # a zombie nobody has reaped yet is gone too
+    return not (status.exists() and "\nState:\tZ" in status.read_text())
+
+
+@pytest.mark.skipif(sys.platform == "win32", reason="workers are re-parented on POSIX")
+def test_process_workers_exit_when_their_caller_is_killed(tmp_path):
+    pid_file = tmp_path / "worker.pid"
+    code = (
+        f"import sys; sys.path.insert(0, {str(Path(__file__).parent)!r}); "
+        "from test_tasks import record_and_sleep; from sb3_robosoccer.tasks import run_tasks; "
+        f"run_tasks(record_and_sleep, [({str(pid_file)!r}, 120.0)], 'process', jobs=1)"
+    )
+    caller = subprocess.Popen([sys.executable, "-c", code])
+    worker = None
+    try:
+        deadline = time.monotonic() + 90
+        while not (pid_file.exists() and pid_file.read_text()):
+            assert caller.poll() is None and time.monotonic() < deadline, "the task never started"
+            time.sleep(0.05)
+        worker = int(pid_file.read_text())
+        caller.kill()  # SIGKILL: the caller cannot shut its pool down
+        caller.wait()
+        deadline = time.monotonic() + 15
+        while _alive(worker):
+            assert time.monotonic() < deadline, "the worker outlived its caller"
+            time.sleep(0.1)
+    finally:
+        caller.kill()
+        if worker is not None and _alive(worker):  # no orphan left behind by a failure
+            os.kill(worker, 9)
