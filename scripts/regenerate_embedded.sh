@@ -46,7 +46,8 @@ for step in "${steps[@]}"; do
             tmp=$(mktemp -d)
             cp runs/q_crowd_mlp/model.zip "$tmp/q_crowd_mlp.zip"  # labelled by its file name
             robosoccer scaling --policy model --model sb3_robosoccer/data/default_model.zip \
-                --model "$tmp/q_crowd_mlp.zip" --out "$tmp/scaling" --no-progress > /dev/null
+                --model "$tmp/q_crowd_mlp.zip" --problems 100 --jobs 2 --out "$tmp/scaling" \
+                --no-progress > /dev/null  # 100 problems a cell: 30 leave most cells tied
             python scripts/scaling_paired.py "$tmp/scaling" default_model q_crowd_mlp \
                 --out results/scaling/paired_default_model_vs_q_crowd_mlp.csv
             rm -rf "$tmp"
