@@ -504,3 +504,45 @@ def test_cli_entity_slots_flag(tmp_path):
     assert wrong.exit_code != 0 and "--entity-slots goes with --policy model" in wrong.output
     typo = runner.invoke(app, ["compare-baseline", *common, "--entity-slots", "every"])
     assert typo.exit_code == 2
+
+
+# -- the one-step shield --------------------------------------------------------------------
+def _kinds_obs(n, slots, kind, seed=5):
+    obs = _obs(n, slots, seed=seed)
+    view = obs[:, ENTITY_OWN:].reshape(n, slots, ENTITY_SLOT)
+    view[..., 7:12] = 0.0
+    view[..., 7 + kind] = 1.0  # 0 opponent, 1 teammate, 2 current, 3 next, 4 other target
+    view[..., 5:7] *= 0.1
+    return obs
+
+
+def test_shield_skips_moves_that_end_near_an_opponent_unless_all_do():
+    policy = _policy(slots=3, headings=8, clearance=True, pooling="maxsum", shield=0.05)
+    obs = th.as_tensor(_kinds_obs(200, 3, kind=0))
+    with th.no_grad():
+        logits = policy.logits(obs)
+        own = obs[:, :ENTITY_OWN]
+        slots = obs[:, ENTITY_OWN:].reshape(200, 3, ENTITY_SLOT)
+        gap = policy._clearances(obs, own, slots).amin(1)
+        shielded = policy.shielded(obs, logits)
+    unsafe = gap < 0.05
+    some_safe = ~unsafe.all(-1)
+    assert some_safe.any() and (~some_safe).any()  # both cases occur
+    assert th.isneginf(shielded[unsafe & some_safe[:, None]]).all()
+    assert th.equal(shielded[~unsafe], logits[~unsafe])
+    assert th.equal(shielded[~some_safe], logits[~some_safe])  # every move unsafe: left alone
+    actions, _ = policy.predict(obs.numpy(), deterministic=True)
+    choice = policy.label_choices(obs, th.as_tensor(actions))
+    picked_unsafe = unsafe[th.arange(200), choice]
+    assert not picked_unsafe[some_safe].any()
+
+
+def test_shield_ignores_targets_and_is_saved(tmp_path):
+    policy = _policy(slots=3, headings=8, clearance=True, shield=10.0)  # every move "unsafe"
+    targets = th.as_tensor(_kinds_obs(50, 3, kind=4))  # only other targets: nothing to avoid
+    with th.no_grad():
+        logits = policy.logits(targets)
+        assert th.equal(policy.shielded(targets, logits), logits)
+    policy.save(tmp_path / "policy.pt")
+    assert HeadingChoicePolicy.load(tmp_path / "policy.pt").shield == 10.0
+    assert _policy(slots=3).shield is None

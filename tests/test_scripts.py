@@ -82,3 +82,18 @@ def test_make_default_model_sums_the_wall_time_over_resumes():
     run_wall_time = _script("make_default_model").run_wall_time
     assert run_wall_time([12.0, 30.0, 41.5]) == 41.5  # one uninterrupted run
     assert run_wall_time([12.0, 30.0, 6.0, 20.0, 3.0]) == 53.0  # resumed twice
+
+
+def test_shield_model_saves_a_copy_that_loads_with_the_shield(tmp_path, monkeypatch):
+    import torch as th
+
+    from sb3_robosoccer.models import load_default_model, load_model
+
+    out = tmp_path / "shielded" / "model.zip"
+    monkeypatch.setattr("sys.argv", ["shield_model.py", "--margin", "0.05", "--out", str(out)])
+    assert _script("shield_model").main() == 0
+    shielded, original = load_model(out), load_default_model()
+    assert shielded.policy.shield == 0.05 and original.policy.shield is None
+    assert shielded.robosoccer_observation == original.robosoccer_observation
+    for a, b in zip(shielded.policy.parameters(), original.policy.parameters(), strict=True):
+        assert th.equal(a, b)

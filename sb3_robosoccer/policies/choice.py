@@ -91,6 +91,12 @@ def _layers(sizes: list[int], activation: type[nn.Module]) -> list[nn.Module]:
     return layers
 
 
+#: Indices in an ``entities`` slot: the mask, and the kinds the shield keeps clear of:
+#: opponents and teammates, what collisions count (targets never collide).
+SLOT_MASK = ENTITY_SLOT - 1
+OBSTACLE_KINDS = (7, 8)
+
+
 class HeadingChoicePolicy(BasePolicy):
     """The best of the straight line and H headings, scored per entity (module docstring).
 
@@ -110,6 +116,11 @@ class HeadingChoicePolicy(BasePolicy):
         inputs of ``phi`` (module docstring)
     :param progress: add every move's one-step change of the distance to the current
         target to the inputs of ``psi`` (module docstring)
+    :param shield: ``None`` (default), or a margin: acting (not the scores), skip every
+        move whose predicted one-step gap to an opponent or a teammate (the observed
+        ones, moved by their observed velocity: the clearance inputs' geometry) is below
+        it, unless every move is (:meth:`shielded`); an attribute that can be set on a
+        trained policy
     :param use_sde: must be False (what the project's algorithms pass)
     :param optimizer_class: the optimizer
     :param optimizer_kwargs: its arguments besides the learning rate
@@ -129,6 +140,7 @@ class HeadingChoicePolicy(BasePolicy):
         pooling: str = "max",
         clearance: bool = False,
         progress: bool = False,
+        shield: float | None = None,
         use_sde: bool = False,
         optimizer_class: type[th.optim.Optimizer] = th.optim.Adam,
         optimizer_kwargs: dict[str, Any] | None = None,
@@ -164,6 +176,7 @@ class HeadingChoicePolicy(BasePolicy):
         self.pooling = pooling
         self.clearance = bool(clearance)
         self.progress = bool(progress)
+        self.shield = None if shield is None else float(shield)
         choices = self.headings + 1
         pools = 2 if pooling == "maxsum" else 1
         width = self.net_arch[0]
@@ -210,6 +223,7 @@ class HeadingChoicePolicy(BasePolicy):
             pooling=self.pooling,
             clearance=self.clearance,
             progress=self.progress,
+            shield=self.shield,
             optimizer_class=self.optimizer_class,
             optimizer_kwargs=self.optimizer_kwargs,
         )
@@ -264,8 +278,26 @@ class HeadingChoicePolicy(BasePolicy):
         straight = offset / th.clamp(th.linalg.vector_norm(offset, dim=-1, keepdim=True), min=1e-8)
         return th.cat([straight[:, None], self.choices.expand(obs.shape[0], -1, -1)], 1)
 
+    def shielded(self, obs: th.Tensor, logits: th.Tensor) -> th.Tensor:
+        """``logits`` with the moves that the observation predicts to end within ``shield``
+        of an obstacle set to ``-inf``: every move whose one-step gap (the clearance
+        inputs' constant-velocity geometry) to an opponent or a teammate is below the
+        margin, unless every move is (then the scores are left as they are: the least bad
+        move is the policy's to choose)."""
+        obs = obs.float()
+        own = obs[:, :ENTITY_OWN]
+        slots = obs[:, ENTITY_OWN:].reshape(obs.shape[0], -1, ENTITY_SLOT)
+        obstacle = slots[..., SLOT_MASK] > 0.5
+        obstacle &= slots[..., list(OBSTACLE_KINDS)].sum(-1) > 0.5
+        gap = self._clearances(obs, own, slots).masked_fill(~obstacle[..., None], float("inf")).amin(1)
+        unsafe = gap < float(self.shield)
+        unsafe &= ~unsafe.all(-1, keepdim=True)
+        return logits.masked_fill(unsafe, float("-inf"))
+
     def _predict(self, observation: PyTorchObs, deterministic: bool = False) -> th.Tensor:
         logits = self.logits(observation)
+        if self.shield is not None:
+            logits = self.shielded(observation, logits)
         if deterministic:
             choice = logits.argmax(-1)
         else:

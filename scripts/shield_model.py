@@ -1,0 +1,43 @@
+"""A copy of a heading-policy model that acts with the one-step shield on.
+
+    python scripts/shield_model.py --model default --margin 0.05 --out runs/shield_005/model.zip
+
+Loads the model (``default``: the embedded one), sets its ``HeadingChoicePolicy``'s
+``shield`` margin (:meth:`~sb3_robosoccer.policies.HeadingChoicePolicy.shielded`) and saves
+it, with the observation settings it was trained with, so that every command that takes
+``--model`` (and ``scripts/quality_targets.py``) evaluates it. The weights are unchanged.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--model", default="default", help="a model file, or 'default'")
+    parser.add_argument("--margin", type=float, required=True, help="the margin, field-scaled units")
+    parser.add_argument("--out", type=Path, required=True)
+    args = parser.parse_args()
+    from sb3_robosoccer.fileio import atomic_path
+    from sb3_robosoccer.models import default_model_path, load_model
+    from sb3_robosoccer.policies import HeadingChoicePolicy
+
+    path = default_model_path() if args.model == "default" else Path(args.model)
+    model = load_model(path)
+    if not isinstance(model.policy, HeadingChoicePolicy):
+        print(f"error: {path} is not a HeadingChoicePolicy model ({type(model.policy).__name__})")
+        return 1
+    model.policy.shield = args.margin
+    model.policy_kwargs = {**model.policy_kwargs, "shield": args.margin}  # what load rebuilds it from
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    with atomic_path(args.out) as tmp:
+        model.save(tmp)
+    print(f"wrote {args.out}: {path.name} with shield {args.margin}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
