@@ -1,9 +1,11 @@
 """A copy of a heading-policy model that acts with the one-step shield on.
 
     python scripts/shield_model.py --model default --margin 0.05 --out runs/shield_005/model.zip
+    python scripts/shield_model.py --margin 0 --penalty 10 --out runs/soft_shield/model.zip
 
 Loads the model (``default``: the embedded one), sets its ``HeadingChoicePolicy``'s
-``shield`` margin (:meth:`~sb3_robosoccer.policies.HeadingChoicePolicy.shielded`) and saves
+``shield`` margin and ``shield_penalty``
+(:meth:`~sb3_robosoccer.policies.HeadingChoicePolicy.shielded`) and saves
 it, with the observation settings it was trained with, so that every command that takes
 ``--model`` (and ``scripts/quality_targets.py``) evaluates it. The weights are unchanged.
 """
@@ -19,6 +21,7 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--model", default="default", help="a model file, or 'default'")
     parser.add_argument("--margin", type=float, required=True, help="the margin, field-scaled units")
+    parser.add_argument("--penalty", type=float, default=None, help="lower unsafe moves' scores by this")
     parser.add_argument("--out", type=Path, required=True)
     args = parser.parse_args()
     from sb3_robosoccer.fileio import atomic_path
@@ -30,12 +33,13 @@ def main() -> int:
     if not isinstance(model.policy, HeadingChoicePolicy):
         print(f"error: {path} is not a HeadingChoicePolicy model ({type(model.policy).__name__})")
         return 1
-    model.policy.shield = args.margin
-    model.policy_kwargs = {**model.policy_kwargs, "shield": args.margin}  # what load rebuilds it from
+    model.policy.shield, model.policy.shield_penalty = args.margin, args.penalty
+    shield = {"shield": args.margin, "shield_penalty": args.penalty}
+    model.policy_kwargs = {**model.policy_kwargs, **shield}  # what load rebuilds the policy from
     args.out.parent.mkdir(parents=True, exist_ok=True)
     with atomic_path(args.out) as tmp:
         model.save(tmp)
-    print(f"wrote {args.out}: {path.name} with shield {args.margin}")
+    print(f"wrote {args.out}: {path.name} with shield {args.margin}, penalty {args.penalty}")
     return 0
 
 

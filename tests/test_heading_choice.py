@@ -546,3 +546,18 @@ def test_shield_ignores_targets_and_is_saved(tmp_path):
     policy.save(tmp_path / "policy.pt")
     assert HeadingChoicePolicy.load(tmp_path / "policy.pt").shield == 10.0
     assert _policy(slots=3).shield is None
+
+
+def test_a_shield_penalty_lowers_unsafe_scores_instead_of_forbidding_them(tmp_path):
+    hard = _policy(slots=3, headings=8, clearance=True, shield=0.05)
+    soft = _policy(slots=3, headings=8, clearance=True, shield=0.05, shield_penalty=2.5)
+    obs = th.as_tensor(_kinds_obs(200, 3, kind=1))  # teammates count as obstacles too
+    with th.no_grad():
+        logits = soft.logits(obs)
+        forbidden = th.isneginf(hard.shielded(obs, logits))
+        lowered = soft.shielded(obs, logits)
+    assert forbidden.any()
+    assert th.allclose(lowered[forbidden], logits[forbidden] - 2.5)
+    assert th.equal(lowered[~forbidden], logits[~forbidden])
+    soft.save(tmp_path / "policy.pt")
+    assert HeadingChoicePolicy.load(tmp_path / "policy.pt").shield_penalty == 2.5

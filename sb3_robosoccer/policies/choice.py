@@ -121,6 +121,10 @@ class HeadingChoicePolicy(BasePolicy):
         ones, moved by their observed velocity: the clearance inputs' geometry) is below
         it, unless every move is (:meth:`shielded`); an attribute that can be set on a
         trained policy
+    :param shield_penalty: ``None`` (default): the shield forbids those moves; a number:
+        it lowers their scores by that much instead, so that the policy still takes an
+        unsafe move it prefers by more (a chaser it cannot outrun, where dodging only
+        loses progress)
     :param use_sde: must be False (what the project's algorithms pass)
     :param optimizer_class: the optimizer
     :param optimizer_kwargs: its arguments besides the learning rate
@@ -141,6 +145,7 @@ class HeadingChoicePolicy(BasePolicy):
         clearance: bool = False,
         progress: bool = False,
         shield: float | None = None,
+        shield_penalty: float | None = None,
         use_sde: bool = False,
         optimizer_class: type[th.optim.Optimizer] = th.optim.Adam,
         optimizer_kwargs: dict[str, Any] | None = None,
@@ -177,6 +182,7 @@ class HeadingChoicePolicy(BasePolicy):
         self.clearance = bool(clearance)
         self.progress = bool(progress)
         self.shield = None if shield is None else float(shield)
+        self.shield_penalty = None if shield_penalty is None else float(shield_penalty)
         choices = self.headings + 1
         pools = 2 if pooling == "maxsum" else 1
         width = self.net_arch[0]
@@ -224,6 +230,7 @@ class HeadingChoicePolicy(BasePolicy):
             clearance=self.clearance,
             progress=self.progress,
             shield=self.shield,
+            shield_penalty=self.shield_penalty,
             optimizer_class=self.optimizer_class,
             optimizer_kwargs=self.optimizer_kwargs,
         )
@@ -280,10 +287,10 @@ class HeadingChoicePolicy(BasePolicy):
 
     def shielded(self, obs: th.Tensor, logits: th.Tensor) -> th.Tensor:
         """``logits`` with the moves that the observation predicts to end within ``shield``
-        of an obstacle set to ``-inf``: every move whose one-step gap (the clearance
-        inputs' constant-velocity geometry) to an opponent or a teammate is below the
-        margin, unless every move is (then the scores are left as they are: the least bad
-        move is the policy's to choose)."""
+        of an obstacle set to ``-inf`` (or lowered by ``shield_penalty``): every move whose
+        one-step gap (the clearance inputs' constant-velocity geometry) to an opponent or
+        a teammate is below the margin, unless every move is (then the scores are left as
+        they are: the least bad move is the policy's to choose)."""
         obs = obs.float()
         own = obs[:, :ENTITY_OWN]
         slots = obs[:, ENTITY_OWN:].reshape(obs.shape[0], -1, ENTITY_SLOT)
@@ -292,7 +299,9 @@ class HeadingChoicePolicy(BasePolicy):
         gap = self._clearances(obs, own, slots).masked_fill(~obstacle[..., None], float("inf")).amin(1)
         unsafe = gap < float(self.shield)
         unsafe &= ~unsafe.all(-1, keepdim=True)
-        return logits.masked_fill(unsafe, float("-inf"))
+        if self.shield_penalty is None:
+            return logits.masked_fill(unsafe, float("-inf"))
+        return logits - self.shield_penalty * unsafe.to(logits.dtype)
 
     def _predict(self, observation: PyTorchObs, deterministic: bool = False) -> th.Tensor:
         logits = self.logits(observation)
