@@ -237,14 +237,14 @@ class HeadingChoicePolicy(BasePolicy):
         return data
 
     # -- scores and moves -------------------------------------------------------------
-    def _logits(self, obs: th.Tensor) -> th.Tensor:
+    def _logits(self, obs: th.Tensor, shielded: bool = False) -> th.Tensor:
         obs = obs.float()
         own = obs[:, :ENTITY_OWN]
         slots = obs[:, ENTITY_OWN:].reshape(obs.shape[0], -1, ENTITY_SLOT)
         mask = slots[..., -1] > 0.5
-        if self.clearance:
-            slots = th.cat([slots, self._clearances(obs, own, slots)], -1)
-        per_entity = self.phi(self.phi_own(own)[:, None] + self.phi_slot(slots))
+        gaps = self._clearances(obs, own, slots) if self.clearance or shielded else None
+        inputs = th.cat([slots, gaps], -1) if self.clearance else slots
+        per_entity = self.phi(self.phi_own(own)[:, None] + self.phi_slot(inputs))
         K = self.headings + 1
         out = self.psi(th.cat([own, self._progress(obs, own)], -1) if self.progress else own)
         if self.pooling in ("max", "maxsum"):
@@ -252,7 +252,7 @@ class HeadingChoicePolicy(BasePolicy):
             out = out + th.where(mask.any(1, keepdim=True), top, th.zeros_like(top))
         if self.pooling in ("sum", "maxsum"):
             out = out + (per_entity[..., -K:] * mask[..., None]).sum(1)
-        return out
+        return self._shield(out, slots, gaps) if shielded else out
 
     def _progress(self, obs: th.Tensor, own: th.Tensor) -> th.Tensor:
         """(n, H + 1) every move's change of the distance to the current target, in steps."""
@@ -270,13 +270,14 @@ class HeadingChoicePolicy(BasePolicy):
         square = square + (agent**2).sum(-1)[:, None]
         return th.sqrt(square.clamp(min=0.0)) - slots[..., 4:5] - own[:, 3, None, None]
 
-    def logits(self, obs: PyTorchObs) -> th.Tensor:
+    def logits(self, obs: PyTorchObs, shielded: bool = False) -> th.Tensor:
         """(n, H + 1) the scores of the moves (blocks of :data:`INFERENCE_BLOCK` rows when
-        no gradient is recorded: the same numbers, every row is scored on its own)."""
+        no gradient is recorded: the same numbers, every row is scored on its own);
+        ``shielded``: as :meth:`shielded` leaves them, from the same one-step gaps."""
         assert isinstance(obs, th.Tensor)
         if th.is_grad_enabled() or obs.shape[0] <= INFERENCE_BLOCK:
-            return self._logits(obs)
-        return th.cat([self._logits(block) for block in obs.split(INFERENCE_BLOCK)])
+            return self._logits(obs, shielded)
+        return th.cat([self._logits(block, shielded) for block in obs.split(INFERENCE_BLOCK)])
 
     def moves(self, obs: PyTorchObs) -> th.Tensor:
         """(n, H + 1, 2) the actions of the moves: the straight line (0 on a target), the headings."""
@@ -294,19 +295,19 @@ class HeadingChoicePolicy(BasePolicy):
         obs = obs.float()
         own = obs[:, :ENTITY_OWN]
         slots = obs[:, ENTITY_OWN:].reshape(obs.shape[0], -1, ENTITY_SLOT)
-        obstacle = slots[..., SLOT_MASK] > 0.5
-        obstacle &= slots[..., list(OBSTACLE_KINDS)].sum(-1) > 0.5
-        gap = self._clearances(obs, own, slots).masked_fill(~obstacle[..., None], float("inf")).amin(1)
-        unsafe = gap < float(self.shield)
+        return self._shield(logits, slots, self._clearances(obs, own, slots))
+
+    def _shield(self, logits: th.Tensor, slots: th.Tensor, gaps: th.Tensor) -> th.Tensor:
+        kind = slots[..., OBSTACLE_KINDS[0]] + slots[..., OBSTACLE_KINDS[1]]
+        obstacle = (slots[..., SLOT_MASK] > 0.5) & (kind > 0.5)
+        unsafe = ((gaps < float(self.shield)) & obstacle[..., None]).any(1)
         unsafe &= ~unsafe.all(-1, keepdim=True)
         if self.shield_penalty is None:
             return logits.masked_fill(unsafe, float("-inf"))
         return logits - self.shield_penalty * unsafe.to(logits.dtype)
 
     def _predict(self, observation: PyTorchObs, deterministic: bool = False) -> th.Tensor:
-        logits = self.logits(observation)
-        if self.shield is not None:
-            logits = self.shielded(observation, logits)
+        logits = self.logits(observation, shielded=self.shield is not None)
         if deterministic:
             choice = logits.argmax(-1)
         else:
