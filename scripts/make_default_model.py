@@ -1,7 +1,7 @@
 """Regenerate the embedded default model (sb3_robosoccer/data/default_model.zip and .json).
 
     python scripts/make_default_model.py [--config heading_geometry --seed 1] \\
-        [--from-run runs/heading_progress]
+        [--from-run runs/heading_progress] [--shield 0 --shield-penalty 30]
 
 runs ``robosoccer train --config CONFIG --seed SEED --out runs/CONFIG_seedSEED --force``,
 then copies the model into the package and records the command, the package version,
@@ -11,7 +11,9 @@ file). ``--from-run`` takes the model of a finished run folder instead of traini
 again, after checking that the run's config is that command's config up to the
 wall-time limit, and that it finished every training step (training is deterministic, and
 a resumed run continues bit for bit: the command gives the same weights); the wall time
-is then the run's, summed over its resumes.
+is then the run's, summed over its resumes. ``--shield`` (and ``--shield-penalty``) save
+the trained weights acting with the heading policy's one-step shield, recorded in the
+JSON file as ``acting``.
 """
 
 from __future__ import annotations
@@ -45,6 +47,8 @@ def main() -> int:
     parser.add_argument("--config", default="heading_geometry", help="a built-in train config or a YAML file")
     parser.add_argument("--seed", type=int, default=1)
     parser.add_argument("--from-run", type=Path, default=None, help="a finished run of that config and seed")
+    parser.add_argument("--shield", type=float, default=None, help="act with the shield, this margin")
+    parser.add_argument("--shield-penalty", type=float, default=None, help="its penalty (default: forbid)")
     args = parser.parse_args()
     import pandas as pd
 
@@ -76,8 +80,15 @@ def main() -> int:
         wall = run_wall_time(progress["time/time_elapsed"])
         source = args.from_run / "model.zip"
     target = ROOT / "sb3_robosoccer" / "data" / "default_model.zip"
+    shield = {"shield": args.shield, "shield_penalty": args.shield_penalty}
     with atomic_path(target) as tmp:
-        shutil.copyfile(source, tmp)
+        if args.shield is None:
+            shutil.copyfile(source, tmp)
+        else:  # the trained weights, acting with the shield (scripts/shield_model.py)
+            trained = load_model(source)
+            trained.policy.shield, trained.policy.shield_penalty = args.shield, args.shield_penalty
+            trained.policy_kwargs = {**trained.policy_kwargs, **shield}
+            trained.save(tmp)
     model = load_model(target)
     info = {
         "command": command,
@@ -87,6 +98,7 @@ def main() -> int:
         "wall_time_s": round(wall, 1),
         "algorithm": type(model).__name__,
         "policy": type(model.policy).__name__,
+        **({"acting": shield} if args.shield is not None else {}),
         "observation": model.robosoccer_observation,
         "observation_shape": list(model.observation_space.shape),
         "num_timesteps": int(model.num_timesteps),

@@ -93,7 +93,7 @@ def test_shield_model_saves_a_copy_that_loads_with_the_shield(tmp_path, monkeypa
     monkeypatch.setattr("sys.argv", ["shield_model.py", "--margin", "0.05", "--out", str(out)])
     assert _script("shield_model").main() == 0
     shielded, original = load_model(out), load_default_model()
-    assert shielded.policy.shield == 0.05 and original.policy.shield is None
+    assert shielded.policy.shield == 0.05 and shielded.policy.shield_penalty is None
     assert shielded.robosoccer_observation == original.robosoccer_observation
     for a, b in zip(shielded.policy.parameters(), original.policy.parameters(), strict=True):
         assert th.equal(a, b)
