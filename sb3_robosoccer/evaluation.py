@@ -48,6 +48,7 @@ import torch as th
 from sb3_robosoccer.baselines import baseline_actions
 from sb3_robosoccer.domains import DomainConfig, ObservationConfig, load_domain
 from sb3_robosoccer.observation import observation_size, observe
+from sb3_robosoccer.tracking import EntityTracker, tracking_settings
 from sb3_robosoccer.world import World, WorldState, entity_distances
 
 __all__ = [
@@ -101,6 +102,10 @@ class ModelPolicy:
     :param deterministic: the mean action (default) or a sample
     :param normalize: applied to the (n, D) observations before the model sees them (a
         ``VecNormalize``'s ``normalize_obs``, for a model trained behind one)
+    :param tracker: applied to the observations first, with the rows of the worlds at
+        their first step (``state.t == 0``) restarting (an
+        :class:`~sb3_robosoccer.tracking.EntityTracker`: the calls must follow the
+        episodes step by step)
     """
 
     def __init__(
@@ -109,11 +114,12 @@ class ModelPolicy:
         name: str = "model",
         deterministic: bool = True,
         normalize: Callable[[np.ndarray], np.ndarray] | None = None,
+        tracker: Callable[[np.ndarray, np.ndarray], np.ndarray] | None = None,
     ) -> None:
         from sb3_robosoccer.inference import FastPolicy
 
         self.model, self.name, self.deterministic = model, name, deterministic
-        self.normalize = normalize
+        self.normalize, self.tracker = normalize, tracker
         self._from_model = FastPolicy.from_model
         self.fast: Any = None  # the FastPolicy, or None: predict
         self._fast_version: tuple[Any, ...] | None = None
@@ -141,6 +147,8 @@ class ModelPolicy:
     def __call__(self, obs: np.ndarray, state: WorldState) -> np.ndarray:
         B, A, D = obs.shape
         flat = obs.reshape(B * A, D)
+        if self.tracker is not None:
+            flat = self.tracker(flat, np.repeat(np.asarray(state.t) == 0, A))
         if self.normalize is not None:
             flat = np.asarray(self.normalize(flat), dtype=np.float32)
         if self.deterministic and self._fast_version is not None:
@@ -612,13 +620,29 @@ def make_policy(
     normalize = None
     if vecnormalize is not None:
         normalize = models.load_vecnormalize(vecnormalize, config).normalize_obs
-    policy = ModelPolicy(model, name, deterministic, normalize=normalize)
+    tracker = model_tracker(model, config)
+    policy = ModelPolicy(model, name, deterministic, normalize=normalize, tracker=tracker)
     files = {
         "model_file": models.portable_name(model_path),
         "model_sha256": models.file_sha256(path),
         "vecnormalize": "" if vecnormalize is None else models.portable_name(vecnormalize),
     }
     return policy, config, files
+
+
+def model_tracker(model: Any, config: DomainConfig) -> EntityTracker | None:
+    """The tracker a model acts with on ``config`` (:mod:`sb3_robosoccer.tracking`): its
+    ``robosoccer_tracking`` settings where the domain's observation is partial, else None.
+
+    :raises ValueError: settings that are not valid, or on a model that does not see
+        ``entities`` observations
+    """
+    settings = tracking_settings(getattr(model, "robosoccer_tracking", None))
+    if settings is None or not config.observation.partial:
+        return None
+    if config.observation.mode != "entities":
+        raise ValueError(f"a tracker needs the entities observation, not {config.observation.mode!r}")
+    return EntityTracker(**settings)
 
 
 def run_policies(

@@ -61,10 +61,11 @@ def state_policy(model: str | Path, domain: str | DomainConfig, side: Literal["a
     :raises ValueError: the model does not fit the side's observations
     """
     from sb3_robosoccer import models
-    from sb3_robosoccer.evaluation import ModelPolicy, StatePolicy, domain_for_model
+    from sb3_robosoccer.evaluation import ModelPolicy, StatePolicy, domain_for_model, model_tracker
 
     path = models.default_model_path() if str(model) == "default" else Path(model)
     loaded = models.load_model(path)
     if side == "opponents":
         return OpponentModelPolicy(loaded, domain)
-    return StatePolicy(ModelPolicy(loaded), domain_for_model(domain, loaded))
+    config = domain_for_model(domain, loaded)
+    return StatePolicy(ModelPolicy(loaded, tracker=model_tracker(loaded, config)), config)

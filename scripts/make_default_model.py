@@ -1,7 +1,7 @@
 """Regenerate the embedded default model (sb3_robosoccer/data/default_model.zip and .json).
 
     python scripts/make_default_model.py [--config heading_geometry --seed 1] \\
-        [--from-run runs/heading_progress] [--shield 0 --shield-penalty 30]
+        [--from-run runs/heading_progress] [--shield 0 --shield-penalty 30] [--tracking ""]
 
 runs ``robosoccer train --config CONFIG --seed SEED --out runs/CONFIG_seedSEED --force``,
 then copies the model into the package and records the command, the package version,
@@ -12,8 +12,10 @@ again, after checking that the run's config is that command's config up to the
 wall-time limit, and that it finished every training step (training is deterministic, and
 a resumed run continues bit for bit: the command gives the same weights); the wall time
 is then the run's, summed over its resumes. ``--shield`` (and ``--shield-penalty``) save
-the trained weights acting with the heading policy's one-step shield, recorded in the
-JSON file as ``acting``.
+the trained weights acting with the heading policy's one-step shield, and ``--tracking``
+(``""``: the defaults, or ``"gain=0.2,coast=3"``) with the tracker of partially
+observed entities (:mod:`sb3_robosoccer.tracking`), both recorded in the JSON file as
+``acting``.
 """
 
 from __future__ import annotations
@@ -49,12 +51,14 @@ def main() -> int:
     parser.add_argument("--from-run", type=Path, default=None, help="a finished run of that config and seed")
     parser.add_argument("--shield", type=float, default=None, help="act with the shield, this margin")
     parser.add_argument("--shield-penalty", type=float, default=None, help="its penalty (default: forbid)")
+    parser.add_argument("--tracking", default=None, help='act with the tracker: "" or "gain=G,coast=C"')
     args = parser.parse_args()
     import pandas as pd
 
     import sb3_robosoccer
     from sb3_robosoccer.fileio import atomic_path
     from sb3_robosoccer.models import load_model
+    from sb3_robosoccer.tracking import parse_tracking
     from sb3_robosoccer.training import builtin_train_config, builtin_train_configs, load_train_config
 
     out = f"runs/{Path(args.config).stem}_seed{args.seed}"
@@ -81,13 +85,22 @@ def main() -> int:
         source = args.from_run / "model.zip"
     target = ROOT / "sb3_robosoccer" / "data" / "default_model.zip"
     shield = {"shield": args.shield, "shield_penalty": args.shield_penalty}
+    try:
+        tracking = None if args.tracking is None else parse_tracking(args.tracking)
+    except ValueError as error:
+        print(f"error: --tracking: {error}")
+        return 2
+    acting = {**(shield if args.shield is not None else {}), **({"tracking": tracking} if tracking else {})}
     with atomic_path(target) as tmp:
-        if args.shield is None:
+        if not acting:
             shutil.copyfile(source, tmp)
-        else:  # the trained weights, acting with the shield (scripts/shield_model.py)
+        else:  # the trained weights, acting with the shield, the tracker (scripts/shield_model.py)
             trained = load_model(source)
-            trained.policy.shield, trained.policy.shield_penalty = args.shield, args.shield_penalty
-            trained.policy_kwargs = {**trained.policy_kwargs, **shield}
+            if args.shield is not None:
+                trained.policy.shield, trained.policy.shield_penalty = args.shield, args.shield_penalty
+                trained.policy_kwargs = {**trained.policy_kwargs, **shield}
+            if tracking is not None:
+                trained.robosoccer_tracking = tracking
             trained.save(tmp)
     model = load_model(target)
     info = {
@@ -98,7 +111,7 @@ def main() -> int:
         "wall_time_s": round(wall, 1),
         "algorithm": type(model).__name__,
         "policy": type(model.policy).__name__,
-        **({"acting": shield} if args.shield is not None else {}),
+        **({"acting": acting} if acting else {}),
         "observation": model.robosoccer_observation,
         "observation_shape": list(model.observation_space.shape),
         "num_timesteps": int(model.num_timesteps),

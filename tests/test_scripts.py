@@ -97,3 +97,21 @@ def test_shield_model_saves_a_copy_that_loads_with_the_shield(tmp_path, monkeypa
     assert shielded.robosoccer_observation == original.robosoccer_observation
     for a, b in zip(shielded.policy.parameters(), original.policy.parameters(), strict=True):
         assert th.equal(a, b)
+
+
+def test_shield_model_sets_or_removes_the_tracker(tmp_path, monkeypatch, capsys):
+    from sb3_robosoccer.models import load_model
+
+    script = _script("shield_model")
+    tracked, plain = tmp_path / "tracked.zip", tmp_path / "plain.zip"
+    argv = ["shield_model.py", "--margin", "0", "--penalty", "30"]
+    monkeypatch.setattr("sys.argv", [*argv, "--tracking", "gain=0.5", "--out", str(tracked)])
+    assert script.main() == 0
+    assert load_model(tracked).robosoccer_tracking == {"gain": 0.5, "coast": 3}
+    monkeypatch.setattr("sys.argv", [*argv, "--model", str(tracked), "--tracking", "off", "--out", str(plain)])
+    assert script.main() == 0
+    assert load_model(plain).robosoccer_tracking is None
+    monkeypatch.setattr("sys.argv", [*argv, "--tracking", "gain=2", "--out", str(tmp_path / "bad.zip")])
+    assert script.main() == 2
+    assert "error: --tracking: tracking gain must be in (0, 1]" in capsys.readouterr().out
+    assert not (tmp_path / "bad.zip").exists()
