@@ -18,6 +18,7 @@ from sb3_robosoccer.models import load_model
 from sb3_robosoccer.planners.greedy import GreedyPolicy, heading_choices
 from sb3_robosoccer.planners.mpc import COLLISION_POINTS, TARGET_POINTS, remaining_route
 from sb3_robosoccer.policies import HeadingChoicePolicy
+from sb3_robosoccer.policies.choice import INFERENCE_ENTITIES
 from sb3_robosoccer.training import parse_train_config, train
 from sb3_robosoccer.world import transition
 
@@ -157,7 +158,8 @@ def test_actions_are_moves_and_labels_map_back_to_them():
 
 def test_batched_inference_in_blocks_gives_the_same_scores():
     policy = _policy()
-    obs = th.as_tensor(_obs(300, 3, seed=2))
+    obs = th.as_tensor(_obs(300, 30, seed=2))  # blocks of 2816 // 30 = 93 rows
+    assert len(obs) > INFERENCE_ENTITIES // 30
     with th.no_grad():
         blocked = policy.logits(obs)
     assert th.allclose(blocked, policy._logits(obs), atol=1e-6)

@@ -27,7 +27,7 @@ by cross-entropy onto the move nearest the expert's label
 label is exactly one of the moves. It has no value function and no Gaussian, so PPO and
 BatchMeanREINFORCE do not train it. ``save``/``load``/``predict`` are SB3's; the fast
 numpy path (:class:`~sb3_robosoccer.inference.FastPolicy`) does not cover it, and team
-evaluation uses ``predict``, which runs in blocks of :data:`INFERENCE_BLOCK` agents.
+evaluation uses ``predict``, which runs in blocks of :data:`INFERENCE_ENTITIES` entity slots.
 
 ``clearance=True`` adds, per entity, the one-step geometry the planner scores: for every
 move k the predicted gap ``|p_e + v_e - s_a u_k| - r_e - r_a`` between the agent after
@@ -57,7 +57,7 @@ from torch import nn
 from sb3_robosoccer.kernels import ENTITY_OWN, ENTITY_SLOT
 from sb3_robosoccer.observation import STEPS_PER_SECOND
 from sb3_robosoccer.planners.greedy import heading_choices
-from sb3_robosoccer.policies.extractors import INFERENCE_BLOCK, _slots_of
+from sb3_robosoccer.policies.extractors import _slots_of
 from sb3_robosoccer.policies.residual import TARGET_INDICES
 
 __all__ = ["POOLINGS", "REGRET_CLIP", "HeadingChoicePolicy", "regrets"]
@@ -90,6 +90,12 @@ def _layers(sizes: list[int], activation: type[nn.Module]) -> list[nn.Module]:
         layers += [nn.Linear(sizes[i], sizes[i + 1]), activation()]
     return layers
 
+
+#: Entity slots per block in inference (64 agents of crowd's 44 slots, 128 of 22): the
+#: (rows, slots, width) intermediates of a block stay in the cache. Measured on crowd
+#: (``benchmarks/bench_extractors.py``'s batch): 64 rows a block is about a fifth faster
+#: than 128.
+INFERENCE_ENTITIES = 2816
 
 #: Indices in an ``entities`` slot: the mask, and the kinds the shield keeps clear of:
 #: opponents and teammates, what collisions count (targets never collide).
@@ -271,13 +277,14 @@ class HeadingChoicePolicy(BasePolicy):
         return th.sqrt(square.clamp(min=0.0)) - slots[..., 4:5] - own[:, 3, None, None]
 
     def logits(self, obs: PyTorchObs, shielded: bool = False) -> th.Tensor:
-        """(n, H + 1) the scores of the moves (blocks of :data:`INFERENCE_BLOCK` rows when
-        no gradient is recorded: the same numbers, every row is scored on its own);
+        """(n, H + 1) the scores of the moves (blocks of :data:`INFERENCE_ENTITIES` entity
+        slots when no gradient is recorded: the same numbers, every row is scored on its own);
         ``shielded``: as :meth:`shielded` leaves them, from the same one-step gaps."""
         assert isinstance(obs, th.Tensor)
-        if th.is_grad_enabled() or obs.shape[0] <= INFERENCE_BLOCK:
+        rows = max(1, INFERENCE_ENTITIES // max(1, (obs.shape[1] - ENTITY_OWN) // ENTITY_SLOT))
+        if th.is_grad_enabled() or obs.shape[0] <= rows:
             return self._logits(obs, shielded)
-        return th.cat([self._logits(block, shielded) for block in obs.split(INFERENCE_BLOCK)])
+        return th.cat([self._logits(block, shielded) for block in obs.split(rows)])
 
     def moves(self, obs: PyTorchObs) -> th.Tensor:
         """(n, H + 1, 2) the actions of the moves: the straight line (0 on a target), the headings."""
