@@ -108,7 +108,8 @@ def test_shield_model_sets_or_removes_the_tracker(tmp_path, monkeypatch, capsys)
     monkeypatch.setattr("sys.argv", [*argv, "--tracking", "gain=0.5", "--out", str(tracked)])
     assert script.main() == 0
     assert load_model(tracked).robosoccer_tracking == {"gain": 0.5, "coast": 3}
-    monkeypatch.setattr("sys.argv", [*argv, "--model", str(tracked), "--tracking", "off", "--out", str(plain)])
+    untrack = ["--model", str(tracked), "--tracking", "off", "--out", str(plain)]
+    monkeypatch.setattr("sys.argv", [*argv, *untrack])
     assert script.main() == 0
     assert load_model(plain).robosoccer_tracking is None
     monkeypatch.setattr("sys.argv", [*argv, "--tracking", "gain=2", "--out", str(tmp_path / "bad.zip")])

@@ -93,8 +93,8 @@ def _layers(sizes: list[int], activation: type[nn.Module]) -> list[nn.Module]:
 
 #: Entity slots per block in inference (64 agents of crowd's 44 slots, 128 of 22): the
 #: (rows, slots, width) intermediates of a block stay in the cache. Measured on crowd
-#: (``benchmarks/bench_extractors.py``'s batch): 64 rows a block is about a fifth faster
-#: than 128.
+#: (``benchmarks/heading_blocks.py``): 22-25 us per agent from run to run at 64 rows a
+#: block, 20.5-32 at 128, and the lower median.
 INFERENCE_ENTITIES = 2816
 
 #: Indices in an ``entities`` slot: the mask, and the kinds the shield keeps clear of:
