@@ -47,7 +47,8 @@ coordinate, and its distance (``d_o``, ``gap_o``) is measured to the noisy posit
 The agent's own features and its current target are exact. The noise and the dropout of
 a step are fixed by the episode's seed and problem, the step, the agent and the entity
 (counter-based, :func:`sb3_robosoccer.kernels._uniform`): the same episode observes the
-same, whatever else runs in the batch.
+same, whatever else runs in the batch. What a policy can do with such observations over
+time (filter the noise, coast through dropout): :mod:`sb3_robosoccer.tracking`.
 
 **Opponents' observations** (``obstacle_control: external``, opponents as agents:
 :func:`observe_opponents`), egocentric like ``relative``, 13 + 4A numbers::
