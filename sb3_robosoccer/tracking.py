@@ -31,7 +31,9 @@ The state is per row, so the calls must follow the episode step by step, as
 :func:`~sb3_robosoccer.evaluation.evaluate` and the team runner call a
 :class:`~sb3_robosoccer.evaluation.ModelPolicy`; a model carries its tracker settings as
 ``model.robosoccer_tracking`` (``{"gain": ..., "coast": ...}``), applied
-where the domain's observation is partial.
+where the domain's observation is partial. For a Gymnasium env or an SB3 VecEnv:
+:class:`~sb3_robosoccer.envs.tracking.TrackEntities` and
+:class:`~sb3_robosoccer.envs.tracking.VecTrackEntities`.
 """
 
 from __future__ import annotations

@@ -1,6 +1,7 @@
 """Adapters of the batched world: a Gymnasium env (a batch of one), an SB3 VecEnv, the team
-VecEnv (every agent a slot), Gymnasium's vector env, and the PettingZoo env
-(:mod:`~sb3_robosoccer.envs.robosoccer_v0`, needs the ``team`` extra)."""
+VecEnv (every agent a slot), Gymnasium's vector env, the PettingZoo env
+(:mod:`~sb3_robosoccer.envs.robosoccer_v0`, needs the ``team`` extra), and the tracker of
+partially observed entities as a Gymnasium wrapper and a VecEnv wrapper."""
 
 from typing import Any
 
@@ -8,6 +9,7 @@ from sb3_robosoccer.envs import robosoccer_v0
 from sb3_robosoccer.envs.gym_vector_env import RoboSoccerVectorEnv
 from sb3_robosoccer.envs.robosoccer_env import RoboSoccerEnv, register_envs
 from sb3_robosoccer.envs.team_vec_env import RoboSoccerTeamVecEnv, make_team_vec_env
+from sb3_robosoccer.envs.tracking import TrackEntities, VecTrackEntities
 from sb3_robosoccer.envs.vec_env import RoboSoccerVecEnv, make_vec_env
 
 __all__ = [
@@ -16,6 +18,8 @@ __all__ = [
     "RoboSoccerTeamVecEnv",
     "RoboSoccerVecEnv",
     "RoboSoccerVectorEnv",
+    "TrackEntities",
+    "VecTrackEntities",
     "make_team_vec_env",
     "make_vec_env",
     "register_envs",
