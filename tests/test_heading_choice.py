@@ -156,6 +156,18 @@ def test_actions_are_moves_and_labels_map_back_to_them():
     assert probabilities.shape == (50, 9) and np.allclose(probabilities.sum(1), 1.0)
 
 
+@pytest.mark.parametrize("pooling", ["max", "sum", "maxsum"])
+def test_inference_in_place_gives_the_scores_of_the_graph(pooling):
+    policy = _policy(slots=6, clearance=True, progress=True, pooling=pooling, shield=0.05, shield_penalty=3.0)
+    obs = th.as_tensor(_obs(200, 6, seed=4))
+    with th.no_grad():
+        scored = policy.logits(obs, shielded=True)
+    graph = policy.logits(obs, shielded=True)  # with a gradient: nothing in place that it reads
+    assert graph.requires_grad and th.equal(scored, graph.detach())
+    graph.square().mean().backward()
+    assert all(p.grad is not None and th.isfinite(p.grad).all() for p in policy.parameters())
+
+
 def test_batched_inference_in_blocks_gives_the_same_scores():
     policy = _policy()
     obs = th.as_tensor(_obs(300, 30, seed=2))  # blocks of 2816 // 30 = 93 rows

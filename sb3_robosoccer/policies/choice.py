@@ -91,11 +91,10 @@ def _layers(sizes: list[int], activation: type[nn.Module]) -> list[nn.Module]:
     return layers
 
 
-#: Entity slots per block in inference (64 agents of crowd's 44 slots, 128 of 22): the
+#: Entity slots per block in inference (96 agents of crowd's 44 slots, 192 of 22): the
 #: (rows, slots, width) intermediates of a block stay in the cache. Measured on crowd
-#: (``benchmarks/heading_blocks.py``): 22-25 us per agent from run to run at 64 rows a
-#: block, 20.5-32 at 128, and the lower median.
-INFERENCE_ENTITIES = 2816
+#: (``benchmarks/heading_blocks.py``, docs/performance.md).
+INFERENCE_ENTITIES = 4224
 
 #: Indices in an ``entities`` slot: the mask, and the kinds the shield keeps clear of:
 #: opponents and teammates, what collisions count (targets never collide).
@@ -250,14 +249,22 @@ class HeadingChoicePolicy(BasePolicy):
         mask = slots[..., -1] > 0.5
         gaps = self._clearances(obs, own, slots) if self.clearance or shielded else None
         inputs = th.cat([slots, gaps], -1) if self.clearance else slots
-        per_entity = self.phi(self.phi_own(own)[:, None] + self.phi_slot(inputs))
+        # In place where the graph keeps no value it would overwrite (the same numbers):
+        # inference is bound by passes over (rows, slots, width) intermediates.
+        per_entity = self.phi_slot(inputs).add_(self.phi_own(own)[:, None])
+        for layer in self.phi:
+            per_entity = per_entity.relu_() if isinstance(layer, nn.ReLU) else layer(per_entity)
         K = self.headings + 1
         out = self.psi(th.cat([own, self._progress(obs, own)], -1) if self.progress else own)
+        scoring = not th.is_grad_enabled()  # amax keeps its input for the gradient
         if self.pooling in ("max", "maxsum"):
-            top = per_entity[..., :K].masked_fill(~mask[..., None], float("-inf")).amax(1)
+            top = per_entity[..., :K]
+            top = (top.masked_fill_ if scoring else top.masked_fill)(~mask[..., None], float("-inf"))
+            top = top.amax(1)
             out = out + th.where(mask.any(1, keepdim=True), top, th.zeros_like(top))
         if self.pooling in ("sum", "maxsum"):
-            out = out + (per_entity[..., -K:] * mask[..., None]).sum(1)
+            part = per_entity[..., -K:]
+            out = out + (part.mul_(mask[..., None]) if scoring else part * mask[..., None]).sum(1)
         return self._shield(out, slots, gaps) if shielded else out
 
     def _progress(self, obs: th.Tensor, own: th.Tensor) -> th.Tensor:
@@ -271,10 +278,12 @@ class HeadingChoicePolicy(BasePolicy):
         """(n, S, H + 1) every move's predicted gap to every slot's entity after one step."""
         after = slots[..., :2] + slots[..., 5:7] / STEPS_PER_SECOND  # the entity, one step on
         agent = own[:, 2, None, None] * self.moves(obs)  # (n, K, 2) the agent's displacement
-        # |a - m|^2 = |a|^2 - 2 a.m + |m|^2, without the (n, S, K, 2) differences
-        square = (after**2).sum(-1, keepdim=True) - 2.0 * after @ agent.transpose(1, 2)
-        square = square + (agent**2).sum(-1)[:, None]
-        return th.sqrt(square.clamp(min=0.0)) - slots[..., 4:5] - own[:, 3, None, None]
+        # |a - m|^2 = |a|^2 - 2 a.m + |m|^2, without the (n, S, K, 2) differences; in place
+        square = th.bmm(after, agent.transpose(1, 2)).mul_(-2.0).add_((after**2).sum(-1, keepdim=True))
+        square = square.add_((agent**2).sum(-1)[:, None])
+        if th.is_grad_enabled():  # clamp's gradient reads its input
+            return th.sqrt(square.clamp(min=0.0)) - slots[..., 4:5] - own[:, 3, None, None]
+        return square.clamp_(min=0.0).sqrt_().sub_(slots[..., 4:5]).sub_(own[:, 3, None, None])
 
     def logits(self, obs: PyTorchObs, shielded: bool = False) -> th.Tensor:
         """(n, H + 1) the scores of the moves (blocks of :data:`INFERENCE_ENTITIES` entity
@@ -307,7 +316,7 @@ class HeadingChoicePolicy(BasePolicy):
     def _shield(self, logits: th.Tensor, slots: th.Tensor, gaps: th.Tensor) -> th.Tensor:
         kind = slots[..., OBSTACLE_KINDS[0]] + slots[..., OBSTACLE_KINDS[1]]
         obstacle = (slots[..., SLOT_MASK] > 0.5) & (kind > 0.5)
-        unsafe = ((gaps < float(self.shield)) & obstacle[..., None]).any(1)
+        unsafe = th.lt(gaps, float(self.shield)).logical_and_(obstacle[..., None]).any(1)
         unsafe &= ~unsafe.all(-1, keepdim=True)
         if self.shield_penalty is None:
             return logits.masked_fill(unsafe, float("-inf"))
