@@ -620,7 +620,7 @@ def make_policy(
     normalize = None
     if vecnormalize is not None:
         normalize = models.load_vecnormalize(vecnormalize, config).normalize_obs
-    tracker = model_tracker(model, config)
+    tracker = model_tracker(model, config, source=str(path))
     policy = ModelPolicy(model, name, deterministic, normalize=normalize, tracker=tracker)
     files = {
         "model_file": models.portable_name(model_path),
@@ -630,18 +630,23 @@ def make_policy(
     return policy, config, files
 
 
-def model_tracker(model: Any, config: DomainConfig) -> EntityTracker | None:
+def model_tracker(model: Any, config: DomainConfig, source: str = "the model") -> EntityTracker | None:
     """The tracker a model acts with on ``config`` (:mod:`sb3_robosoccer.tracking`): its
     ``robosoccer_tracking`` settings where the domain's observation is partial, else None.
 
+    :param source: what the errors name (a model file)
     :raises ValueError: settings that are not valid, or on a model that does not see
         ``entities`` observations
     """
-    settings = tracking_settings(getattr(model, "robosoccer_tracking", None))
+    try:
+        settings = tracking_settings(getattr(model, "robosoccer_tracking", None))
+    except ValueError as error:
+        raise ValueError(f"{source}: robosoccer_tracking: {error}") from None
     if settings is None or not config.observation.partial:
         return None
     if config.observation.mode != "entities":
-        raise ValueError(f"a tracker needs the entities observation, not {config.observation.mode!r}")
+        mode = config.observation.mode
+        raise ValueError(f"{source}: a tracker needs the entities observation, not {mode!r}")
     return EntityTracker(**settings)
 
 

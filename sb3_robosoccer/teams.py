@@ -68,4 +68,4 @@ def state_policy(model: str | Path, domain: str | DomainConfig, side: Literal["a
     if side == "opponents":
         return OpponentModelPolicy(loaded, domain)
     config = domain_for_model(domain, loaded)
-    return StatePolicy(ModelPolicy(loaded, tracker=model_tracker(loaded, config)), config)
+    return StatePolicy(ModelPolicy(loaded, tracker=model_tracker(loaded, config, source=str(path))), config)

@@ -155,3 +155,20 @@ def test_a_model_acts_with_its_tracker_only_where_observation_is_partial(tmp_pat
     paper = load_domain("agile_partial")
     with pytest.raises(ValueError, match="entities"):
         model_tracker(SimpleNamespace(robosoccer_tracking={}), paper)
+
+
+def test_eval_names_a_model_file_with_broken_tracker_settings(tmp_path):
+    from typer.testing import CliRunner
+
+    from sb3_robosoccer.cli import app
+    from sb3_robosoccer.models import load_default_model
+
+    model = load_default_model()
+    model.robosoccer_tracking = {"gain": 5}
+    model.save(tmp_path / "broken.zip")
+    out = tmp_path / "eval"
+    args = ["eval", "--model", str(tmp_path / "broken.zip"), "--domain", "agile_partial", "--problems", "2"]
+    result = CliRunner().invoke(app, [*args, "--out", str(out), "--no-progress"])
+    assert result.exit_code != 0
+    assert "broken.zip: robosoccer_tracking: tracking gain must be in (0, 1]" in result.output
+    assert "Traceback" not in result.output and not out.exists()
