@@ -36,6 +36,7 @@ for step in "${steps[@]}"; do
         models=(--model default --model runs/previous_default/model.zip)
         [ -f runs/q_crowd_mlp/model.zip ] && models+=(--model runs/q_crowd_mlp/model.zip)
         python scripts/quality_targets.py "${models[@]}" --out results/quality/quality.csv
+        python benchmarks/partial_observation.py --out results/quality/partial_observation.csv
         ;;
     scaling)
         robosoccer scaling --policy model --policy orca --model sb3_robosoccer/data/default_model.zip \
