@@ -287,7 +287,8 @@ class HeadingChoicePolicy(BasePolicy):
 
     def logits(self, obs: PyTorchObs, shielded: bool = False) -> th.Tensor:
         """(n, H + 1) the scores of the moves (blocks of :data:`INFERENCE_ENTITIES` entity
-        slots when no gradient is recorded: the same numbers, every row is scored on its own);
+        slots when no gradient is recorded: every row is scored on its own, the same numbers
+        up to the rounding of matrix products, which can depend on how many rows they hold);
         ``shielded``: as :meth:`shielded` leaves them, from the same one-step gaps."""
         assert isinstance(obs, th.Tensor)
         rows = max(1, INFERENCE_ENTITIES // max(1, (obs.shape[1] - ENTITY_OWN) // ENTITY_SLOT))
