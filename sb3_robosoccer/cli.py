@@ -630,7 +630,18 @@ def eval_(
         )
     Console().print(table)
     _echo_timing(timing)
+    _echo_tracker(chosen[0])
     typer.echo(f"wrote {', '.join(str(out / n) for n in names)}")
+
+
+def _echo_tracker(policy: Any) -> None:
+    """Say so when a model sees through its tracker (a partially observed domain)."""
+    tracker = getattr(policy, "tracker", None)
+    if tracker is not None:
+        typer.echo(
+            f"{policy.name} sees through its tracker on this partially observed domain "
+            f"(gain {tracker.gain:g}, coast {tracker.coast} steps: sb3_robosoccer.tracking)"
+        )
 
 
 def _echo_timing(timing: Any) -> None:
@@ -723,6 +734,7 @@ def compare_baseline(
         )
     Console().print(table)
     _echo_timing(timing)
+    _echo_tracker(trained[0])
     typer.echo(f"wrote {', '.join(str(out / n) for n in names)}")
 
 

@@ -172,3 +172,19 @@ def test_eval_names_a_model_file_with_broken_tracker_settings(tmp_path):
     assert result.exit_code != 0
     assert "broken.zip: robosoccer_tracking: tracking gain must be in (0, 1]" in result.output
     assert "Traceback" not in result.output and not out.exists()
+
+
+def test_eval_says_when_the_model_sees_through_its_tracker(tmp_path):
+    from typer.testing import CliRunner
+
+    from sb3_robosoccer.cli import app
+
+    def run(domain):
+        args = ["eval", "--domain", domain, "--problems", "1", "--seeds", "4", "--no-progress"]
+        return CliRunner().invoke(app, [*args, "--out", str(tmp_path / domain)])
+
+    partial, full = run("agile_partial"), run("agile")
+    assert partial.exit_code == 0 and full.exit_code == 0
+    assert "default_model sees through its tracker" in partial.output
+    assert "gain 0.2, coast 3" in partial.output
+    assert "tracker" not in full.output
