@@ -6,11 +6,13 @@ from types import SimpleNamespace
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from sb3_robosoccer.baselines import baseline_actions
 from sb3_robosoccer.domains import load_domain
 from sb3_robosoccer.evaluation import evaluate, make_policy, model_tracker
-from sb3_robosoccer.observation import observe
+from sb3_robosoccer.observation import observation_bounds, observe
 from sb3_robosoccer.tracking import EntityTracker, parse_tracking, tracking_settings
 from sb3_robosoccer.world import World
 
@@ -44,6 +46,11 @@ def movers(row, columns=slice(0, 2)):
     slots = row[OWN:].reshape(-1, SLOT)
     keep = (slots[:, 12] > 0.5) & ((slots[:, 7] > 0.5) | (slots[:, 8] > 0.5))
     return {round(float(r), 5): xy for r, xy in zip(slots[keep, 4], slots[keep, columns], strict=True)}
+
+
+def _targets(slots):
+    """The filled target slots (current, next, other) of (S, 13) slots."""
+    return slots[(slots[:, 12] > 0.5) & (slots[:, 9:12].max(1) > 0.5)]
 
 
 def canonical(row):
@@ -188,3 +195,46 @@ def test_eval_says_when_the_model_sees_through_its_tracker(tmp_path):
     assert "default_model sees through its tracker" in partial.output
     assert "gain 0.2, coast 3" in partial.output
     assert "tracker" not in full.output
+
+
+@settings(max_examples=12, deadline=None, derandomize=True, database=None)
+@given(
+    domain=st.sampled_from(["agile_partial", "crowd", "dynamic"]),
+    seed=st.integers(0, 2**20),
+    noise=st.sampled_from([0.0, 0.05, 0.2]),
+    dropout=st.sampled_from([0.0, 0.1, 0.5]),
+    radius=st.sampled_from([None, 1.5]),
+    gain=st.sampled_from([0.1, 0.5, 1.0]),
+    coast=st.integers(0, 4),
+)
+def test_tracked_observations_keep_the_layout(domain, seed, noise, dropout, radius, gain, coast):
+    config = load_domain(domain).replace(
+        observation={"mode": "entities", "noise_std": noise, "dropout": dropout, "sensing_radius": radius},
+        horizon=12,
+    )
+    world = World(config)
+    world.reset(seed, np.arange(2))
+    tracker = EntityTracker(gain=gain, coast=coast)
+    low, high = observation_bounds(config)
+    for t in range(12):
+        B, A = world.state.agent_radius.shape
+        obs = observe(config, world.state, world.entities()).reshape(B * A, -1)
+        out = tracker(obs, np.full(len(obs), t == 0))
+        np.testing.assert_array_equal(out[:, :OWN], obs[:, :OWN])  # the agent's own: as observed
+        for row_in, row_out in zip(obs, out, strict=True):
+            s_in, s_out = row_in[OWN:].reshape(-1, SLOT), row_out[OWN:].reshape(-1, SLOT)
+            np.testing.assert_array_equal(np.sort(_targets(s_in), 0), np.sort(_targets(s_out), 0))
+            filled = s_out[:, 12] > 0.5
+            assert filled.sum() >= s_in[:, 12].sum() or filled.all()  # coasted tracks add, never drop
+            assert not filled[np.argmax(~filled) :].any() or filled.all()  # filled slots first
+            assert np.all(np.diff(s_out[filled, 2]) >= -1e-6)  # closest first
+            moving = filled & (s_out[:, 7:9].max(1) > 0.5)
+            d = np.hypot(s_out[moving, 0], s_out[moving, 1])
+            np.testing.assert_allclose(s_out[moving, 2], d, atol=1e-5)
+            np.testing.assert_allclose(s_out[moving, 3], d - s_out[moving, 4] - row_out[3], atol=1e-5)
+            if (~filled).any():  # padding as the sensor pads
+                np.testing.assert_array_equal(
+                    s_out[~filled], np.broadcast_to(s_in[~(s_in[:, 12] > 0.5)][0], s_out[~filled].shape)
+                )
+        assert np.isfinite(out).all() and (out >= low - 0.05).all() and (out <= high + 0.05).all()
+        world.step(baseline_actions(world.state))
