@@ -2,7 +2,7 @@
 
     taskset -c 0 python benchmarks/bench_eval.py --out results/bench/eval.csv
 
-Times ``sb3_robosoccer.evaluation.evaluate`` (problem generation, the batched world,
+Times ``sb3_robosoccer.evaluation.runner.evaluate`` (problem generation, the batched world,
 observations and the batched policy call of every step) for the embedded model and the
 baseline on every domain; the median of ``--repeats`` runs after a warm-up run.
 """
@@ -23,8 +23,9 @@ from pathlib import Path  # noqa: E402
 import pandas as pd  # noqa: E402
 import torch as th  # noqa: E402
 
-from sb3_robosoccer.evaluation import evaluate, make_policy  # noqa: E402
-from sb3_robosoccer.results import write_csv  # noqa: E402
+from sb3_robosoccer.evaluation.factory import make_policy  # noqa: E402
+from sb3_robosoccer.evaluation.results import write_csv  # noqa: E402
+from sb3_robosoccer.evaluation.runner import evaluate  # noqa: E402
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -12,7 +12,7 @@ maxsum``, as ``configs/train/heading_maxsum.yaml`` trains it), and the embedded 
 own network (``default_model``: its ``policy_kwargs``, on the 44 slots; the time does not
 depend on the weights).
 Per extractor, microseconds per agent of ``model.predict(obs (1024, D),
-deterministic=True)`` (what :class:`~sb3_robosoccer.evaluation.ModelPolicy` calls for
+deterministic=True)`` (what :class:`~sb3_robosoccer.agents.adapters.ModelPolicy` calls for
 these models), the median and minimum over ``--repeats`` runs after a warm-up.
 """
 
@@ -34,13 +34,13 @@ import torch as th  # noqa: E402
 from stable_baselines3 import PPO  # noqa: E402
 
 from sb3_robosoccer import make_vec_env  # noqa: E402
+from sb3_robosoccer.agents.models import load_default_model  # noqa: E402
 from sb3_robosoccer.dagger import DAgger  # noqa: E402
-from sb3_robosoccer.domains import load_domain  # noqa: E402
-from sb3_robosoccer.models import load_default_model  # noqa: E402
-from sb3_robosoccer.observation import observe  # noqa: E402
+from sb3_robosoccer.evaluation.results import write_csv  # noqa: E402
 from sb3_robosoccer.policies import EXTRACTORS  # noqa: E402
-from sb3_robosoccer.results import write_csv  # noqa: E402
-from sb3_robosoccer.world import World  # noqa: E402
+from sb3_robosoccer.sim.domains import load_domain  # noqa: E402
+from sb3_robosoccer.sim.observation import observe  # noqa: E402
+from sb3_robosoccer.sim.world import World  # noqa: E402
 
 
 def observations(mode: str, n: int = 1024) -> np.ndarray:

@@ -38,13 +38,13 @@ import pandas as pd  # noqa: E402
 import torch as th  # noqa: E402
 
 import sb3_robosoccer  # noqa: E402
-from sb3_robosoccer.domains import load_domain  # noqa: E402
-from sb3_robosoccer.inference import FastPolicy  # noqa: E402
-from sb3_robosoccer.models import load_default_model  # noqa: E402
-from sb3_robosoccer.observation import observe  # noqa: E402
+from sb3_robosoccer.agents.inference import FastPolicy  # noqa: E402
+from sb3_robosoccer.agents.models import load_default_model  # noqa: E402
+from sb3_robosoccer.evaluation.results import write_csv  # noqa: E402
 from sb3_robosoccer.reinforce import BatchMeanREINFORCE  # noqa: E402
-from sb3_robosoccer.results import write_csv  # noqa: E402
-from sb3_robosoccer.world import World  # noqa: E402
+from sb3_robosoccer.sim.domains import load_domain  # noqa: E402
+from sb3_robosoccer.sim.observation import observe  # noqa: E402
+from sb3_robosoccer.sim.world import World  # noqa: E402
 
 
 def agent_observations(mode: str, rows: int) -> np.ndarray:

@@ -9,7 +9,7 @@ For each domain and batch size, ``--states`` consecutive states of an ORCA episo
 chasers have moved and some agents are done) are recorded with their estimated
 velocities; each timed run decides on all of them, once with the compiled path
 (:class:`~sb3_robosoccer.planners.orca.ORCAPolicy`, its memory excluded) and once with
-the numpy implementation it replaced (``planners._orca_numpy``), which must give the
+the numpy implementation it replaced (``tests/orca_numpy.py``), which must give the
 same actions; and once with the whole ``ORCAPolicy.__call__`` (the velocity memory
 included, what ``eval``'s ``decision_ms`` times). The time per agent-step counts the
 agents in play only. Medians of ``--repeats`` runs after a warm-up run (the first call
@@ -34,10 +34,12 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
 from sb3_robosoccer import World  # noqa: E402
-from sb3_robosoccer.bench import machine_line  # noqa: E402
-from sb3_robosoccer.fileio import atomic_path  # noqa: E402
-from sb3_robosoccer.planners._orca_numpy import reference_actions  # noqa: E402
+from sb3_robosoccer.common.fileio import atomic_path  # noqa: E402
+from sb3_robosoccer.experiments.bench import machine_line  # noqa: E402
 from sb3_robosoccer.planners.orca import ORCAPolicy  # noqa: E402
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+from orca_numpy import reference_actions  # noqa: E402  (the test oracle, tests/orca_numpy.py)
 
 
 def record(domain: str, n_worlds: int, skip: int, states: int) -> tuple[ORCAPolicy, list[tuple]]:

@@ -27,10 +27,10 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
 from sb3_robosoccer import World, make_vec_env  # noqa: E402
-from sb3_robosoccer.baselines import baseline_actions  # noqa: E402
-from sb3_robosoccer.bench import median_time  # noqa: E402
-from sb3_robosoccer.observation import observe  # noqa: E402
-from sb3_robosoccer.results import write_csv  # noqa: E402
+from sb3_robosoccer.evaluation.results import write_csv  # noqa: E402
+from sb3_robosoccer.experiments.bench import median_time  # noqa: E402
+from sb3_robosoccer.sim.baselines import baseline_actions  # noqa: E402
+from sb3_robosoccer.sim.observation import observe  # noqa: E402
 
 
 def main() -> int:

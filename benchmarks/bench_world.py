@@ -26,9 +26,9 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
 from sb3_robosoccer import RoboSoccerEnv, TargetToTargetPolicy, World  # noqa: E402
-from sb3_robosoccer.bench import machine_line  # noqa: E402
-from sb3_robosoccer.fileio import atomic_path  # noqa: E402
-from sb3_robosoccer.observation import observe  # noqa: E402
+from sb3_robosoccer.common.fileio import atomic_path  # noqa: E402
+from sb3_robosoccer.experiments.bench import machine_line  # noqa: E402
+from sb3_robosoccer.sim.observation import observe  # noqa: E402
 
 
 def time_world(domain: str, n_worlds: int, steps: int, repeats: int) -> list[float]:

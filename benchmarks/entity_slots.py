@@ -21,9 +21,10 @@ import re
 
 import pandas as pd
 
-from sb3_robosoccer.domains import DomainConfig, load_domain
-from sb3_robosoccer.evaluation import evaluate, make_policy
-from sb3_robosoccer.results import describe, paired_differences, write_csv
+from sb3_robosoccer.evaluation.factory import make_policy
+from sb3_robosoccer.evaluation.results import describe, paired_differences, write_csv
+from sb3_robosoccer.evaluation.runner import evaluate
+from sb3_robosoccer.sim.domains import DomainConfig, load_domain
 
 CELL = re.compile(r"a(\d+)_o(\d+)")
 

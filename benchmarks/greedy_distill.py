@@ -41,10 +41,11 @@ import pandas as pd
 import torch as th
 
 from sb3_robosoccer import make_vec_env
-from sb3_robosoccer.baselines import baseline_actions
-from sb3_robosoccer.domains import DomainConfig, load_domain
-from sb3_robosoccer.evaluation import BaselinePolicy, evaluate
-from sb3_robosoccer.results import describe, paired_differences, write_csv
+from sb3_robosoccer.agents.adapters import BaselinePolicy
+from sb3_robosoccer.evaluation.results import describe, paired_differences, write_csv
+from sb3_robosoccer.evaluation.runner import evaluate
+from sb3_robosoccer.sim.baselines import baseline_actions
+from sb3_robosoccer.sim.domains import DomainConfig, load_domain
 
 WORLDS = 256
 

@@ -25,11 +25,11 @@ import torch as th
 sys.path.insert(0, str(Path(__file__).parent))
 from bench_extractors import observations  # noqa: E402
 
+from sb3_robosoccer.agents.models import load_default_model
 from sb3_robosoccer.dagger import DAgger  # noqa: E402
-from sb3_robosoccer.domains import load_domain  # noqa: E402
 from sb3_robosoccer.envs import make_vec_env  # noqa: E402
-from sb3_robosoccer.models import load_default_model  # noqa: E402
 from sb3_robosoccer.policies import choice  # noqa: E402
+from sb3_robosoccer.sim.domains import load_domain
 
 
 def main() -> int:

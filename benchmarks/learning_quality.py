@@ -22,10 +22,11 @@ from pathlib import Path
 import pandas as pd
 import torch as th
 
-from sb3_robosoccer.config import plain
-from sb3_robosoccer.evaluation import BaselinePolicy, ModelPolicy, domain_for_model, evaluate
-from sb3_robosoccer.fileio import atomic_path
-from sb3_robosoccer.training import (
+from sb3_robosoccer.agents.adapters import BaselinePolicy, ModelPolicy, domain_for_model
+from sb3_robosoccer.common.config import plain
+from sb3_robosoccer.common.fileio import atomic_path
+from sb3_robosoccer.evaluation.runner import evaluate
+from sb3_robosoccer.training.run import (
     ALGORITHMS,
     build_env,
     build_model,

@@ -20,9 +20,10 @@ from pathlib import Path
 
 import pandas as pd
 
-from sb3_robosoccer.evaluation import BaselinePolicy, evaluate
+from sb3_robosoccer.agents.adapters import BaselinePolicy
+from sb3_robosoccer.evaluation.results import describe, paired_differences, write_csv
+from sb3_robosoccer.evaluation.runner import evaluate
 from sb3_robosoccer.planners.mpc import MPCPolicy
-from sb3_robosoccer.results import describe, paired_differences, write_csv
 
 #: (horizon, hold, candidates): the default first, then shorter horizons and fewer candidates.
 VARIANTS = ((20, 5, 18), (10, 5, 18), (5, 5, 18), (1, 1, 18), (20, 1, 18), (20, 5, 8))

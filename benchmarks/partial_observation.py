@@ -6,7 +6,7 @@
 Every row evaluates the model (``default``: the embedded one, acting as it does: its
 shield) on the same problems of agile_partial, one sensing factor removed at a time
 (``sensing``: which of the radius, noise and dropout are kept) and, with all three kept,
-with the tracker (:mod:`sb3_robosoccer.tracking`) at several settings (``tracking``:
+with the tracker (:mod:`sb3_robosoccer.sim.tracking`) at several settings (``tracking``:
 ``off`` or ``gain=G,coast=C``). The straight line's and the MPC's means on the same
 problems give the share of the MPC's gain (``--mpc`` runs the MPC, slow; by default the
 means of ``--mpc-mean`` and the straight line's from this run). Tuning seeds by default:
@@ -23,11 +23,13 @@ from pathlib import Path
 
 import pandas as pd
 
-from sb3_robosoccer import models
-from sb3_robosoccer.domains import load_domain
-from sb3_robosoccer.evaluation import ModelPolicy, domain_for_model, evaluate, make_policy
-from sb3_robosoccer.results import write_csv
-from sb3_robosoccer.tracking import EntityTracker, parse_tracking
+from sb3_robosoccer.agents import models
+from sb3_robosoccer.agents.adapters import ModelPolicy, domain_for_model
+from sb3_robosoccer.evaluation.factory import make_policy
+from sb3_robosoccer.evaluation.results import write_csv
+from sb3_robosoccer.evaluation.runner import evaluate
+from sb3_robosoccer.sim.domains import load_domain
+from sb3_robosoccer.sim.tracking import EntityTracker, parse_tracking
 
 FACTORS = {  # the sensing kept: radius, noise, dropout
     "all three": {},

@@ -26,9 +26,9 @@ import torch as th
 from stable_baselines3.common.env_util import make_vec_env
 
 from sb3_robosoccer import RoboSoccerEnv, TargetToTargetPolicy
-from sb3_robosoccer.domains import DomainConfig, load_domain
 from sb3_robosoccer.envs.vec_env import make_vec_env as native_vec_env
 from sb3_robosoccer.reinforce import BatchMeanREINFORCE
+from sb3_robosoccer.sim.domains import DomainConfig, load_domain
 
 SETTINGS: dict[str, dict[str, Any]] = {
     "paper": dict(action_clipping="component", normalize_advantage=False, learning_rate=8e-3),

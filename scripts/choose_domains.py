@@ -6,7 +6,7 @@ reference on the agile domain with its opponent rules added one at a time.
 Seed 0 (a tuning seed, not a test seed), 30 problems per variant. Each row: the
 variant's changes to ``agile``, the mean scores of the baseline and of the MPC with
 their paired difference (95% interval), and whether the variant separates planners
-(:func:`sb3_robosoccer.headroom.separates`).
+(:func:`sb3_robosoccer.experiments.headroom.separates`).
 """
 
 from __future__ import annotations
@@ -15,10 +15,11 @@ import argparse
 
 import pandas as pd
 
-from sb3_robosoccer.domains import load_domain
-from sb3_robosoccer.evaluation import evaluate, make_policy
-from sb3_robosoccer.headroom import separates
-from sb3_robosoccer.results import describe, paired_differences, write_csv
+from sb3_robosoccer.evaluation.factory import make_policy
+from sb3_robosoccer.evaluation.results import describe, paired_differences, write_csv
+from sb3_robosoccer.evaluation.runner import evaluate
+from sb3_robosoccer.experiments.headroom import separates
+from sb3_robosoccer.sim.domains import load_domain
 
 PAPER_OPPONENTS = dict(
     obstacle_motion="chase",

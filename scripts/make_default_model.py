@@ -14,7 +14,7 @@ a resumed run continues bit for bit: the command gives the same weights); the wa
 is then the run's, summed over its resumes. ``--shield`` (and ``--shield-penalty``) save
 the trained weights acting with the heading policy's one-step shield, and ``--tracking``
 (``""``: the defaults, or ``"gain=0.2,coast=3"``) with the tracker of partially
-observed entities (:mod:`sb3_robosoccer.tracking`), both recorded in the JSON file as
+observed entities (:mod:`sb3_robosoccer.sim.tracking`), both recorded in the JSON file as
 ``acting``.
 """
 
@@ -56,10 +56,10 @@ def main() -> int:
     import pandas as pd
 
     import sb3_robosoccer
-    from sb3_robosoccer.fileio import atomic_path
-    from sb3_robosoccer.models import load_model
-    from sb3_robosoccer.tracking import parse_tracking
-    from sb3_robosoccer.training import builtin_train_config, builtin_train_configs, load_train_config
+    from sb3_robosoccer.agents.models import load_model
+    from sb3_robosoccer.common.fileio import atomic_path
+    from sb3_robosoccer.sim.tracking import parse_tracking
+    from sb3_robosoccer.training.run import builtin_train_config, builtin_train_configs, load_train_config
 
     out = f"runs/{Path(args.config).stem}_seed{args.seed}"
     command = f"robosoccer train --config {args.config} --seed {args.seed} --out {out} --force --no-progress"

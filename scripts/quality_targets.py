@@ -24,9 +24,10 @@ from pathlib import Path
 
 import pandas as pd
 
-from sb3_robosoccer.domains import BUILTIN_DOMAINS, PAPER_DOMAINS
-from sb3_robosoccer.evaluation import evaluate, make_policy
-from sb3_robosoccer.results import describe, paired_differences, write_csv
+from sb3_robosoccer.evaluation.factory import make_policy
+from sb3_robosoccer.evaluation.results import describe, paired_differences, write_csv
+from sb3_robosoccer.evaluation.runner import evaluate
+from sb3_robosoccer.sim.domains import BUILTIN_DOMAINS, PAPER_DOMAINS
 
 
 def main() -> int:

@@ -16,7 +16,7 @@ from pathlib import Path
 
 import pandas as pd
 
-from sb3_robosoccer.results import describe, paired_differences, write_csv
+from sb3_robosoccer.evaluation.results import describe, paired_differences, write_csv
 
 
 def paired_cells(episodes: pd.DataFrame, table: pd.DataFrame, a: str, b: str) -> pd.DataFrame:

@@ -11,7 +11,7 @@ Loads the model (``default``: the embedded one), sets its ``HeadingChoicePolicy`
 it, with the observation settings it was trained with, so that every command that takes
 ``--model`` (and ``scripts/quality_targets.py``) evaluates it. The weights are unchanged.
 ``--tracking`` sets the tracker it acts with in partially observed domains
-(:mod:`sb3_robosoccer.tracking`: ``""`` the defaults, ``"gain=0.2,coast=3"``, or ``off``);
+(:mod:`sb3_robosoccer.sim.tracking`: ``""`` the defaults, ``"gain=0.2,coast=3"``, or ``off``);
 without it, the model's own is kept.
 """
 
@@ -30,10 +30,10 @@ def main() -> int:
     parser.add_argument("--tracking", default=None, help='"", "gain=G,coast=C" or off')
     parser.add_argument("--out", type=Path, required=True)
     args = parser.parse_args()
-    from sb3_robosoccer.fileio import atomic_path
-    from sb3_robosoccer.models import default_model_path, load_model
+    from sb3_robosoccer.agents.models import default_model_path, load_model
+    from sb3_robosoccer.common.fileio import atomic_path
     from sb3_robosoccer.policies import HeadingChoicePolicy
-    from sb3_robosoccer.tracking import parse_tracking
+    from sb3_robosoccer.sim.tracking import parse_tracking
 
     path = default_model_path() if args.model == "default" else Path(args.model)
     model = load_model(path)

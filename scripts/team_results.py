@@ -12,7 +12,7 @@ the learned planner against learned pursuers.
 
 ``pursuit``: the agile domain with external opponents (``obstacle_control: external``);
 the embedded default model (the learned planner) and the straight line, each against
-straight-line pursuers (:func:`~sb3_robosoccer.baselines.pursuit_actions`) and against
+straight-line pursuers (:func:`~sb3_robosoccer.sim.baselines.pursuit_actions`) and against
 the learned pursuers; per problem, planner minus straight line under each opponent, and
 learned minus straight-line pursuers under each policy.
 """
@@ -24,10 +24,11 @@ from pathlib import Path
 
 import pandas as pd
 
-from sb3_robosoccer.domains import BUILTIN_DOMAINS, load_domain
-from sb3_robosoccer.evaluation import evaluate, make_policy
-from sb3_robosoccer.results import HIGHER_IS_BETTER, paired_differences, summarize, write_csv
-from sb3_robosoccer.teams import state_policy
+from sb3_robosoccer.agents.opponents import state_policy
+from sb3_robosoccer.evaluation.factory import make_policy
+from sb3_robosoccer.evaluation.results import HIGHER_IS_BETTER, paired_differences, summarize, write_csv
+from sb3_robosoccer.evaluation.runner import evaluate
+from sb3_robosoccer.sim.domains import BUILTIN_DOMAINS, load_domain
 
 SEEDS, PROBLEMS = (10, 11, 12), 100
 METRICS = ("score", "targets_reached", "collisions")

@@ -7,8 +7,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from sb3_robosoccer.domains import load_domain
-from sb3_robosoccer.world import World, WorldState
+from sb3_robosoccer.sim.domains import load_domain
+from sb3_robosoccer.sim.world import World, WorldState
 
 
 def rollout(policy, domain, problems, steps=10, seed=5) -> np.ndarray:

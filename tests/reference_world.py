@@ -1,6 +1,6 @@
 """A plain numpy reference of one world step and of the observations, for the kernel tests.
 
-The same rules as :mod:`sb3_robosoccer.kernels`, written as whole-array numpy
+The same rules as :mod:`sb3_robosoccer.sim.kernels`, written as whole-array numpy
 operations (the project's world step before it was compiled), with the selection of the
 N closest entities as a full stable sort (ties by entity index) and the paper reward
 summed closest first, term by term. Slow and obvious on purpose.
@@ -12,8 +12,8 @@ import dataclasses
 
 import numpy as np
 
-from sb3_robosoccer.domains import DomainConfig
-from sb3_robosoccer.world import WorldState, gather
+from sb3_robosoccer.sim.domains import DomainConfig
+from sb3_robosoccer.sim.world import WorldState, gather
 
 
 def _per_agent(values: np.ndarray, idx: np.ndarray) -> np.ndarray:
@@ -102,7 +102,7 @@ def transition(config: DomainConfig, state: WorldState, actions: np.ndarray):
 
 
 def observe(config: DomainConfig, state: WorldState) -> np.ndarray:
-    """(B, A, D) float32 observations (``sb3_robosoccer.observation``)."""
+    """(B, A, D) float32 observations (``sb3_robosoccer.sim.observation``)."""
     f = config.field
     s = 2.0 / f.length
     centre = np.array([f.length / 2, f.width / 2])

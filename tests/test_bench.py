@@ -7,7 +7,7 @@ import json
 import pandas as pd
 from typer.testing import CliRunner
 
-from sb3_robosoccer.cli import app
+from sb3_robosoccer.cli.app import app
 
 runner = CliRunner()
 
@@ -44,14 +44,14 @@ def test_bad_bench_flags(tmp_path):
 
 
 def test_env_section_times_the_steady_state_with_resets(tmp_path):
-    from sb3_robosoccer.bench import section_env
+    from sb3_robosoccer.experiments.bench import section_env
 
     (row,) = section_env([4], ["simple"], repeats=1, work=8)
     assert row["native_ms_per_step_with_resets"] > 0 and row["native_agent_steps_per_s_with_resets"] > 0
 
 
 def test_planners_section_rows():
-    from sb3_robosoccer.bench import section_planners
+    from sb3_robosoccer.experiments.bench import section_planners
 
     policies = [("baseline", None), ("orca", None), ("rrtconnect", None)]
     rows = section_planners(1, domains=["simple"], problems=1, policies=policies)

@@ -11,11 +11,11 @@ import pytest
 from conftest import MLP_MODEL, load_mlp_model
 from typer.testing import CliRunner
 
-from sb3_robosoccer.cli import app
-from sb3_robosoccer.evaluation import domain_for_model
-from sb3_robosoccer.models import default_model_info, default_model_path, load_default_model
-from sb3_robosoccer.observation import observation_bounds
-from sb3_robosoccer.results import paired_differences, summarize, t_quantile, write_csv
+from sb3_robosoccer.agents.adapters import domain_for_model
+from sb3_robosoccer.agents.models import default_model_info, default_model_path, load_default_model
+from sb3_robosoccer.cli.app import app
+from sb3_robosoccer.evaluation.results import paired_differences, summarize, t_quantile, write_csv
+from sb3_robosoccer.sim.observation import observation_bounds
 
 runner = CliRunner()
 EPISODE_COLUMNS = [
@@ -207,7 +207,7 @@ def test_bad_input_is_one_line_and_writes_nothing(tmp_path, args, message):
     args = [str(corrupt) if a == "CORRUPT" else a for a in args]
     if "OTHER_N" in args:  # a model trained with another N
         from sb3_robosoccer import BatchMeanREINFORCE, make_vec_env
-        from sb3_robosoccer.domains import load_domain
+        from sb3_robosoccer.sim.domains import load_domain
 
         domain = load_domain("simple").replace(observation={"n_closest": 4})
         model = BatchMeanREINFORCE("MlpPolicy", make_vec_env(domain, 1, seed=0), device="cpu")
@@ -226,7 +226,7 @@ def test_model_file_info_is_json():
 
 
 def test_curves_on_tiny_runs(tmp_path):
-    from sb3_robosoccer.training import parse_train_config, train
+    from sb3_robosoccer.training.run import parse_train_config, train
 
     tiny = {
         "n_envs": 2, "training_steps": 4, "checkpoint_every": 2,
@@ -247,7 +247,8 @@ def test_curves_on_tiny_runs(tmp_path):
 
 
 def test_evaluate_rejects_seeds_beyond_int64():
-    from sb3_robosoccer.evaluation import BaselinePolicy, evaluate
+    from sb3_robosoccer.agents.adapters import BaselinePolicy
+    from sb3_robosoccer.evaluation.runner import evaluate
 
     with pytest.raises(ValueError, match="out of range"):
         evaluate(BaselinePolicy(), "simple", seeds=[2**63], problems=1)
@@ -266,7 +267,7 @@ def test_out_below_a_file_is_one_line(tmp_path, command):
 
 
 def test_a_model_file_is_named_portably(tmp_path, monkeypatch):
-    from sb3_robosoccer.models import EMBEDDED_MODEL_NAME, portable_name
+    from sb3_robosoccer.agents.models import EMBEDDED_MODEL_NAME, portable_name
 
     monkeypatch.chdir(tmp_path)
     assert portable_name(None) == EMBEDDED_MODEL_NAME == portable_name(default_model_path())

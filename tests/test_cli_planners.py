@@ -10,8 +10,8 @@ import pandas as pd
 import pytest
 from test_cli_eval import EPISODE_COLUMNS, run, runner
 
-from sb3_robosoccer.cli import app
-from sb3_robosoccer.evaluation import make_policy
+from sb3_robosoccer.cli.app import app
+from sb3_robosoccer.evaluation.factory import make_policy
 from sb3_robosoccer.planners import MissingExtraError, make_planner
 
 

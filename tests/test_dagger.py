@@ -8,13 +8,14 @@ import torch as th
 from stable_baselines3.common.vec_env import DummyVecEnv
 
 from sb3_robosoccer import RoboSoccerEnv, make_vec_env
+from sb3_robosoccer.agents.inference import FastPolicy
+from sb3_robosoccer.agents.models import load_model
 from sb3_robosoccer.dagger import DAgger, expert_labels
 from sb3_robosoccer.envs.multi_vec_env import make_multi_vec_env
-from sb3_robosoccer.evaluation import evaluate, make_policy
-from sb3_robosoccer.inference import FastPolicy
-from sb3_robosoccer.models import load_model
+from sb3_robosoccer.evaluation.factory import make_policy
+from sb3_robosoccer.evaluation.runner import evaluate
 from sb3_robosoccer.planners.mpc import MPCPolicy
-from sb3_robosoccer.training import list_checkpoints, parse_train_config, train
+from sb3_robosoccer.training.run import list_checkpoints, parse_train_config, train
 
 SMALL_MPC = {"candidates": 4, "horizon": 3, "hold": 2}
 

@@ -7,7 +7,7 @@ from pathlib import Path
 import pytest
 import yaml
 
-from sb3_robosoccer.domains import DomainConfig, DomainError, domain_to_dict, load_domain
+from sb3_robosoccer.sim.domains import DomainConfig, DomainError, domain_to_dict, load_domain
 
 CONFIGS = Path(__file__).resolve().parents[1] / "configs" / "domains"
 
@@ -126,7 +126,7 @@ def test_a_name_from_the_file_stem_is_made_plain(tmp_path):
 def test_an_evil_name_never_reaches_an_output_path(tmp_path, monkeypatch):
     from typer.testing import CliRunner
 
-    from sb3_robosoccer.cli import app
+    from sb3_robosoccer.cli.app import app
 
     monkeypatch.chdir(tmp_path)
     (tmp_path / "evil.yaml").write_text("name: ../../etc/evil\n")

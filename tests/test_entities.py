@@ -7,9 +7,9 @@ import pytest
 from conftest import build_state, world_with
 
 from sb3_robosoccer import make_vec_env
-from sb3_robosoccer.domains import load_domain
-from sb3_robosoccer.observation import observation_bounds, observation_size, observe
-from sb3_robosoccer.world import World
+from sb3_robosoccer.sim.domains import load_domain
+from sb3_robosoccer.sim.observation import observation_bounds, observation_size, observe
+from sb3_robosoccer.sim.world import World
 
 S = 2.0 / 9.0
 OWN, SLOT = 13, 13

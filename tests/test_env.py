@@ -12,8 +12,8 @@ from stable_baselines3.common.env_checker import check_env as sb3_check_env
 
 import sb3_robosoccer  # noqa: F401  (registers the ids)
 from sb3_robosoccer import RoboSoccerEnv, TargetToTargetPolicy
-from sb3_robosoccer.domains import load_domain
-from sb3_robosoccer.world import World
+from sb3_robosoccer.sim.domains import load_domain
+from sb3_robosoccer.sim.world import World
 
 IDS = ["RoboSoccer-v0", "RoboSoccerNav-v0", "RoboSoccerDynamic-v0", "RoboSoccerLarge-v0"]
 

@@ -7,9 +7,10 @@ import pandas as pd
 import pytest
 
 from sb3_robosoccer import make_vec_env
-from sb3_robosoccer.domains import load_domain
-from sb3_robosoccer.evaluation import BaselinePolicy, ModelPolicy, domain_for_model, evaluate
+from sb3_robosoccer.agents.adapters import BaselinePolicy, ModelPolicy, domain_for_model
+from sb3_robosoccer.evaluation.runner import evaluate
 from sb3_robosoccer.reinforce import BatchMeanREINFORCE
+from sb3_robosoccer.sim.domains import load_domain
 
 
 def test_baseline_reaches_every_target_without_obstacles():
@@ -54,7 +55,7 @@ def test_metrics_of_a_hand_built_episode():
     # (within 0.35) at 2.8, on step 9.
     from conftest import build_state
 
-    from sb3_robosoccer.evaluation import evaluate_state
+    from sb3_robosoccer.evaluation.runner import evaluate_state
 
     state = build_state([[1.0, 3.0]], [[3.0, 3.0]], obstacle_pos=[[2.0, 3.0]], obstacle_radius=[0.2])
     domain = load_domain("simple").replace(n_targets=1, n_obstacles=1)
@@ -96,9 +97,9 @@ def test_results_that_cannot_fit_are_refused_before_running(monkeypatch):
     with pytest.raises(ValueError, match=r"3,000,000,000 problems need about 1,800.0 GB"):
         evaluate(lambda obs, state: calls.append(1), "simple", seeds=[10, 11, 12], problems=10**9)
     assert calls == []
-    monkeypatch.setattr(evaluation, "available_memory", lambda: 10**9)  # 1 GB free
+    monkeypatch.setattr(evaluation.runner, "available_memory", lambda: 10**9)  # 1 GB free
     evaluation.check_fits("simple", 10**6)  # 0.6 GB of results: fits
     with pytest.raises(ValueError, match="drop --trajectories"):
         evaluation.check_fits("simple", 1000, trajectories=True)
-    monkeypatch.setattr(evaluation, "available_memory", lambda: None)  # unknown: no check
+    monkeypatch.setattr(evaluation.runner, "available_memory", lambda: None)  # unknown: no check
     evaluation.check_fits("simple", 10**12)

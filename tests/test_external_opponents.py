@@ -6,15 +6,15 @@ import numpy as np
 import pytest
 
 from sb3_robosoccer import World, baseline_actions
-from sb3_robosoccer.baselines import pursuit_actions
-from sb3_robosoccer.domains import DomainError, load_domain
-from sb3_robosoccer.kernels import MOTION_EXTERNAL
-from sb3_robosoccer.observation import (
+from sb3_robosoccer.sim.baselines import pursuit_actions
+from sb3_robosoccer.sim.domains import DomainError, load_domain
+from sb3_robosoccer.sim.kernels import MOTION_EXTERNAL
+from sb3_robosoccer.sim.observation import (
     observe_opponents,
     opponent_observation_bounds,
     opponent_observation_size,
 )
-from sb3_robosoccer.world import pursuit_rewards, transition
+from sb3_robosoccer.sim.world import pursuit_rewards, transition
 
 
 def external(name: str = "dynamic", **changes):

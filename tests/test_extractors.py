@@ -9,12 +9,12 @@ import torch as th
 from stable_baselines3 import PPO
 
 from sb3_robosoccer import make_vec_env
-from sb3_robosoccer.domains import load_domain
-from sb3_robosoccer.kernels import ENTITY_OWN, ENTITY_SLOT
-from sb3_robosoccer.observation import observe
 from sb3_robosoccer.policies import EXTRACTORS
 from sb3_robosoccer.policies import extractors as ext_module
-from sb3_robosoccer.world import World
+from sb3_robosoccer.sim.domains import load_domain
+from sb3_robosoccer.sim.kernels import ENTITY_OWN, ENTITY_SLOT
+from sb3_robosoccer.sim.observation import observe
+from sb3_robosoccer.sim.world import World
 
 
 @pytest.fixture(scope="module")

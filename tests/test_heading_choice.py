@@ -8,19 +8,20 @@ import torch as th
 from gymnasium import spaces
 
 from sb3_robosoccer import make_vec_env
-from sb3_robosoccer.baselines import baseline_actions
+from sb3_robosoccer.agents.inference import FastPolicy
+from sb3_robosoccer.agents.models import load_model
 from sb3_robosoccer.dagger import DAgger, expert_labels
-from sb3_robosoccer.domains import load_domain
-from sb3_robosoccer.evaluation import evaluate, make_policy
-from sb3_robosoccer.inference import FastPolicy
-from sb3_robosoccer.kernels import ENTITY_OWN, ENTITY_SLOT
-from sb3_robosoccer.models import load_model
+from sb3_robosoccer.evaluation.factory import make_policy
+from sb3_robosoccer.evaluation.runner import evaluate
 from sb3_robosoccer.planners.greedy import GreedyPolicy, heading_choices
 from sb3_robosoccer.planners.mpc import COLLISION_POINTS, TARGET_POINTS, remaining_route
 from sb3_robosoccer.policies import HeadingChoicePolicy
 from sb3_robosoccer.policies.choice import INFERENCE_ENTITIES
-from sb3_robosoccer.training import parse_train_config, train
-from sb3_robosoccer.world import transition
+from sb3_robosoccer.sim.baselines import baseline_actions
+from sb3_robosoccer.sim.domains import load_domain
+from sb3_robosoccer.sim.kernels import ENTITY_OWN, ENTITY_SLOT
+from sb3_robosoccer.sim.world import transition
+from sb3_robosoccer.training.run import parse_train_config, train
 
 ENTITIES = {"observation": {"mode": "entities"}}
 
@@ -383,8 +384,8 @@ def test_regret_weight_needs_the_heading_policy():
 
 # -- the clearance inputs: every move's one-step gap to every entity -------------------------------
 def test_clearance_is_the_true_gap_after_the_move_among_static_obstacles():
-    from sb3_robosoccer.observation import observe
-    from sb3_robosoccer.world import World
+    from sb3_robosoccer.sim.observation import observe
+    from sb3_robosoccer.sim.world import World
 
     config = load_domain("simple").replace(**ENTITIES)
     world = World(config)
@@ -467,8 +468,8 @@ def _mlp_model():
 
 
 def test_domain_for_model_shows_an_any_slot_model_every_entity():
-    from sb3_robosoccer.evaluation import any_entity_slots, domain_for_model
-    from sb3_robosoccer.models import load_default_model
+    from sb3_robosoccer.agents.adapters import any_entity_slots, domain_for_model
+    from sb3_robosoccer.agents.models import load_default_model
 
     model = load_default_model()
     if not any_entity_slots(model):
@@ -494,7 +495,7 @@ def test_domain_for_model_shows_an_any_slot_model_every_entity():
 
 
 def test_every_entity_needs_a_policy_that_takes_any_number_of_slots():
-    from sb3_robosoccer.evaluation import any_entity_slots, domain_for_model
+    from sb3_robosoccer.agents.adapters import any_entity_slots, domain_for_model
 
     model = _mlp_model()
     assert not any_entity_slots(model)
@@ -506,7 +507,7 @@ def test_every_entity_needs_a_policy_that_takes_any_number_of_slots():
 def test_cli_entity_slots_flag(tmp_path):
     from typer.testing import CliRunner
 
-    from sb3_robosoccer.cli import app
+    from sb3_robosoccer.cli.app import app
 
     runner = CliRunner()
     common = ["--domain", "crowd", "--seeds", "0", "--problems", "1", "--no-progress", "--out", str(tmp_path)]

@@ -6,7 +6,13 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from sb3_robosoccer.headroom import headroom_markdown, headroom_table, plot_headroom, run_headroom, separates
+from sb3_robosoccer.experiments.headroom import (
+    headroom_markdown,
+    headroom_table,
+    plot_headroom,
+    run_headroom,
+    separates,
+)
 
 
 @pytest.mark.parametrize(
@@ -58,7 +64,7 @@ def test_a_tiny_run_on_real_problems():
 def test_bench_headroom_section_writes_the_table_episodes_png_and_markdown(tmp_path):
     from typer.testing import CliRunner
 
-    from sb3_robosoccer.cli import app
+    from sb3_robosoccer.cli.app import app
 
     args = ["bench", "--out", str(tmp_path), "--sections", "headroom", "--headroom-domains", "agile"]
     result = CliRunner().invoke(app, [*args, "--headroom-problems", "1"])

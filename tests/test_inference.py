@@ -17,12 +17,12 @@ from stable_baselines3.common.torch_layers import BaseFeaturesExtractor, Flatten
 from torch import nn
 
 import sb3_robosoccer
-from sb3_robosoccer.domains import load_domain
-from sb3_robosoccer.evaluation import ModelPolicy
-from sb3_robosoccer.inference import FastPolicy, parameters_version
-from sb3_robosoccer.observation import observe
+from sb3_robosoccer.agents.adapters import ModelPolicy
+from sb3_robosoccer.agents.inference import FastPolicy, parameters_version
 from sb3_robosoccer.reinforce import BatchMeanREINFORCE
-from sb3_robosoccer.world import World
+from sb3_robosoccer.sim.domains import load_domain
+from sb3_robosoccer.sim.observation import observe
+from sb3_robosoccer.sim.world import World
 
 RTOL, ATOL = 1e-5, 1e-6
 UNSUPPORTED = "flat Box observations and MLP policies"
@@ -222,7 +222,9 @@ def test_blocks_of_a_large_batch_give_the_same_actions(default):
     model, _ = default
     obs = observations(model.observation_space, n=500)
     whole = FastPolicy.from_model(model)(obs)
-    np.testing.assert_allclose(FastPolicy.from_model(model, block_rows=64)(obs), whole, rtol=0, atol=1e-7)
+    # The same up to the rounding of float32 matrix products, which a BLAS may order
+    # differently for another number of rows: a few units in the last place.
+    np.testing.assert_allclose(FastPolicy.from_model(model, block_rows=64)(obs), whole, rtol=0, atol=1e-6)
 
 
 def test_threads_share_a_fast_policy(default):

@@ -9,9 +9,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
-from sb3_robosoccer.domains import load_domain
-from sb3_robosoccer.observation import observe
-from sb3_robosoccer.world import World, entity_distances, transition
+from sb3_robosoccer.sim.domains import load_domain
+from sb3_robosoccer.sim.observation import observe
+from sb3_robosoccer.sim.world import World, entity_distances, transition
 
 # Domains that exercise every branch: static and chasing obstacles, several agents, both
 # rewards and observation modes, fewer entities than observation slots.
@@ -142,10 +142,10 @@ def test_ties_overlaps_and_done_agents_match_the_reference(case):
 def test_parallel_kernels_give_the_same_numbers_on_any_thread_count():
     import numba
 
-    from sb3_robosoccer import kernels
-    from sb3_robosoccer.baselines import baseline_actions
-    from sb3_robosoccer.observation import observe
-    from sb3_robosoccer.world import World
+    from sb3_robosoccer.sim import kernels
+    from sb3_robosoccer.sim.baselines import baseline_actions
+    from sb3_robosoccer.sim.observation import observe
+    from sb3_robosoccer.sim.world import World
 
     config = World("agile_partial").config
     B = kernels.PARALLEL_MIN_WORLDS + 3
@@ -174,7 +174,7 @@ def test_one_cpu_runs_the_serial_kernels(monkeypatch):
     """Threads pinned to one CPU wait for each other's time slices: never go parallel there."""
     import numba
 
-    from sb3_robosoccer import kernels
+    from sb3_robosoccer.sim import kernels
 
     monkeypatch.setattr(numba, "get_num_threads", lambda: 2)
     big = kernels.PARALLEL_MIN_WORLDS

@@ -10,11 +10,11 @@ from stable_baselines3.common.vec_env import VecNormalize
 from typer.testing import CliRunner
 
 from sb3_robosoccer import make_vec_env
-from sb3_robosoccer.cli import app
-from sb3_robosoccer.evaluation import make_policy
-from sb3_robosoccer.models import ModelFileError, load_model, vecnormalize_beside
-from sb3_robosoccer.observation import observe
-from sb3_robosoccer.world import World
+from sb3_robosoccer.agents.models import ModelFileError, load_model, vecnormalize_beside
+from sb3_robosoccer.cli.app import app
+from sb3_robosoccer.evaluation.factory import make_policy
+from sb3_robosoccer.sim.observation import observe
+from sb3_robosoccer.sim.world import World
 
 runner = CliRunner()
 

@@ -8,12 +8,14 @@ import numpy as np
 import pytest
 from conftest import build_state, rollout
 
-from sb3_robosoccer import world as world_module
-from sb3_robosoccer.domains import load_domain
-from sb3_robosoccer.evaluation import BaselinePolicy, evaluate, evaluate_state, make_policy
+from sb3_robosoccer.agents.adapters import BaselinePolicy
+from sb3_robosoccer.evaluation.factory import make_policy
+from sb3_robosoccer.evaluation.runner import evaluate, evaluate_state
 from sb3_robosoccer.planners import make_planner, planner_options
 from sb3_robosoccer.planners.mpc import MPCPolicy, hash_uniform, remaining_route
-from sb3_robosoccer.world import World
+from sb3_robosoccer.sim import world as world_module
+from sb3_robosoccer.sim.domains import load_domain
+from sb3_robosoccer.sim.world import World
 
 SMALL = dict(candidates=6, horizon=6, hold=3)
 

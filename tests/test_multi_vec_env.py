@@ -7,9 +7,9 @@ import pytest
 from stable_baselines3.common.env_checker import check_env  # noqa: F401  (SB3 present)
 
 from sb3_robosoccer import make_vec_env
-from sb3_robosoccer.domains import load_domain
 from sb3_robosoccer.envs.multi_vec_env import MultiDomainVecEnv, common_layout, make_multi_vec_env
 from sb3_robosoccer.reinforce import BatchMeanREINFORCE
+from sb3_robosoccer.sim.domains import load_domain
 
 
 def test_worlds_split_by_weight_and_each_part_is_its_own_vec_env():

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 from conftest import build_state, world_with
 
-from sb3_robosoccer.observation import observation_bounds, observation_size, observe, target_offset
-from sb3_robosoccer.world import World
+from sb3_robosoccer.sim.observation import observation_bounds, observation_size, observe, target_offset
+from sb3_robosoccer.sim.world import World
 
 S = 2.0 / 9.0  # length scale
 C = np.array([4.5, 3.0])  # field centre

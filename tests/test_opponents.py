@@ -9,10 +9,10 @@ import numpy as np
 import pytest
 from conftest import build_state, world_with
 
-from sb3_robosoccer import kernels
-from sb3_robosoccer.domains import DomainError, load_domain, parse_domain
-from sb3_robosoccer.problems import generate_problem, motion_counts
-from sb3_robosoccer.world import World
+from sb3_robosoccer.sim import kernels
+from sb3_robosoccer.sim.domains import DomainError, load_domain, parse_domain
+from sb3_robosoccer.sim.problems import generate_problem, motion_counts
+from sb3_robosoccer.sim.world import World
 
 
 def one_chaser(obstacle_pos, kind=kernels.MOTION_CHASE, step=0.2, vel=(0.0, 0.0), history=None, **extra):

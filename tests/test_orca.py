@@ -4,15 +4,16 @@ hand-built episodes (head-on crossing, a disc on the path) against the baseline.
 from __future__ import annotations
 
 import numpy as np
+import orca_numpy
 import pytest
 from conftest import build_state
 from conftest import rollout as shared_rollout
 
-from sb3_robosoccer.domains import load_domain
-from sb3_robosoccer.evaluation import BaselinePolicy, evaluate, evaluate_state
-from sb3_robosoccer.planners import _orca_numpy as orca_numpy
+from sb3_robosoccer.agents.adapters import BaselinePolicy
+from sb3_robosoccer.evaluation.runner import evaluate, evaluate_state
 from sb3_robosoccer.planners.orca import ORCAPolicy, linear_program2, linear_program3, orca_lines
-from sb3_robosoccer.world import World, WorldState
+from sb3_robosoccer.sim.domains import load_domain
+from sb3_robosoccer.sim.world import World, WorldState
 
 # Half-planes: the permitted side is left of the direction. Direction (0, 1) through
 # (c, 0) permits x <= c; direction (0, -1) through (c, 0) permits x >= c.

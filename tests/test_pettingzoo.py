@@ -11,9 +11,9 @@ import pytest
 pytest.importorskip("pettingzoo")
 from pettingzoo.test import api_test, parallel_api_test, parallel_seed_test  # noqa: E402
 
-from sb3_robosoccer import RoboSoccerEnv, World, baseline_actions, robosoccer_v0  # noqa: E402
-from sb3_robosoccer.domains import load_domain  # noqa: E402
+from sb3_robosoccer import RoboSoccerEnv, World, baseline_actions, robosoccer_v0
 from sb3_robosoccer.planners import MissingExtraError  # noqa: E402
+from sb3_robosoccer.sim.domains import load_domain
 
 EXTERNAL = load_domain("agile").replace(obstacle_control="external", observation={"mode": "relative"})
 

@@ -10,15 +10,15 @@ import sys
 import numpy as np
 import pytest
 
-from sb3_robosoccer import problems
-from sb3_robosoccer.domains import DomainError, load_domain
-from sb3_robosoccer.problems import generate_problem, generate_problems
+from sb3_robosoccer.sim import problems
+from sb3_robosoccer.sim.domains import DomainError, load_domain
+from sb3_robosoccer.sim.problems import generate_problem, generate_problems
 
 SNIPPET = """
 import hashlib, json, sys
 import numpy as np
-from sb3_robosoccer.domains import load_domain
-from sb3_robosoccer.problems import generate_problems
+from sb3_robosoccer.sim.domains import load_domain
+from sb3_robosoccer.sim.problems import generate_problems
 out = {}
 for name in ("simple", "dynamic", "large"):
     arrays = generate_problems(load_domain(name), [10] * 5, range(5))

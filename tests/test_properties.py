@@ -7,9 +7,9 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
-from sb3_robosoccer.domains import load_domain
-from sb3_robosoccer.observation import observation_bounds, observe
-from sb3_robosoccer.world import World
+from sb3_robosoccer.sim.domains import load_domain
+from sb3_robosoccer.sim.observation import observation_bounds, observe
+from sb3_robosoccer.sim.world import World
 
 DOMAINS = {name: load_domain(name) for name in ("simple", "dynamic", "large")}
 finite = st.floats(-1e6, 1e6, allow_nan=False, allow_infinity=False)

@@ -13,8 +13,6 @@ from stable_baselines3.common.logger import configure
 from stable_baselines3.common.vec_env import VecEnvWrapper
 
 from sb3_robosoccer import RoboSoccerEnv
-from sb3_robosoccer.baselines import baseline_actions
-from sb3_robosoccer.domains import load_domain
 from sb3_robosoccer.reinforce import (
     BatchMeanPolicy,
     BatchMeanREINFORCE,
@@ -25,6 +23,8 @@ from sb3_robosoccer.reinforce import (
     radial_clip,
 )
 from sb3_robosoccer.reinforce.buffers import BatchMeanSamples, BranchRolloutBuffer, EpisodeRolloutBuffer
+from sb3_robosoccer.sim.baselines import baseline_actions
+from sb3_robosoccer.sim.domains import load_domain
 
 #: The simple domain with a short horizon, so that episodes end within tiny trainings.
 SHORT = load_domain("simple").replace(horizon=20)

@@ -10,11 +10,12 @@ from matplotlib.figure import Figure
 from PIL import Image
 from typer.testing import CliRunner
 
-from sb3_robosoccer.baselines import TargetToTargetPolicy
-from sb3_robosoccer.cli import app
-from sb3_robosoccer.domains import load_domain
-from sb3_robosoccer.episode import Episode, record_episode
-from sb3_robosoccer.rendering import (
+from sb3_robosoccer.cli.app import app
+from sb3_robosoccer.sim.baselines import TargetToTargetPolicy
+from sb3_robosoccer.sim.domains import load_domain
+from sb3_robosoccer.sim.episode import Episode, record_episode
+from sb3_robosoccer.sim.world import World
+from sb3_robosoccer.viz.rendering import (
     animate_episode,
     draw_field,
     draw_scene,
@@ -22,7 +23,6 @@ from sb3_robosoccer.rendering import (
     plot_episode,
     render_rgb,
 )
-from sb3_robosoccer.world import World
 
 SEED, PROBLEM = 10, 0  # the baseline reaches all 3 targets of this simple problem, in 15 steps
 

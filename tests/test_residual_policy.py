@@ -8,14 +8,14 @@ import torch as th
 from stable_baselines3 import PPO
 
 from sb3_robosoccer import make_vec_env
-from sb3_robosoccer.baselines import baseline_actions
-from sb3_robosoccer.config import ConfigError
-from sb3_robosoccer.domains import load_domain
-from sb3_robosoccer.evaluation import make_policy
-from sb3_robosoccer.models import load_model
+from sb3_robosoccer.agents.models import load_model
+from sb3_robosoccer.common.config import ConfigError
+from sb3_robosoccer.evaluation.factory import make_policy
 from sb3_robosoccer.policies import TARGET_INDICES, StraightLineResidualPolicy
 from sb3_robosoccer.reinforce import BatchMeanREINFORCE
-from sb3_robosoccer.training import parse_train_config, train
+from sb3_robosoccer.sim.baselines import baseline_actions
+from sb3_robosoccer.sim.domains import load_domain
+from sb3_robosoccer.training.run import parse_train_config, train
 
 
 def _env(mode: str, n: int = 4):

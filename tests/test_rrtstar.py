@@ -13,9 +13,10 @@ pytest.importorskip("ompl")
 
 from conftest import build_state  # noqa: E402
 
-from sb3_robosoccer.domains import load_domain  # noqa: E402
-from sb3_robosoccer.evaluation import BaselinePolicy, evaluate, evaluate_state  # noqa: E402
+from sb3_robosoccer.agents.adapters import BaselinePolicy
+from sb3_robosoccer.evaluation.runner import evaluate, evaluate_state
 from sb3_robosoccer.planners.rrtstar import RRTStarPolicy, segment_free  # noqa: E402
+from sb3_robosoccer.sim.domains import load_domain
 
 ONE_TARGET = load_domain("simple").replace(n_targets=1, n_obstacles=1)
 

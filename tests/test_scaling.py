@@ -7,12 +7,11 @@ import pandas as pd
 import pytest
 from typer.testing import CliRunner
 
-from sb3_robosoccer.cli import app
-from sb3_robosoccer.domains import DomainConfig, DomainError, load_domain
-from sb3_robosoccer.evaluation import any_entity_slots, domain_for_model
-from sb3_robosoccer.models import load_default_model
-from sb3_robosoccer.results import paired_differences
-from sb3_robosoccer.scaling import (
+from sb3_robosoccer.agents.adapters import any_entity_slots, domain_for_model
+from sb3_robosoccer.agents.models import load_default_model
+from sb3_robosoccer.cli.app import app
+from sb3_robosoccer.evaluation.results import paired_differences
+from sb3_robosoccer.experiments.scaling import (
     TABLE_COLUMNS,
     run_scaling,
     scaling_files,
@@ -20,6 +19,7 @@ from sb3_robosoccer.scaling import (
     scaling_policies,
     write_scaling,
 )
+from sb3_robosoccer.sim.domains import DomainConfig, DomainError, load_domain
 
 
 def embedded_layout(domain: str | DomainConfig = "crowd") -> tuple[str, int]:
@@ -154,9 +154,9 @@ def test_an_entities_model_keeps_its_slots_on_a_bigger_cell(tmp_path):
     from stable_baselines3 import PPO
 
     from sb3_robosoccer import make_vec_env
-    from sb3_robosoccer.evaluation import make_policy
-    from sb3_robosoccer.observation import observation_size
+    from sb3_robosoccer.evaluation.factory import make_policy
     from sb3_robosoccer.policies import DeepSetsExtractor
+    from sb3_robosoccer.sim.observation import observation_size
 
     small = load_domain("agile").replace(
         name="small", n_agents=1, n_obstacles=5, observation={"mode": "entities"}

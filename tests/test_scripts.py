@@ -87,7 +87,7 @@ def test_make_default_model_sums_the_wall_time_over_resumes():
 def test_shield_model_saves_a_copy_that_loads_with_the_shield(tmp_path, monkeypatch):
     import torch as th
 
-    from sb3_robosoccer.models import load_default_model, load_model
+    from sb3_robosoccer.agents.models import load_default_model, load_model
 
     out = tmp_path / "shielded" / "model.zip"
     monkeypatch.setattr("sys.argv", ["shield_model.py", "--margin", "0.05", "--out", str(out)])
@@ -100,7 +100,7 @@ def test_shield_model_saves_a_copy_that_loads_with_the_shield(tmp_path, monkeypa
 
 
 def test_shield_model_sets_or_removes_the_tracker(tmp_path, monkeypatch, capsys):
-    from sb3_robosoccer.models import load_model
+    from sb3_robosoccer.agents.models import load_model
 
     script = _script("shield_model")
     tracked, plain = tmp_path / "tracked.zip", tmp_path / "plain.zip"

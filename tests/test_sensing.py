@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 from conftest import build_state, world_with
 
-from sb3_robosoccer.observation import observe
-from sb3_robosoccer.world import World
+from sb3_robosoccer.sim.observation import observe
+from sb3_robosoccer.sim.world import World
 
 S = 2.0 / 9.0
 DIAG = np.hypot(9, 6) * S

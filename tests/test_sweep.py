@@ -10,9 +10,9 @@ import pytest
 import yaml
 from typer.testing import CliRunner
 
-from sb3_robosoccer.cli import app
-from sb3_robosoccer.config import ConfigError
-from sb3_robosoccer.sweep import (
+from sb3_robosoccer.cli.app import app
+from sb3_robosoccer.common.config import ConfigError
+from sb3_robosoccer.experiments.sweep import (
     SweepInterrupted,
     expand_trials,
     load_sweep,
@@ -20,7 +20,7 @@ from sb3_robosoccer.sweep import (
     run_sweep,
     summarize_sweep,
 )
-from sb3_robosoccer.tasks import run_tasks
+from sb3_robosoccer.experiments.tasks import run_tasks
 
 TINY = {
     "algorithm": "batch_mean_reinforce",
@@ -194,7 +194,7 @@ def test_bad_sweep_files_are_one_line_errors(tmp_path, text, message):
 def test_cli_sweep_serial_and_its_errors(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
     write_sweep(tmp_path, seeds=[1], grid={"hyperparams.learning_rate": [1e-3]})
-    monkeypatch.setattr("sb3_robosoccer.tasks.ray_available", lambda: False)
+    monkeypatch.setattr("sb3_robosoccer.experiments.tasks.ray_available", lambda: False)
     result = CliRunner().invoke(app, ["sweep", "sweep.yaml", "--out", "out"])
     assert result.exit_code == 0, result.output
     assert 'Ray is not installed (pip install "sb3-robosoccer[distributed]"): running 1 trial serially' in (
@@ -266,7 +266,7 @@ def test_ray_gives_the_serial_numbers(serial_sweep, local_ray, tmp_path):
 def test_ray_retries_a_dead_worker_and_records_one_that_keeps_failing(local_ray, tmp_path):
     results = run_tasks(crash_once, [(str(tmp_path / "m"), 7), ("/", 8)], "ray", retries=1)
     assert results[0].value == 7 and results[1].value == 8
-    from sb3_robosoccer.sweep import run_trial
+    from sb3_robosoccer.experiments.sweep import run_trial
 
     bad = run_tasks(run_trial, [({"n_envs": 0}, str(tmp_path / "r"), "x", [], [10], 1)], "ray", retries=1)
     assert bad[0].error.startswith("ConfigError: ") and "n_envs: must be >= 1" in bad[0].error
@@ -283,7 +283,7 @@ def test_an_unreachable_address_is_one_line(tmp_path, monkeypatch):
 
 
 def test_reproduce_trains_its_seeds_through_the_same_path_on_ray(local_ray, tmp_path):
-    from sb3_robosoccer.protocol import reproduce
+    from sb3_robosoccer.experiments.protocol import reproduce
 
     (tmp_path / "tiny.yaml").write_text(yaml.safe_dump(TINY))
     kwargs = dict(

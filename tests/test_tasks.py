@@ -10,8 +10,8 @@ from pathlib import Path
 
 import pytest
 
-from sb3_robosoccer.config import ConfigError, build_config
-from sb3_robosoccer.tasks import BackendError, run_tasks
+from sb3_robosoccer.common.config import ConfigError, build_config
+from sb3_robosoccer.experiments.tasks import BackendError, run_tasks
 
 
 def square(x: int) -> int:
@@ -103,7 +103,7 @@ def test_process_workers_exit_when_their_caller_is_killed(tmp_path):
     pid_file = tmp_path / "worker.pid"
     code = (
         f"import sys; sys.path.insert(0, {str(Path(__file__).parent)!r}); "
-        "from test_tasks import record_and_sleep; from sb3_robosoccer.tasks import run_tasks; "
+        "from test_tasks import record_and_sleep; from sb3_robosoccer.experiments.tasks import run_tasks; "
         f"run_tasks(record_and_sleep, [({str(pid_file)!r}, 120.0)], 'process', jobs=1)"
     )
     caller = subprocess.Popen([sys.executable, "-c", code])

@@ -9,11 +9,11 @@ import pytest
 import yaml
 from typer.testing import CliRunner
 
-from sb3_robosoccer.cli import app
-from sb3_robosoccer.config import ConfigError
+from sb3_robosoccer.cli.app import app
+from sb3_robosoccer.common.config import ConfigError
 from sb3_robosoccer.envs.team_vec_env import RoboSoccerTeamVecEnv
 from sb3_robosoccer.reinforce import BatchMeanREINFORCE
-from sb3_robosoccer.training import build_env, load_train_config, parse_train_config, train
+from sb3_robosoccer.training.run import build_env, load_train_config, parse_train_config, train
 
 TINY_TEAM = {
     "algorithm": "batch_mean_reinforce",
@@ -94,9 +94,10 @@ TINY_PURSUERS = {
 
 
 def test_opponents_learn_against_the_default_model_and_are_evaluated_as_pursuers(tmp_path):
-    from sb3_robosoccer.domains import load_domain
-    from sb3_robosoccer.evaluation import BaselinePolicy, evaluate
-    from sb3_robosoccer.teams import state_policy
+    from sb3_robosoccer.agents.adapters import BaselinePolicy
+    from sb3_robosoccer.agents.opponents import state_policy
+    from sb3_robosoccer.evaluation.runner import evaluate
+    from sb3_robosoccer.sim.domains import load_domain
 
     config = parse_train_config(TINY_PURSUERS, "pursuers")
     assert config.n_slots == 10
@@ -111,8 +112,9 @@ def test_opponents_learn_against_the_default_model_and_are_evaluated_as_pursuers
 
 
 def test_straight_line_pursuers_evaluate_like_the_builtin_chase():
-    from sb3_robosoccer.domains import load_domain
-    from sb3_robosoccer.evaluation import BaselinePolicy, evaluate
+    from sb3_robosoccer.agents.adapters import BaselinePolicy
+    from sb3_robosoccer.evaluation.runner import evaluate
+    from sb3_robosoccer.sim.domains import load_domain
 
     builtin = evaluate(BaselinePolicy(), "dynamic", seeds=(10,), problems=30)
     external = evaluate(

@@ -8,9 +8,10 @@ from stable_baselines3 import PPO
 from stable_baselines3.common.vec_env import VecEnv
 
 from sb3_robosoccer import BatchMeanREINFORCE, World, baseline_actions, make_team_vec_env
-from sb3_robosoccer.domains import load_domain
-from sb3_robosoccer.evaluation import BaselinePolicy, evaluate_state
-from sb3_robosoccer.observation import observe
+from sb3_robosoccer.agents.adapters import BaselinePolicy
+from sb3_robosoccer.evaluation.runner import evaluate_state
+from sb3_robosoccer.sim.domains import load_domain
+from sb3_robosoccer.sim.observation import observe
 
 EXTERNAL = load_domain("dynamic").replace(obstacle_control="external")
 

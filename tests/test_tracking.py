@@ -1,4 +1,4 @@
-"""The tracker of partially observed entities (sb3_robosoccer.tracking)."""
+"""The tracker of partially observed entities (sb3_robosoccer.sim.tracking)."""
 
 from __future__ import annotations
 
@@ -9,12 +9,14 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from sb3_robosoccer.baselines import baseline_actions
-from sb3_robosoccer.domains import load_domain
-from sb3_robosoccer.evaluation import evaluate, make_policy, model_tracker
-from sb3_robosoccer.observation import observation_bounds, observe
-from sb3_robosoccer.tracking import EntityTracker, parse_tracking, tracking_settings
-from sb3_robosoccer.world import World
+from sb3_robosoccer.agents.adapters import model_tracker
+from sb3_robosoccer.evaluation.factory import make_policy
+from sb3_robosoccer.evaluation.runner import evaluate
+from sb3_robosoccer.sim.baselines import baseline_actions
+from sb3_robosoccer.sim.domains import load_domain
+from sb3_robosoccer.sim.observation import observation_bounds, observe
+from sb3_robosoccer.sim.tracking import EntityTracker, parse_tracking, tracking_settings
+from sb3_robosoccer.sim.world import World
 
 OWN, SLOT = 13, 13
 S = 2.0 / 9.0
@@ -143,7 +145,7 @@ def test_settings_are_checked():
 
 
 def test_a_model_acts_with_its_tracker_only_where_observation_is_partial(tmp_path):
-    from sb3_robosoccer.models import load_default_model
+    from sb3_robosoccer.agents.models import load_default_model
 
     model = load_default_model()
     model.robosoccer_tracking = {"gain": 0.2, "coast": 3}
@@ -167,8 +169,8 @@ def test_a_model_acts_with_its_tracker_only_where_observation_is_partial(tmp_pat
 def test_eval_names_a_model_file_with_broken_tracker_settings(tmp_path):
     from typer.testing import CliRunner
 
-    from sb3_robosoccer.cli import app
-    from sb3_robosoccer.models import load_default_model
+    from sb3_robosoccer.agents.models import load_default_model
+    from sb3_robosoccer.cli.app import app
 
     model = load_default_model()
     model.robosoccer_tracking = {"gain": 5}
@@ -184,7 +186,7 @@ def test_eval_names_a_model_file_with_broken_tracker_settings(tmp_path):
 def test_eval_says_when_the_model_sees_through_its_tracker(tmp_path):
     from typer.testing import CliRunner
 
-    from sb3_robosoccer.cli import app
+    from sb3_robosoccer.cli.app import app
 
     def run(domain):
         args = ["eval", "--domain", domain, "--problems", "1", "--seeds", "4", "--no-progress"]

@@ -8,7 +8,7 @@ from gymnasium.utils.env_checker import check_env
 
 from sb3_robosoccer import RoboSoccerEnv, load_domain, make_vec_env
 from sb3_robosoccer.envs.tracking import TrackEntities, VecTrackEntities
-from sb3_robosoccer.tracking import EntityTracker
+from sb3_robosoccer.sim.tracking import EntityTracker
 
 CONFIG = load_domain("agile_partial").replace(observation={"mode": "entities"}, horizon=30)
 

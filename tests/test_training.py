@@ -14,10 +14,10 @@ import torch as th
 import yaml
 from typer.testing import CliRunner
 
-from sb3_robosoccer.cli import app
-from sb3_robosoccer.config import ConfigError
+from sb3_robosoccer.cli.app import app
+from sb3_robosoccer.common.config import ConfigError
 from sb3_robosoccer.reinforce import BatchMeanREINFORCE
-from sb3_robosoccer.training import (
+from sb3_robosoccer.training.run import (
     LinearDecay,
     TrainingInterrupted,
     build_env,
@@ -451,8 +451,8 @@ def test_a_run_shorter_than_the_log_interval_still_logs_its_last_step(tmp_path):
 def test_a_config_can_train_one_policy_across_several_domains(tmp_path):
     from stable_baselines3 import PPO
 
-    from sb3_robosoccer.domains import load_domain
     from sb3_robosoccer.envs.multi_vec_env import MultiDomainVecEnv
+    from sb3_robosoccer.sim.domains import load_domain
 
     data = {
         "algorithm": "ppo",

@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 from conftest import build_state, world_with
 
-from sb3_robosoccer.baselines import baseline_actions
-from sb3_robosoccer.world import World
+from sb3_robosoccer.sim.baselines import baseline_actions
+from sb3_robosoccer.sim.world import World
 
 
 def step1(world: World, *actions):
@@ -63,7 +63,7 @@ def test_at_most_one_target_per_step():
 
 def test_the_one_target_per_step_rule_is_written_down():
     import sb3_robosoccer.envs.robosoccer_env as env_module
-    import sb3_robosoccer.world as world_module
+    import sb3_robosoccer.sim.world as world_module
 
     readme = (Path(__file__).resolve().parents[1] / "README.md").read_text(encoding="utf-8")
     for text in (world_module.__doc__, env_module.RoboSoccerEnv.__doc__, readme):
@@ -288,9 +288,9 @@ def test_reset_worlds_replaces_only_the_given_worlds():
 @pytest.mark.parametrize("reward", ["paper", "score"])
 def test_first_agent_scores_equal_k_full_steps(domain, reward):
     """score_first_agent moves the world once; K copies stepped in full give the same rewards."""
-    from sb3_robosoccer.baselines import baseline_actions
-    from sb3_robosoccer.domains import load_domain
-    from sb3_robosoccer.world import World, score_first_agent
+    from sb3_robosoccer.sim.baselines import baseline_actions
+    from sb3_robosoccer.sim.domains import load_domain
+    from sb3_robosoccer.sim.world import World, score_first_agent
 
     config = load_domain(domain).replace(reward={"mode": reward})
     world = World(config)
@@ -309,7 +309,7 @@ def test_first_agent_scores_equal_k_full_steps(domain, reward):
 
 
 def test_first_agent_scores_check_their_inputs():
-    from sb3_robosoccer.world import World, score_first_agent
+    from sb3_robosoccer.sim.world import World, score_first_agent
 
     world = World("dynamic")
     world.reset(0, np.arange(2))
@@ -322,10 +322,10 @@ def test_first_agent_scores_check_their_inputs():
 
 def test_first_agent_scores_with_external_opponents_and_many_worlds():
     """External opponents' actions, and a batch big enough for the parallel kernels."""
-    from sb3_robosoccer import kernels
-    from sb3_robosoccer.baselines import baseline_actions, pursuit_actions
-    from sb3_robosoccer.domains import load_domain
-    from sb3_robosoccer.world import World, score_first_agent
+    from sb3_robosoccer.sim import kernels
+    from sb3_robosoccer.sim.baselines import baseline_actions, pursuit_actions
+    from sb3_robosoccer.sim.domains import load_domain
+    from sb3_robosoccer.sim.world import World, score_first_agent
 
     B, K = kernels.PARALLEL_MIN_WORLDS + 2, 3
     for config in (load_domain("dynamic").replace(obstacle_control="external"), load_domain("agile")):

@@ -13,7 +13,7 @@ import yaml
 from typer.testing import CliRunner
 
 import sb3_robosoccer  # noqa: F401  (registers the ids)
-from sb3_robosoccer.cli import app
+from sb3_robosoccer.cli.app import app
 from sb3_robosoccer.envs.robosoccer_env import ENV_IDS
 
 ROOT = Path(__file__).resolve().parents[1]

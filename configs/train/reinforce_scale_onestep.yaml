@@ -3,7 +3,7 @@
 # branch learner at scale when the candidates are scored over one step
 # (robosoccer bench --sections training); reinforce_scale.yaml scores them over four.
 # One-step candidates are scored at about the cost of one world step
-# (sb3_robosoccer.world.score_first_agent); torch on two threads for the update.
+# (sb3_robosoccer.sim.world.score_first_agent); torch on two threads for the update.
 algorithm: batch_mean_reinforce
 domain: agile
 domain_overrides:

@@ -55,7 +55,7 @@ from stable_baselines3.common.type_aliases import GymEnv, Schedule
 from stable_baselines3.common.utils import obs_as_tensor
 from stable_baselines3.common.vec_env import VecEnv
 
-from sb3_robosoccer.actor_only import ActorOnlyAlgorithm, radial_clip, radial_predict
+from sb3_robosoccer.common.actor_only import ActorOnlyAlgorithm, radial_clip, radial_predict
 from sb3_robosoccer.dagger.policies import MlpPolicy
 from sb3_robosoccer.envs.multi_vec_env import MultiDomainVecEnv
 from sb3_robosoccer.envs.vec_env import RoboSoccerVecEnv

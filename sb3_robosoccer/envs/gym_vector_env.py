@@ -33,10 +33,10 @@ from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode
 from gymnasium.vector.utils import batch_space
 
-from sb3_robosoccer.domains import DomainConfig, load_domain
 from sb3_robosoccer.envs.robosoccer_env import choose_problem, joint_action, opponent_actions
-from sb3_robosoccer.observation import observation_bounds, observe
-from sb3_robosoccer.world import World
+from sb3_robosoccer.sim.domains import DomainConfig, load_domain
+from sb3_robosoccer.sim.observation import observation_bounds, observe
+from sb3_robosoccer.sim.world import World
 
 __all__ = ["RoboSoccerVectorEnv"]
 
@@ -171,7 +171,7 @@ class RoboSoccerVectorEnv(gym.vector.VectorEnv):
         if self.render_mode is None:
             gym.logger.warn("render() called without a render_mode; pass render_mode='rgb_array'")
             return None
-        from sb3_robosoccer.rendering import render_rgb
+        from sb3_robosoccer.viz.rendering import render_rgb
 
         return tuple(render_rgb(self.config, self.world.state, b) for b in range(self.num_envs))
 

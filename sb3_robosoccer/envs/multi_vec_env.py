@@ -26,9 +26,9 @@ from gymnasium import spaces
 from stable_baselines3.common.vec_env import VecEnv, VecMonitor
 from stable_baselines3.common.vec_env.base_vec_env import VecEnvIndices, VecEnvStepReturn
 
-from sb3_robosoccer.domains import DomainConfig, load_domain
 from sb3_robosoccer.envs.vec_env import RoboSoccerVecEnv
-from sb3_robosoccer.problems import largest_remainder
+from sb3_robosoccer.sim.domains import DomainConfig, load_domain
+from sb3_robosoccer.sim.problems import largest_remainder
 
 __all__ = ["MultiDomainVecEnv", "common_layout", "make_multi_vec_env"]
 

@@ -16,15 +16,15 @@ from gymnasium.utils import seeding
 from pettingzoo import ParallelEnv
 from pettingzoo.utils.wrappers import BaseParallelWrapper
 
-from sb3_robosoccer.domains import DomainConfig, load_domain
 from sb3_robosoccer.envs.robosoccer_env import choose_problem, render_with_trails
-from sb3_robosoccer.observation import (
+from sb3_robosoccer.sim.domains import DomainConfig, load_domain
+from sb3_robosoccer.sim.observation import (
     observation_bounds,
     observe,
     observe_opponents,
     opponent_observation_bounds,
 )
-from sb3_robosoccer.world import World, pursuit_rewards
+from sb3_robosoccer.sim.world import World, pursuit_rewards
 
 __all__ = ["RoboSoccerParallelEnv", "agent_names", "make_supersuit_vec_env", "opponent_names"]
 
@@ -45,7 +45,7 @@ class RoboSoccerParallelEnv(ParallelEnv):
     """
     ## Description
 
-    One world of a domain (:mod:`sb3_robosoccer.world`), every agent controlled: agent
+    One world of a domain (:mod:`sb3_robosoccer.sim.world`), every agent controlled: agent
     ``agent_i`` is agent ``i`` of the world, acting on its own observation (teammates in
     play, opponents and the targets other than its current one are obstacle entities),
     all acting at once. With ``obstacle_control: external`` in the domain the opponents
@@ -59,13 +59,13 @@ class RoboSoccerParallelEnv(ParallelEnv):
     ## Observation Spaces
 
     An agent: the domain's observation (any mode, partial observability included;
-    :mod:`sb3_robosoccer.observation`). An opponent: the opponents' egocentric layout
-    (:func:`sb3_robosoccer.observation.observe_opponents`).
+    :mod:`sb3_robosoccer.sim.observation`). An opponent: the opponents' egocentric layout
+    (:func:`sb3_robosoccer.sim.observation.observe_opponents`).
 
     ## Rewards
 
     An agent: the domain's reward (paper eq. 1 or the score reward). An opponent: the
-    pursuit reward (:func:`sb3_robosoccer.world.pursuit_rewards`): ``pursuit_contact``
+    pursuit reward (:func:`sb3_robosoccer.sim.world.pursuit_rewards`): ``pursuit_contact``
     per step that ends in contact with its agent, plus ``pursuit_progress`` per own step
     length of distance closed.
 
@@ -87,7 +87,7 @@ class RoboSoccerParallelEnv(ParallelEnv):
 
     ## Arguments
 
-    - ``domain``: a domain name, YAML path or :class:`~sb3_robosoccer.domains.DomainConfig`.
+    - ``domain``: a domain name, YAML path or :class:`~sb3_robosoccer.sim.domains.DomainConfig`.
     - ``render_mode``: ``None`` or ``"rgb_array"``.
 
     ## Version History

@@ -8,10 +8,10 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from sb3_robosoccer.baselines import baseline_actions, pursuit_actions
-from sb3_robosoccer.domains import DomainConfig, DomainError, load_domain
-from sb3_robosoccer.observation import observation_bounds, observe
-from sb3_robosoccer.world import StepEvents, World, WorldState, score_first_agent, transition
+from sb3_robosoccer.sim.baselines import baseline_actions, pursuit_actions
+from sb3_robosoccer.sim.domains import DomainConfig, DomainError, load_domain
+from sb3_robosoccer.sim.observation import observation_bounds, observe
+from sb3_robosoccer.sim.world import StepEvents, World, WorldState, score_first_agent, transition
 
 __all__ = [
     "ENV_IDS",
@@ -70,7 +70,7 @@ def joint_action(state: WorldState, actions: np.ndarray) -> np.ndarray:
 
 def opponent_actions(config: DomainConfig, state: WorldState) -> np.ndarray | None:
     """External opponents' actions in the single-agent envs: straight at their agents
-    (:func:`~sb3_robosoccer.baselines.pursuit_actions`); ``None`` for built-in motions."""
+    (:func:`~sb3_robosoccer.sim.baselines.pursuit_actions`); ``None`` for built-in motions."""
     return pursuit_actions(state) if config.obstacle_control == "external" else None
 
 
@@ -135,7 +135,7 @@ def render_with_trails(env: Any) -> np.ndarray | None:
         return None
     if env.world.state is None:
         raise RuntimeError("call reset() before render()")
-    from sb3_robosoccer.rendering import render_rgb
+    from sb3_robosoccer.viz.rendering import render_rgb
 
     return render_rgb(
         env.config,
@@ -205,7 +205,7 @@ class RoboSoccerEnv(gym.Env[np.ndarray, np.ndarray]):
     a disc of its own radius and top speed, must visit its sequence of targets in
     order while it keeps clear of circular obstacles (opponents) that stand still or
     chase an agent. The world is the batched simulator of
-    :mod:`sb3_robosoccer.world` with a batch of one; ``../shared/SPEC.md`` of the
+    :mod:`sb3_robosoccer.sim.world` with a batch of one; ``../shared/SPEC.md`` of the
     project defines every rule.
 
     A target is reached when the agent's centre is within ``r_t + r_a`` of it; then the
@@ -218,7 +218,7 @@ class RoboSoccerEnv(gym.Env[np.ndarray, np.ndarray]):
     and its teammates follow the straight-line baseline; the teammates in play, the
     opponents and the targets other than the current one are obstacle entities. External
     opponents (``obstacle_control: external``) go straight at their agents here
-    (:func:`~sb3_robosoccer.baselines.pursuit_actions`); the PettingZoo env and the team
+    (:func:`~sb3_robosoccer.sim.baselines.pursuit_actions`); the PettingZoo env and the team
     VecEnv let them be controlled.
 
     ## Action Space
@@ -232,7 +232,7 @@ class RoboSoccerEnv(gym.Env[np.ndarray, np.ndarray]):
 
     ``Box(low, high, (4 + 4N,), float32)`` in the paper mode (44 numbers for N = 10):
     ``[x_a, y_a, x_t, y_t] + N x [x_o, y_o, r_o, d_o]``, scaled to O(1); or the
-    egocentric relative mode. :mod:`sb3_robosoccer.observation` documents the layout,
+    egocentric relative mode. :mod:`sb3_robosoccer.sim.observation` documents the layout,
     the scaling and the padding; the bounds are tight.
 
     ## Rewards
@@ -240,7 +240,7 @@ class RoboSoccerEnv(gym.Env[np.ndarray, np.ndarray]):
     Paper eq. 1 per step: ``-alpha D(u, v) + sum_i g(D(u, o_i), r_i)`` over the N closest
     obstacle entities, with ``v`` the target that was current when the action was
     chosen; or the score-aligned reward (``reward.mode: score``). See
-    :class:`sb3_robosoccer.domains.RewardConfig`.
+    :class:`sb3_robosoccer.sim.domains.RewardConfig`.
 
     ## Starting State
 
@@ -267,7 +267,7 @@ class RoboSoccerEnv(gym.Env[np.ndarray, np.ndarray]):
     ## Arguments
 
     - ``domain``: ``"simple"`` (default), ``"dynamic"``, ``"large"``, the path to a domain
-      YAML file, a :class:`~sb3_robosoccer.domains.DomainConfig`, or a registered id.
+      YAML file, a :class:`~sb3_robosoccer.sim.domains.DomainConfig`, or a registered id.
     - ``render_mode``: ``None`` or ``"rgb_array"`` (the field, obstacles with keep-out
       rings, numbered targets, agents and their paths).
 

@@ -21,12 +21,12 @@ A truncation at the horizon is reported with ``TimeLimit.truncated``, as in SB3.
 
 **Opponents as the team** (``team="opponents"``, with ``obstacle_control: external``):
 the slots are the opponents of every world (``b * O + o``), with the opponents'
-observations and pursuit rewards (:func:`sb3_robosoccer.world.pursuit_rewards`); an
+observations and pursuit rewards (:func:`sb3_robosoccer.sim.world.pursuit_rewards`); an
 opponent is done when its agent is. The other team follows ``agent_policy`` (default:
 the straight-line baseline) or, when the agents are the team, ``opponent_policy``
-(default: :func:`~sb3_robosoccer.baselines.pursuit_actions`): any callable
+(default: :func:`~sb3_robosoccer.sim.baselines.pursuit_actions`): any callable
 ``state -> actions``, or an object with ``act(state)`` (a trained model through
-:class:`~sb3_robosoccer.evaluation.StatePolicy`).
+:class:`~sb3_robosoccer.agents.adapters.StatePolicy`).
 
 **Candidate scoring** (what BatchMeanREINFORCE needs): :meth:`score_actions` gives
 every slot's reward for each of its K candidate actions from the current state, nothing
@@ -50,17 +50,17 @@ from gymnasium import spaces
 from stable_baselines3.common.vec_env import VecEnv
 from stable_baselines3.common.vec_env.base_vec_env import VecEnvIndices, VecEnvStepReturn
 
-from sb3_robosoccer.baselines import baseline_actions, pursuit_actions
-from sb3_robosoccer.domains import DomainConfig, load_domain
 from sb3_robosoccer.envs.robosoccer_env import RoboSoccerEnv
 from sb3_robosoccer.envs.vec_env import SharedAttrs, WorldProblems, candidate_actions
-from sb3_robosoccer.observation import (
+from sb3_robosoccer.sim.baselines import baseline_actions, pursuit_actions
+from sb3_robosoccer.sim.domains import DomainConfig, load_domain
+from sb3_robosoccer.sim.observation import (
     observation_bounds,
     observe,
     observe_opponents,
     opponent_observation_bounds,
 )
-from sb3_robosoccer.world import StepEvents, World, WorldState, pursuit_rewards, transition
+from sb3_robosoccer.sim.world import StepEvents, World, WorldState, pursuit_rewards, transition
 
 __all__ = ["RoboSoccerTeamVecEnv", "make_team_vec_env"]
 
@@ -87,7 +87,7 @@ class RoboSoccerTeamVecEnv(WorldProblems, SharedAttrs, VecEnv):
     :param team: ``"agents"`` or ``"opponents"`` (needs ``obstacle_control: external``)
     :param agent_policy: with ``team="opponents"``, the agents' actions (default: the baseline)
     :param opponent_policy: with ``team="agents"`` and external opponents, theirs
-        (default: :func:`~sb3_robosoccer.baselines.pursuit_actions`)
+        (default: :func:`~sb3_robosoccer.sim.baselines.pursuit_actions`)
     :param render_mode: ``None`` or ``"rgb_array"`` (``get_images``: each slot's world)
     """
 
@@ -282,7 +282,7 @@ class RoboSoccerTeamVecEnv(WorldProblems, SharedAttrs, VecEnv):
     def get_images(self) -> Sequence[np.ndarray | None]:
         if self.render_mode != "rgb_array":
             return [None] * self.num_envs
-        from sb3_robosoccer.rendering import render_rgb
+        from sb3_robosoccer.viz.rendering import render_rgb
 
         images = [render_rgb(self.config, self.world.state, b) for b in range(self.n_worlds)]
         return [images[i // self.n_members] for i in range(self.num_envs)]

@@ -1,6 +1,6 @@
-"""The tracker of partially observed entities (:mod:`sb3_robosoccer.tracking`) as wrappers.
+"""The tracker of partially observed entities (:mod:`sb3_robosoccer.sim.tracking`) as wrappers.
 
-Evaluation applies a model's tracker itself (:class:`~sb3_robosoccer.evaluation.ModelPolicy`);
+Evaluation applies a model's tracker itself (:class:`~sb3_robosoccer.agents.adapters.ModelPolicy`);
 these wrappers give the same observations to anything that reads an env:
 
 >>> from sb3_robosoccer import RoboSoccerEnv, load_domain, make_vec_env
@@ -25,8 +25,8 @@ import numpy as np
 from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper
 from stable_baselines3.common.vec_env.base_vec_env import VecEnvStepReturn
 
-from sb3_robosoccer.kernels import ENTITY_OWN, ENTITY_SLOT
-from sb3_robosoccer.tracking import EntityTracker
+from sb3_robosoccer.sim.kernels import ENTITY_OWN, ENTITY_SLOT
+from sb3_robosoccer.sim.tracking import EntityTracker
 
 __all__ = ["TrackEntities", "VecTrackEntities"]
 
@@ -44,7 +44,7 @@ class TrackEntities(gym.ObservationWrapper):
     """A Gymnasium env's ``entities`` observations with the tracks in place of the detections.
 
     :param env: an env with the ``entities`` observation (13 + 13 S numbers)
-    :param gain: :class:`~sb3_robosoccer.tracking.EntityTracker`'s gain
+    :param gain: :class:`~sb3_robosoccer.sim.tracking.EntityTracker`'s gain
     :param coast: its steps of coasting
     :raises ValueError: another observation space, or settings that are not valid
     """
@@ -68,7 +68,7 @@ class VecTrackEntities(VecEnvWrapper):
     """An SB3 VecEnv's ``entities`` observations with the tracks in place of the detections.
 
     :param venv: a VecEnv with the ``entities`` observation (13 + 13 S numbers)
-    :param gain: :class:`~sb3_robosoccer.tracking.EntityTracker`'s gain
+    :param gain: :class:`~sb3_robosoccer.sim.tracking.EntityTracker`'s gain
     :param coast: its steps of coasting
     :raises ValueError: another observation space, or settings that are not valid
     """

@@ -21,7 +21,6 @@ from gymnasium.utils import seeding
 from stable_baselines3.common.vec_env import VecEnv, VecMonitor
 from stable_baselines3.common.vec_env.base_vec_env import VecEnvIndices, VecEnvStepReturn
 
-from sb3_robosoccer.domains import DomainConfig
 from sb3_robosoccer.envs.robosoccer_env import (
     RoboSoccerEnv,
     choose_problem,
@@ -31,8 +30,9 @@ from sb3_robosoccer.envs.robosoccer_env import (
     score_controlled,
     step_infos,
 )
-from sb3_robosoccer.observation import observation_bounds, observe
-from sb3_robosoccer.world import World, WorldState
+from sb3_robosoccer.sim.domains import DomainConfig
+from sb3_robosoccer.sim.observation import observation_bounds, observe
+from sb3_robosoccer.sim.world import World, WorldState
 
 __all__ = ["RoboSoccerVecEnv", "make_vec_env"]
 
@@ -197,7 +197,7 @@ class RoboSoccerVecEnv(WorldProblems, SharedAttrs, VecEnv):
     def get_images(self) -> Sequence[np.ndarray | None]:
         if self.render_mode != "rgb_array":
             return [None] * self.num_envs
-        from sb3_robosoccer.rendering import render_rgb
+        from sb3_robosoccer.viz.rendering import render_rgb
 
         return [render_rgb(self.config, self.world.state, b) for b in range(self.num_envs)]
 

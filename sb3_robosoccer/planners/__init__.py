@@ -1,7 +1,7 @@
 """Planners as team policies: RRT* / RRTConnect replanning (OMPL), ORCA, and the MPC reference.
 
-Each planner is a :class:`~sb3_robosoccer.evaluation.TeamPolicy`: called once per step
-with the observations and the :class:`~sb3_robosoccer.world.WorldState` of every world,
+Each planner is a :class:`~sb3_robosoccer.agents.adapters.TeamPolicy`: called once per step
+with the observations and the :class:`~sb3_robosoccer.sim.world.WorldState` of every world,
 it returns (B, A, 2) actions. Like the learned policy, it plans for each agent on its
 own, treating obstacles, teammates in play and unassigned targets as discs.
 
@@ -30,7 +30,7 @@ import typing
 from collections.abc import Sequence
 from typing import Any, Literal
 
-from sb3_robosoccer.domains import DomainConfig
+from sb3_robosoccer.sim.domains import DomainConfig
 
 __all__ = [
     "PLANNERS",

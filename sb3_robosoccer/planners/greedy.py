@@ -29,10 +29,10 @@ import time
 
 import numpy as np
 
-from sb3_robosoccer.baselines import baseline_actions
-from sb3_robosoccer.domains import DomainConfig
 from sb3_robosoccer.planners.mpc import MPCPolicy
-from sb3_robosoccer.world import WorldState
+from sb3_robosoccer.sim.baselines import baseline_actions
+from sb3_robosoccer.sim.domains import DomainConfig
+from sb3_robosoccer.sim.world import WorldState
 
 __all__ = ["GreedyPolicy", "heading_choices"]
 
@@ -46,7 +46,7 @@ def heading_choices(headings: int) -> np.ndarray:
 class GreedyPolicy(MPCPolicy):
     """The best of the straight line and H fixed headings after one step (module docstring).
 
-    :param domain: the domain (anything :func:`~sb3_robosoccer.domains.load_domain` takes)
+    :param domain: the domain (anything :func:`~sb3_robosoccer.sim.domains.load_domain` takes)
     :param headings: H, the full-speed headings besides the straight line (at least 1)
     :param terminal_weight: points per step length of route left after the step
     :raises ValueError: a parameter is out of range

@@ -1,7 +1,7 @@
 """Sampling model-predictive control with the world's own transition: an oracle reference.
 
 :class:`MPCPolicy` plans for every agent of every world by rolling candidate action
-sequences forward with :func:`sb3_robosoccer.world.transition`, the same step the
+sequences forward with :func:`sb3_robosoccer.sim.world.transition`, the same step the
 evaluation uses. It therefore knows the opponents' rules exactly (who chases whom, at
 what speed, and any other motion the world implements) and is **not a fair competitor**
 of the learned policy or the classical planners, which see only the current snapshot:
@@ -15,11 +15,11 @@ Per decision, for every agent in play that replans:
    none); and K - 2 headings at full speed, held for ``hold`` steps and then the rollout
    policy, evenly spaced around the circle from the target direction with a seeded
    random offset.
-2. **Rollouts**: one :class:`~sb3_robosoccer.world.WorldState` of R x K worlds (R
+2. **Rollouts**: one :class:`~sb3_robosoccer.sim.world.WorldState` of R x K worlds (R
    planning agents, each its world's copy K times: ``state.take``) stepped with one
    ``transition`` call per rollout step, all worlds, agents and candidates at once. In
    its copies only the planning agent follows the candidate; its **teammates are
-   predicted with the baseline** (:func:`~sb3_robosoccer.baselines.baseline_actions`,
+   predicted with the baseline** (:func:`~sb3_robosoccer.sim.baselines.baseline_actions`,
    straight at their current target), whatever they really do: every agent plans alone,
    decentralized, as the learned policy acts. Obstacles move by the world's rules.
    ``observed=slice(0, 0)``: the N-closest selection, the dearest part of a step, is
@@ -55,7 +55,7 @@ cross-entropy) cost about 0.2 ms per agent-step in a batch of 30 problems and 4-
 300 problems of a built-in domain on one core; larger settings and cross-entropy rounds
 did not score measurably better there.
 
-The policy never builds a :class:`~sb3_robosoccer.world.WorldState` by its fields (only
+The policy never builds a :class:`~sb3_robosoccer.sim.world.WorldState` by its fields (only
 ``take`` and array operations on the positions, progress and targets), so new opponent
 motions and state fields of the world reach its rollouts unchanged.
 """
@@ -69,9 +69,9 @@ from typing import Literal
 
 import numpy as np
 
-from sb3_robosoccer.baselines import baseline_actions
-from sb3_robosoccer.domains import DomainConfig, load_domain
-from sb3_robosoccer.world import WorldState, gather, transition
+from sb3_robosoccer.sim.baselines import baseline_actions
+from sb3_robosoccer.sim.domains import DomainConfig, load_domain
+from sb3_robosoccer.sim.world import WorldState, gather, transition
 
 __all__ = ["MPCPolicy", "TARGET_POINTS", "COLLISION_POINTS"]
 
@@ -130,7 +130,7 @@ class MPCPolicy:
     competitor of policies that see only observations. Teammates are predicted with the
     baseline (straight at their current target) in every agent's rollouts.
 
-    :param domain: the domain (anything :func:`~sb3_robosoccer.domains.load_domain` takes)
+    :param domain: the domain (anything :func:`~sb3_robosoccer.sim.domains.load_domain` takes)
     :param candidates: rollouts per agent and round, K >= 3: the baseline, the previous
         plan shifted (warm start) and K - 2 held headings
     :param horizon: rollout length, steps

@@ -5,10 +5,10 @@ collision avoidance" (ISRR 2009 / STAR 2011), following the logic of RVO2's
 ``Agent::computeNewVelocity`` (the reference implementation, Apache 2.0; no code of it
 is copied). Every agent of every world is planned in one compiled pass
 (``_orca_worlds``): for each agent its neighbours, half-planes and linear programs, in
-float64 and in the order written (no fast-math), as in :mod:`sb3_robosoccer.kernels`
+float64 and in the order written (no fast-math), as in :mod:`sb3_robosoccer.sim.kernels`
 (compiled on the first call after an install, about 3 s here, then cached on disk).
 The numpy implementation it replaced (array arithmetic over (agents, neighbours), the
-linear programs masked over agents) is kept in ``sb3_robosoccer.planners._orca_numpy``
+linear programs masked over agents) is kept in ``tests/orca_numpy.py``
 as the tests' reference: the two make the same decisions, bit for bit on the tested
 scenes.
 
@@ -20,7 +20,7 @@ Per agent and step:
    disc dead ahead, two agents head-on at rest) ORCA's optimum is to slow down in a
    straight line and stop at the disc; RVO2's examples break such equilibria with a tiny
    random perturbation of the preferred velocity, this one is fixed (deterministic).
-2. **Neighbours**: the agent's obstacle entities (:func:`~sb3_robosoccer.world.entity_distances`:
+2. **Neighbours**: the agent's obstacle entities (:func:`~sb3_robosoccer.sim.world.entity_distances`:
    every opponent, the teammates still in play, the targets other than its current one),
    each a disc, kept when its gap ``|p_a - p_o| - r_a - r_o`` is below ``neighbor_dist``;
    the ``max_neighbors`` closest by gap, ties broken by entity index.
@@ -97,10 +97,10 @@ from typing import Literal
 import numpy as np
 from numba import njit
 
-from sb3_robosoccer import kernels
-from sb3_robosoccer.domains import DomainConfig, load_domain
-from sb3_robosoccer.kernels import _insert
-from sb3_robosoccer.world import WorldState, entity_distances
+from sb3_robosoccer.sim import kernels
+from sb3_robosoccer.sim.domains import DomainConfig, load_domain
+from sb3_robosoccer.sim.kernels import _insert
+from sb3_robosoccer.sim.world import WorldState, entity_distances
 
 __all__ = ["STEP_SECONDS", "ORCAPolicy", "linear_program2", "linear_program3", "orca_lines"]
 
@@ -121,7 +121,7 @@ _CHASERS_IGNORE = 2
 
 # --- the compiled kernels ------------------------------------------------------------
 # One agent at a time, in float64 and in the order written (no fast-math): the same
-# arithmetic, operation for operation, as the numpy version in ``_orca_numpy``, so the
+# arithmetic, operation for operation, as the numpy version in ``tests/orca_numpy.py``, so the
 # two agree to the last bit (tested).
 
 
@@ -429,7 +429,7 @@ def _orca_worlds(
     """The ORCA actions (B, A, 2) of every agent of every world into ``actions``.
 
     :param ent_pos: (B, E, 2), ``ent_radius`` (B, E), ``dist`` and ``valid`` (B, A, E):
-        the obstacle entities (:func:`~sb3_robosoccer.world.entity_distances`)
+        the obstacle entities (:func:`~sb3_robosoccer.sim.world.entity_distances`)
     :param in_play: (B, A) agents not done (the others get zero actions)
     :param agent_vel: (B, A, 2) and ``obstacle_vel`` (B, O, 2): the estimated velocities
     :param pref: (B, A, 2) the preferred velocities
@@ -635,7 +635,7 @@ class ORCAPolicy:
     ``chasers="until_caught"`` or ``"ignore"``) score better there and are documented
     for comparison.
 
-    :param domain: the domain (anything :func:`~sb3_robosoccer.domains.load_domain` takes);
+    :param domain: the domain (anything :func:`~sb3_robosoccer.sim.domains.load_domain` takes);
         its target radius is used
     :param time_horizon: seconds ahead within which collisions with moving neighbours
         (teammates, chasing opponents) are avoided; ORCA's ``tau``

@@ -7,7 +7,7 @@ its own (decentralized): the other agents are discs frozen where they are now.
 
 What it plans
     A path in the field ``[0, length] x [0, width]`` (``config.field``) for the agent's
-    centre, among the agent's obstacle entities (:func:`~sb3_robosoccer.world.entity_distances`:
+    centre, among the agent's obstacle entities (:func:`~sb3_robosoccer.sim.world.entity_distances`:
     every opponent, every teammate in play, every target other than the current one), as
     they stand at this step (chasing opponents are planned around as static discs; the
     next step replans).
@@ -69,7 +69,7 @@ Fallback
     A decision with no exact path (none within the budget, or no free goal point) counts
     in :attr:`RRTStarPolicy.failures` and takes the ``fallback`` action: ``"straight"``
     (default) the straight-line baseline action
-    (:func:`~sb3_robosoccer.baselines.baseline_actions`), ``"approximate"`` OMPL's
+    (:func:`~sb3_robosoccer.sim.baselines.baseline_actions`), ``"approximate"`` OMPL's
     approximate path (the tree node closest to the goal) when there is one, else the
     straight line, or ``"stop"`` a zero action. Agents that are done get zero actions.
 
@@ -119,8 +119,8 @@ try:
 except ImportError as err:  # the optional [classical] extra is not installed
     raise ImportError('RRT* needs OMPL: pip install "sb3-robosoccer[classical]"') from err
 
-from sb3_robosoccer.domains import DomainConfig, load_domain
-from sb3_robosoccer.world import WorldState, entity_distances
+from sb3_robosoccer.sim.domains import DomainConfig, load_domain
+from sb3_robosoccer.sim.world import WorldState, entity_distances
 
 __all__ = ["RRTStarPolicy", "segment_free"]
 

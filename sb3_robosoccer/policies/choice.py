@@ -5,7 +5,7 @@ but chooses it among H + 1 moves (:func:`~sb3_robosoccer.planners.greedy.heading
 choice 0 is the straight line (the unit vector to the current target, read from the
 observation's ``dx_t, dy_t``), choices 1..H full-speed headings at the fixed angles
 ``2 pi (k - 1) / H``. Its scores (logits) of the choices, over the ``entities``
-observation (:mod:`sb3_robosoccer.observation`), are
+observation (:mod:`sb3_robosoccer.sim.observation`), are
 
     s(o) = psi(own) + max_e phi(own, slot_e),
 
@@ -26,7 +26,7 @@ by cross-entropy onto the move nearest the expert's label
 (:class:`~sb3_robosoccer.planners.greedy.GreedyPolicy` over the same headings) every
 label is exactly one of the moves. It has no value function and no Gaussian, so PPO and
 BatchMeanREINFORCE do not train it. ``save``/``load``/``predict`` are SB3's; the fast
-numpy path (:class:`~sb3_robosoccer.inference.FastPolicy`) does not cover it, and team
+numpy path (:class:`~sb3_robosoccer.agents.inference.FastPolicy`) does not cover it, and team
 evaluation uses ``predict``, which runs in blocks of :data:`INFERENCE_ENTITIES` entity slots.
 
 ``clearance=True`` adds, per entity, the one-step geometry the planner scores: for every
@@ -54,11 +54,11 @@ from stable_baselines3.common.policies import BasePolicy
 from stable_baselines3.common.type_aliases import PyTorchObs, Schedule
 from torch import nn
 
-from sb3_robosoccer.kernels import ENTITY_OWN, ENTITY_SLOT
-from sb3_robosoccer.observation import STEPS_PER_SECOND
 from sb3_robosoccer.planners.greedy import heading_choices
 from sb3_robosoccer.policies.extractors import _slots_of
 from sb3_robosoccer.policies.residual import TARGET_INDICES
+from sb3_robosoccer.sim.kernels import ENTITY_OWN, ENTITY_SLOT
+from sb3_robosoccer.sim.observation import STEPS_PER_SECOND
 
 __all__ = ["POOLINGS", "REGRET_CLIP", "HeadingChoicePolicy", "regrets"]
 
@@ -205,7 +205,7 @@ class HeadingChoicePolicy(BasePolicy):
 
     #: The policy scores observations of any number of entity slots (13 own numbers, then
     #: slots of 13), not only its observation space's: evaluation shows it every entity of
-    #: the domain it runs on (:func:`~sb3_robosoccer.evaluation.domain_for_model`).
+    #: the domain it runs on (:func:`~sb3_robosoccer.agents.adapters.domain_for_model`).
     any_entity_slots = True
 
     def obs_to_tensor(self, observation: Any) -> tuple[PyTorchObs, bool]:

@@ -1,7 +1,7 @@
 """Features extractors over the ``entities`` observation: sets and graphs of entities.
 
 Each is an SB3 :class:`~stable_baselines3.common.torch_layers.BaseFeaturesExtractor` of
-the flat ``entities`` observation (:mod:`sb3_robosoccer.observation`): the agent's own
+the flat ``entities`` observation (:mod:`sb3_robosoccer.sim.observation`): the agent's own
 13 features, then S slots of 13 features each, the last a mask. The number of slots is
 read off the observation space, and nothing in the networks depends on it, so a policy
 trained with S slots runs on observations of any other S (train small, test big) once
@@ -35,7 +35,7 @@ import torch as th
 from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
 from torch import nn
 
-from sb3_robosoccer.kernels import ENTITY_OWN, ENTITY_SLOT
+from sb3_robosoccer.sim.kernels import ENTITY_OWN, ENTITY_SLOT
 
 __all__ = ["DeepSetsExtractor", "EntityAttentionExtractor", "EntityGraphExtractor", "split_entities"]
 

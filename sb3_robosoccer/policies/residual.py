@@ -31,7 +31,7 @@ from stable_baselines3.common.type_aliases import PyTorchObs, Schedule
 __all__ = ["TARGET_INDICES", "StraightLineResidualPolicy"]
 
 #: Where ``dx_t, dy_t`` (the current target relative to the agent) sit, per observation
-#: mode (:mod:`sb3_robosoccer.observation`); the ``paper`` mode has absolute positions.
+#: mode (:mod:`sb3_robosoccer.sim.observation`); the ``paper`` mode has absolute positions.
 TARGET_INDICES = {"relative": (2, 3), "entities": (6, 7)}
 
 

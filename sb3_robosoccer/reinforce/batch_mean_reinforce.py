@@ -15,7 +15,7 @@ from stable_baselines3.common.type_aliases import GymEnv, MaybeCallback, Schedul
 from stable_baselines3.common.utils import obs_as_tensor, safe_mean
 from stable_baselines3.common.vec_env import VecEnv
 
-from sb3_robosoccer.actor_only import ActorOnlyAlgorithm, radial_clip, radial_predict
+from sb3_robosoccer.common.actor_only import ActorOnlyAlgorithm, radial_clip, radial_predict
 from sb3_robosoccer.reinforce.buffers import (
     BatchMeanSamples,
     BranchRolloutBuffer,

@@ -1,0 +1,1 @@
+"""Pictures: frames, plots and animations of episodes, and figures of results (matplotlib, Agg)."""
