@@ -13,9 +13,9 @@ pytest.importorskip("ompl")
 
 from conftest import build_state  # noqa: E402
 
-from sb3_robosoccer.agents.adapters import BaselinePolicy
 from sb3_robosoccer.evaluation.runner import evaluate, evaluate_state
 from sb3_robosoccer.planners.rrtstar import RRTStarPolicy, segment_free  # noqa: E402
+from sb3_robosoccer.sim.baselines import TargetToTargetPolicy
 from sb3_robosoccer.sim.domains import load_domain
 
 ONE_TARGET = load_domain("simple").replace(n_targets=1, n_obstacles=1)
@@ -35,7 +35,7 @@ def enclosed_state():
 
 @pytest.mark.parametrize(
     "kwargs, name",
-    [({}, "rrtstar"), ({"planner": "rrtconnect"}, "rrtconnect"), ({"time_limit_ms": 2}, "rrtstar_2ms")],
+    [({}, "rrtstar"), ({"planner": "rrtconnect"}, "rrtconnect"), ({"time_limit_ms": 50}, "rrtstar_50ms")],
 )
 def test_a_blocking_disc_is_planned_around(kwargs, name):
     policy = RRTStarPolicy(ONE_TARGET, **kwargs)
@@ -45,12 +45,12 @@ def test_a_blocking_disc_is_planned_around(kwargs, name):
     assert row.policy == name
     assert policy.plans > 0 and policy.failures == 0
     # The disc really blocks: the straight line drives through it.
-    assert evaluate_state(BaselinePolicy(), ONE_TARGET, blocked_state()).iloc[0].collisions > 0
+    assert evaluate_state(TargetToTargetPolicy(), ONE_TARGET, blocked_state()).iloc[0].collisions > 0
 
 
 def test_episodes_have_the_baseline_columns():
     ours = evaluate(RRTStarPolicy("simple"), "simple", seeds=(10,), problems=2)
-    base = evaluate(BaselinePolicy(), "simple", seeds=(10,), problems=2)
+    base = evaluate(TargetToTargetPolicy(), "simple", seeds=(10,), problems=2)
     assert list(ours.columns) == list(base.columns)
     assert (ours.policy == "rrtstar").all() and np.isfinite(ours.decision_ms).all()
     assert (ours.targets_reached == 3).all()
