@@ -41,10 +41,9 @@ import pandas as pd
 import torch as th
 
 from sb3_robosoccer import make_vec_env
-from sb3_robosoccer.agents.adapters import BaselinePolicy
 from sb3_robosoccer.evaluation.results import describe, paired_differences, write_csv
 from sb3_robosoccer.evaluation.runner import evaluate
-from sb3_robosoccer.sim.baselines import baseline_actions
+from sb3_robosoccer.sim.baselines import TargetToTargetPolicy, baseline_actions
 from sb3_robosoccer.sim.domains import DomainConfig, load_domain
 
 WORLDS = 256
@@ -229,7 +228,7 @@ def main() -> None:
         config = domain(name, args.obs)
         episodes = pd.concat(
             [
-                evaluate(BaselinePolicy(), config, seeds=seeds, problems=args.problems).assign(
+                evaluate(TargetToTargetPolicy(), config, seeds=seeds, problems=args.problems).assign(
                     policy="baseline"
                 ),
                 evaluate(student, config, seeds=seeds, problems=args.problems).assign(policy="student"),

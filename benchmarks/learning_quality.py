@@ -22,10 +22,11 @@ from pathlib import Path
 import pandas as pd
 import torch as th
 
-from sb3_robosoccer.agents.adapters import BaselinePolicy, ModelPolicy, domain_for_model
+from sb3_robosoccer.agents.adapters import ModelPolicy, domain_for_model
 from sb3_robosoccer.common.config import plain
 from sb3_robosoccer.common.fileio import atomic_path
 from sb3_robosoccer.evaluation.runner import evaluate
+from sb3_robosoccer.sim.baselines import TargetToTargetPolicy
 from sb3_robosoccer.training.run import (
     ALGORITHMS,
     build_env,
@@ -82,7 +83,7 @@ def main(argv: list[str] | None = None) -> int:
 
     if "baseline" in only:
         for domain in ("simple", "dynamic", "large"):
-            frame = evaluate(BaselinePolicy(), domain, seeds=[args.eval_seed], problems=args.problems)
+            frame = evaluate(TargetToTargetPolicy(), domain, seeds=[args.eval_seed], problems=args.problems)
             rows.append({"policy": "baseline", "domain": domain, **frame[METRICS].mean().to_dict()})
     if "untrained" in only:
         config = load_train_config(builtin_train_config("default"), [f"seed={args.seed}"])

@@ -20,10 +20,10 @@ from pathlib import Path
 
 import pandas as pd
 
-from sb3_robosoccer.agents.adapters import BaselinePolicy
 from sb3_robosoccer.evaluation.results import describe, paired_differences, write_csv
 from sb3_robosoccer.evaluation.runner import evaluate
 from sb3_robosoccer.planners.mpc import MPCPolicy
+from sb3_robosoccer.sim.baselines import TargetToTargetPolicy
 
 #: (horizon, hold, candidates): the default first, then shorter horizons and fewer candidates.
 VARIANTS = ((20, 5, 18), (10, 5, 18), (5, 5, 18), (1, 1, 18), (20, 1, 18), (20, 5, 8))
@@ -39,7 +39,7 @@ def main() -> None:
     seeds = [int(s) for s in args.seeds.split(",")]
     rows = []
     for domain in args.domains.split(","):
-        base = evaluate(BaselinePolicy(), domain, seeds=seeds, problems=args.problems).assign(
+        base = evaluate(TargetToTargetPolicy(), domain, seeds=seeds, problems=args.problems).assign(
             policy="baseline"
         )
         default_gain = None

@@ -247,12 +247,12 @@ def test_curves_on_tiny_runs(tmp_path):
 
 
 def test_evaluate_rejects_seeds_beyond_int64():
-    from sb3_robosoccer.agents.adapters import BaselinePolicy
     from sb3_robosoccer.evaluation.runner import evaluate
+    from sb3_robosoccer.sim.baselines import TargetToTargetPolicy
 
     with pytest.raises(ValueError, match="out of range"):
-        evaluate(BaselinePolicy(), "simple", seeds=[2**63], problems=1)
-    assert len(evaluate(BaselinePolicy(), "simple", seeds=[2**63 - 1], problems=1)) == 1
+        evaluate(TargetToTargetPolicy(), "simple", seeds=[2**63], problems=1)
+    assert len(evaluate(TargetToTargetPolicy(), "simple", seeds=[2**63 - 1], problems=1)) == 1
 
 
 @pytest.mark.parametrize("command", ["eval", "compare-baseline"])

@@ -7,15 +7,16 @@ import pandas as pd
 import pytest
 
 from sb3_robosoccer import make_vec_env
-from sb3_robosoccer.agents.adapters import BaselinePolicy, ModelPolicy, domain_for_model
+from sb3_robosoccer.agents.adapters import ModelPolicy, domain_for_model
 from sb3_robosoccer.evaluation.runner import evaluate
 from sb3_robosoccer.reinforce import BatchMeanREINFORCE
+from sb3_robosoccer.sim.baselines import TargetToTargetPolicy
 from sb3_robosoccer.sim.domains import load_domain
 
 
 def test_baseline_reaches_every_target_without_obstacles():
     domain = load_domain("large").replace(n_obstacles=0, horizon=1000)  # 10 targets each need time
-    frame = evaluate(BaselinePolicy(), domain, seeds=[10], problems=10)
+    frame = evaluate(TargetToTargetPolicy(), domain, seeds=[10], problems=10)
     assert (frame.targets_reached == frame.targets_assigned).all()
     assert (frame.targets_assigned == 30).all()
     assert (frame.score == 10 * frame.targets_reached - frame.collisions).all()
@@ -23,7 +24,7 @@ def test_baseline_reaches_every_target_without_obstacles():
 
 
 def test_columns_and_one_row_per_problem():
-    frame = evaluate(BaselinePolicy(), "dynamic", seeds=[10, 11], problems=3)
+    frame = evaluate(TargetToTargetPolicy(), "dynamic", seeds=[10, 11], problems=3)
     assert len(frame) == 6 and frame.seed.tolist() == [10, 10, 10, 11, 11, 11]
     assert frame.problem.tolist() == [0, 1, 2, 0, 1, 2]
     assert (frame.collisions <= 3 * 200).all()
@@ -45,7 +46,7 @@ def test_a_model_runs_on_every_domain_with_its_observation_settings():
 
 def test_zero_problems_is_an_error():
     with pytest.raises(ValueError, match="problems"):
-        evaluate(BaselinePolicy(), "simple", problems=0)
+        evaluate(TargetToTargetPolicy(), "simple", problems=0)
 
 
 def test_metrics_of_a_hand_built_episode():
@@ -59,7 +60,7 @@ def test_metrics_of_a_hand_built_episode():
 
     state = build_state([[1.0, 3.0]], [[3.0, 3.0]], obstacle_pos=[[2.0, 3.0]], obstacle_radius=[0.2])
     domain = load_domain("simple").replace(n_targets=1, n_obstacles=1)
-    frame = evaluate_state(BaselinePolicy(), domain, state)
+    frame = evaluate_state(TargetToTargetPolicy(), domain, state)
     row = frame.iloc[0]
     assert (row.collisions, row.targets_reached, row.targets_assigned, row.steps) == (3, 1, 1, 9)
     assert row.score == 10 * 1 - 3 and not row.success
@@ -69,9 +70,9 @@ def test_metrics_of_a_hand_built_episode():
 
 def test_chunks_give_the_same_episodes_and_one_progress_bar():
     calls = []
-    whole = evaluate(BaselinePolicy(), "dynamic", seeds=[10, 11], problems=5)
+    whole = evaluate(TargetToTargetPolicy(), "dynamic", seeds=[10, 11], problems=5)
     chunked = evaluate(
-        BaselinePolicy(), "dynamic", seeds=[10, 11], problems=5, chunk_size=3,
+        TargetToTargetPolicy(), "dynamic", seeds=[10, 11], problems=5, chunk_size=3,
         progress=lambda done, total: calls.append((done, total)),
     )  # fmt: skip
     cols = [c for c in whole.columns if c != "decision_ms"]
@@ -85,8 +86,10 @@ def test_chunks_give_the_same_episodes_and_one_progress_bar():
 
 
 def test_chunked_trajectories_match():
-    _, whole = evaluate(BaselinePolicy(), "simple", seeds=[10], problems=3, trajectories=True)
-    _, chunked = evaluate(BaselinePolicy(), "simple", seeds=[10], problems=3, trajectories=True, chunk_size=2)
+    _, whole = evaluate(TargetToTargetPolicy(), "simple", seeds=[10], problems=3, trajectories=True)
+    _, chunked = evaluate(
+        TargetToTargetPolicy(), "simple", seeds=[10], problems=3, trajectories=True, chunk_size=2
+    )
     pd.testing.assert_frame_equal(whole, chunked)
 
 

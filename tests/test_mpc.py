@@ -8,12 +8,12 @@ import numpy as np
 import pytest
 from conftest import build_state, rollout
 
-from sb3_robosoccer.agents.adapters import BaselinePolicy
 from sb3_robosoccer.evaluation.factory import make_policy
 from sb3_robosoccer.evaluation.runner import evaluate, evaluate_state
 from sb3_robosoccer.planners import make_planner, planner_options
 from sb3_robosoccer.planners.mpc import MPCPolicy, hash_uniform, remaining_route
 from sb3_robosoccer.sim import world as world_module
+from sb3_robosoccer.sim.baselines import TargetToTargetPolicy
 from sb3_robosoccer.sim.domains import load_domain
 from sb3_robosoccer.sim.world import World
 
@@ -65,7 +65,7 @@ def test_it_plans_with_the_worlds_transition(monkeypatch):
     # rollouts (the world's own step) see it and go around from the first steps on.
     state = build_state([[1.0, 3.0]], [[5.0, 3.0]], obstacle_pos=[[2.5, 3.0]], obstacle_radius=[0.4])
     domain = load_domain("simple").replace(n_targets=1, n_obstacles=1)
-    assert evaluate_state(BaselinePolicy(), domain, state).iloc[0].collisions > 0
+    assert evaluate_state(TargetToTargetPolicy(), domain, state).iloc[0].collisions > 0
     calls = []
     real = world_module.transition
 
@@ -84,7 +84,7 @@ def test_it_plans_with_the_worlds_transition(monkeypatch):
 
 def test_no_worse_than_the_baseline_in_the_dynamic_domain():
     mpc = evaluate(MPCPolicy("dynamic", candidates=8, horizon=10), "dynamic", seeds=(5,), problems=3)
-    base = evaluate(BaselinePolicy(), "dynamic", seeds=(5,), problems=3)
+    base = evaluate(TargetToTargetPolicy(), "dynamic", seeds=(5,), problems=3)
     assert mpc.score.sum() >= base.score.sum()
     assert (mpc.policy == "mpc").all() and (mpc.decision_ms > 0).all()
 

@@ -9,9 +9,9 @@ import pytest
 from conftest import build_state
 from conftest import rollout as shared_rollout
 
-from sb3_robosoccer.agents.adapters import BaselinePolicy
 from sb3_robosoccer.evaluation.runner import evaluate, evaluate_state
 from sb3_robosoccer.planners.orca import ORCAPolicy, linear_program2, linear_program3, orca_lines
+from sb3_robosoccer.sim.baselines import TargetToTargetPolicy
 from sb3_robosoccer.sim.domains import load_domain
 from sb3_robosoccer.sim.world import World, WorldState
 
@@ -144,7 +144,7 @@ def head_on():
 
 def test_head_on_crossing_stays_apart_and_reaches_every_target():
     state, domain = head_on()
-    baseline = evaluate_state(BaselinePolicy(), domain, state).iloc[0]
+    baseline = evaluate_state(TargetToTargetPolicy(), domain, state).iloc[0]
     assert baseline.collisions > 0  # the case is real
     row = evaluate_state(ORCAPolicy(domain), domain, state).iloc[0]
     assert row.collisions == 0 and row.min_clearance >= 0
@@ -154,7 +154,7 @@ def test_head_on_crossing_stays_apart_and_reaches_every_target():
 def test_agent_goes_around_a_static_disc():
     state = build_state([[1.0, 3.0]], [[5.0, 3.0]], obstacle_pos=[[3.0, 3.0]], obstacle_radius=[0.4])
     domain = load_domain("simple").replace(n_targets=1, n_obstacles=1)
-    assert evaluate_state(BaselinePolicy(), domain, state).iloc[0].collisions > 0
+    assert evaluate_state(TargetToTargetPolicy(), domain, state).iloc[0].collisions > 0
     row = evaluate_state(ORCAPolicy(domain), domain, state).iloc[0]
     assert row.collisions == 0 and row.min_clearance >= 0
     assert row.targets_reached == 1 and row.steps < 40
@@ -171,7 +171,7 @@ def test_exact_symmetry_is_an_equilibrium_without_the_symmetry_break():
 
 def test_episodes_have_the_baselines_columns():
     orca = evaluate(ORCAPolicy("simple"), "simple", seeds=(10,), problems=2)
-    base = evaluate(BaselinePolicy(), "simple", seeds=(10,), problems=2)
+    base = evaluate(TargetToTargetPolicy(), "simple", seeds=(10,), problems=2)
     assert list(orca.columns) == list(base.columns)
     assert (orca.policy == "orca").all() and len(orca) == 2
     assert np.isfinite(orca.decision_ms).all()

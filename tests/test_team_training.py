@@ -94,9 +94,9 @@ TINY_PURSUERS = {
 
 
 def test_opponents_learn_against_the_default_model_and_are_evaluated_as_pursuers(tmp_path):
-    from sb3_robosoccer.agents.adapters import BaselinePolicy
     from sb3_robosoccer.agents.opponents import state_policy
     from sb3_robosoccer.evaluation.runner import evaluate
+    from sb3_robosoccer.sim.baselines import TargetToTargetPolicy
     from sb3_robosoccer.sim.domains import load_domain
 
     config = parse_train_config(TINY_PURSUERS, "pursuers")
@@ -105,20 +105,20 @@ def test_opponents_learn_against_the_default_model_and_are_evaluated_as_pursuers
     assert result.num_timesteps == 2 * 8 * 10
     domain = load_domain("dynamic").replace(obstacle_control="external")
     learned = state_policy(result.model_path, domain, "opponents")
-    episodes = evaluate(BaselinePolicy(), domain, seeds=(10,), problems=5, opponents=learned)
+    episodes = evaluate(TargetToTargetPolicy(), domain, seeds=(10,), problems=5, opponents=learned)
     assert len(episodes) == 5 and (episodes.targets_reached >= 0).all()
     with pytest.raises(ValueError, match="not an opponents' model"):
         state_policy("default", domain, "opponents")
 
 
 def test_straight_line_pursuers_evaluate_like_the_builtin_chase():
-    from sb3_robosoccer.agents.adapters import BaselinePolicy
     from sb3_robosoccer.evaluation.runner import evaluate
+    from sb3_robosoccer.sim.baselines import TargetToTargetPolicy
     from sb3_robosoccer.sim.domains import load_domain
 
-    builtin = evaluate(BaselinePolicy(), "dynamic", seeds=(10,), problems=30)
+    builtin = evaluate(TargetToTargetPolicy(), "dynamic", seeds=(10,), problems=30)
     external = evaluate(
-        BaselinePolicy(), load_domain("dynamic").replace(obstacle_control="external"), (10,), 30
+        TargetToTargetPolicy(), load_domain("dynamic").replace(obstacle_control="external"), (10,), 30
     )
     for metric in ("targets_reached", "collisions", "steps"):
         np.testing.assert_array_equal(builtin[metric], external[metric])

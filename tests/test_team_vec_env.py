@@ -8,8 +8,8 @@ from stable_baselines3 import PPO
 from stable_baselines3.common.vec_env import VecEnv
 
 from sb3_robosoccer import BatchMeanREINFORCE, World, baseline_actions, make_team_vec_env
-from sb3_robosoccer.agents.adapters import BaselinePolicy
 from sb3_robosoccer.evaluation.runner import evaluate_state
+from sb3_robosoccer.sim.baselines import TargetToTargetPolicy
 from sb3_robosoccer.sim.domains import load_domain
 from sb3_robosoccer.sim.observation import observe
 
@@ -38,7 +38,7 @@ def test_the_baseline_through_the_team_vec_env_matches_the_decentralized_evaluat
     env = make_team_vec_env("dynamic", n_envs=6, seed=10)
     env.reset()
     start = team_state(env)
-    episodes = evaluate_state(BaselinePolicy(), "dynamic", start)
+    episodes = evaluate_state(TargetToTargetPolicy(), "dynamic", start)
     A = 3
     targets, collisions = np.zeros(6), np.zeros(6)
     ended = np.zeros(6 * A, dtype=bool)

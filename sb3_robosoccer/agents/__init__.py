@@ -1,11 +1,9 @@
-"""What acts on a world at run time: the adapters of the baseline, SB3 models and planners
-to one team-policy protocol, model files, fast inference, and opponent models."""
+"""What acts on a world at run time: SB3 models as team policies (the protocol of
+:mod:`sb3_robosoccer.sim.policy`), model files, fast inference, and opponent models."""
 
 from sb3_robosoccer.agents.adapters import (
     ENTITY_SLOTS,
-    BaselinePolicy,
     ModelPolicy,
-    StatePolicy,
     TeamPolicy,
     any_entity_slots,
     domain_for_model,
@@ -15,9 +13,7 @@ from sb3_robosoccer.agents.adapters import (
 
 __all__ = [
     "ENTITY_SLOTS",
-    "BaselinePolicy",
     "ModelPolicy",
-    "StatePolicy",
     "TeamPolicy",
     "any_entity_slots",
     "domain_for_model",

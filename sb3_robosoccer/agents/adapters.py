@@ -1,33 +1,32 @@
-"""The run-time adapters: a baseline, an SB3 model or a planner, acting for every agent.
+"""SB3 models as team policies, with the observation settings and tracker they act with.
 
-Everything that acts in a team evaluation is a :class:`TeamPolicy`: called once a step
-for the whole batch with every agent's observation (``(B, A, D)``) and the world's state,
-it returns every agent's action (``(B, A, 2)``). :class:`StatePolicy` turns a team policy
-into ``act(state)``, the form :func:`~sb3_robosoccer.sim.episode.record_episode` and the
-team VecEnv's teammates and opponents drive. :func:`domain_for_model` gives a model the
-observation settings it was trained with, and :func:`model_tracker` the tracker it acts with.
+Everything that acts on a world is a :class:`~sb3_robosoccer.sim.policy.TeamPolicy`
+(``act(state)``, and ``policy(obs, state)`` where the caller has the observations): the
+straight-line baseline (:class:`~sb3_robosoccer.sim.baselines.TargetToTargetPolicy`),
+every planner (:mod:`sb3_robosoccer.planners`), and an SB3 model through
+:class:`ModelPolicy`. :func:`domain_for_model` gives a model the observation settings it
+was trained with, and :func:`model_tracker` the tracker it acts with.
+:func:`~sb3_robosoccer.evaluation.factory.make_policy` builds any of them by kind.
 """
 
 from __future__ import annotations
 
 import dataclasses
 from collections.abc import Callable
-from typing import Any, Protocol
+from typing import Any
 
 import numpy as np
 import torch as th
 
-from sb3_robosoccer.sim.baselines import baseline_actions
-from sb3_robosoccer.sim.domains import DomainConfig, ObservationConfig, load_domain
-from sb3_robosoccer.sim.observation import observation_size, observe
+from sb3_robosoccer.sim.domains import DomainConfig, ObservationConfig, domain_config
+from sb3_robosoccer.sim.observation import observation_size
+from sb3_robosoccer.sim.policy import ObservingPolicy, TeamPolicy
 from sb3_robosoccer.sim.tracking import EntityTracker, tracking_settings
-from sb3_robosoccer.sim.world import WorldState, entity_distances
+from sb3_robosoccer.sim.world import WorldState
 
 __all__ = [
     "ENTITY_SLOTS",
-    "BaselinePolicy",
     "ModelPolicy",
-    "StatePolicy",
     "TeamPolicy",
     "any_entity_slots",
     "domain_for_model",
@@ -36,24 +35,7 @@ __all__ = [
 ]
 
 
-class TeamPolicy(Protocol):
-    """Acts for every agent of every world: ``(obs (B, A, D), state) -> actions (B, A, 2)``."""
-
-    name: str
-
-    def __call__(self, obs: np.ndarray, state: WorldState) -> np.ndarray: ...
-
-
-class BaselinePolicy:
-    """The straight-line target-to-target heuristic."""
-
-    name = "baseline"
-
-    def __call__(self, obs: np.ndarray, state: WorldState) -> np.ndarray:
-        return baseline_actions(state)
-
-
-class ModelPolicy:
+class ModelPolicy(ObservingPolicy):
     """An SB3 model (BatchMeanREINFORCE, PPO, ...) applied to every agent's observation.
 
     Deterministic actions of a model the fast path reproduces (an MLP policy on a flat
@@ -70,6 +52,9 @@ class ModelPolicy:
         their first step (``state.t == 0``) restarting (an
         :class:`~sb3_robosoccer.sim.tracking.EntityTracker`: the calls must follow the
         episodes step by step)
+    :param config: the domain the model observes, with the model's observation settings
+        (:func:`domain_for_model`), which :meth:`act` needs; a caller that gives the
+        observations itself (``policy(obs, state)``) need not give it
     """
 
     def __init__(
@@ -79,10 +64,11 @@ class ModelPolicy:
         deterministic: bool = True,
         normalize: Callable[[np.ndarray], np.ndarray] | None = None,
         tracker: Callable[[np.ndarray, np.ndarray], np.ndarray] | None = None,
+        config: DomainConfig | None = None,
     ) -> None:
         from sb3_robosoccer.agents.inference import FastPolicy
 
-        self.model, self.name, self.deterministic = model, name, deterministic
+        self.model, self.name, self.deterministic, self.config = model, name, deterministic, config
         self.normalize, self.tracker = normalize, tracker
         self._from_model = FastPolicy.from_model
         self.fast: Any = None  # the FastPolicy, or None: predict
@@ -123,21 +109,6 @@ class ModelPolicy:
         with th.no_grad():
             actions, _ = self.model.predict(flat, deterministic=self.deterministic)
         return np.asarray(actions, dtype=np.float64).reshape(B, A, 2)
-
-
-class StatePolicy:
-    """A team policy as ``act(state) -> actions`` (what :func:`record_episode` drives).
-
-    :param policy: the team policy
-    :param domain: the domain whose observations it reads
-    """
-
-    def __init__(self, policy: TeamPolicy, domain: str | DomainConfig) -> None:
-        self.policy, self.config = policy, load_domain(domain)
-
-    def act(self, state: WorldState) -> np.ndarray:
-        obs = observe(self.config, state, entity_distances(self.config, state))
-        return self.policy(obs, state)
 
 
 def model_observation(model: Any) -> dict[str, Any] | None:
@@ -192,7 +163,7 @@ def domain_for_model(domain: str | DomainConfig, model: Any, entity_slots: str =
             "entity slots 'all' needs an entities model whose policy scores any number of slots "
             "(HeadingChoicePolicy); this model's observation has a fixed size"
         )
-    config = load_domain(domain)
+    config = domain_config(domain)
     recorded = model_observation(model)
     if recorded:
         asked = config.observation.layout() != ObservationConfig().layout()

@@ -17,7 +17,7 @@ from typing import Any, Literal
 import numpy as np
 import torch as th
 
-from sb3_robosoccer.sim.domains import DomainConfig, load_domain
+from sb3_robosoccer.sim.domains import DomainConfig, domain_config
 from sb3_robosoccer.sim.observation import observe_opponents, opponent_observation_size
 from sb3_robosoccer.sim.world import WorldState
 
@@ -33,7 +33,7 @@ class OpponentModelPolicy:
     """
 
     def __init__(self, model: Any, domain: str | DomainConfig, deterministic: bool = True) -> None:
-        self.model, self.config, self.deterministic = model, load_domain(domain), deterministic
+        self.model, self.config, self.deterministic = model, domain_config(domain), deterministic
         expected = (opponent_observation_size(self.config),)
         if tuple(model.observation_space.shape) != expected:
             raise ValueError(
@@ -61,11 +61,11 @@ def state_policy(model: str | Path, domain: str | DomainConfig, side: Literal["a
     :raises ValueError: the model does not fit the side's observations
     """
     from sb3_robosoccer.agents import models
-    from sb3_robosoccer.agents.adapters import ModelPolicy, StatePolicy, domain_for_model, model_tracker
+    from sb3_robosoccer.agents.adapters import ModelPolicy, domain_for_model, model_tracker
 
     path = models.default_model_path() if str(model) == "default" else Path(model)
     loaded = models.load_model(path)
     if side == "opponents":
         return OpponentModelPolicy(loaded, domain)
     config = domain_for_model(domain, loaded)
-    return StatePolicy(ModelPolicy(loaded, tracker=model_tracker(loaded, config, source=str(path))), config)
+    return ModelPolicy(loaded, tracker=model_tracker(loaded, config, source=str(path)), config=config)

@@ -24,7 +24,9 @@ try:  # Typer >= 0.2x carries its own copy of click
 except ImportError:  # pragma: no cover - older Typer runs on click itself
     from click import exceptions as click_exceptions
 
+from sb3_robosoccer.agents.adapters import ENTITY_SLOTS
 from sb3_robosoccer.common.fileio import check_folder
+from sb3_robosoccer.evaluation.factory import POLICY_KINDS
 from sb3_robosoccer.planners import MissingExtraError
 from sb3_robosoccer.sim.domains import BUILTIN_DOMAINS, DomainConfig, DomainError, load_domain
 from sb3_robosoccer.version import __version__
@@ -168,20 +170,12 @@ def run() -> None:  # pragma: no cover - console entry point alternative
     sys.exit(app())
 
 
-class PolicyKind(str, Enum):
-    """What drives the agents: a model (``--model`` or the embedded one), the straight-line
-    baseline, an untrained net, a classical planner (``orca``; ``rrtstar`` and
-    ``rrtconnect`` need the ``classical`` extra), or the MPC reference (``mpc``, which
-    rolls out the world's own model) and its one-step cut (``greedy``)."""
-
-    model = "model"
-    baseline = "baseline"
-    untrained = "untrained"
-    orca = "orca"
-    rrtstar = "rrtstar"
-    rrtconnect = "rrtconnect"
-    mpc = "mpc"
-    greedy = "greedy"
+#: What drives the agents, the choices of the policy factory
+#: (:data:`~sb3_robosoccer.evaluation.factory.POLICY_KINDS`): a model (``--model`` or the
+#: embedded one), the straight-line baseline, an untrained net, a classical planner
+#: (``orca``; ``rrtstar`` and ``rrtconnect`` need the ``classical`` extra), or the MPC
+#: reference (``mpc``, which rolls out the world's own model) and its one-step cut (``greedy``).
+PolicyKind = Enum("PolicyKind", {kind: kind for kind in POLICY_KINDS}, type=str)
 
 
 PolicyOpt = Annotated[
@@ -230,12 +224,8 @@ VecNormalizeOpt = Annotated[
 ]
 
 
-class EntitySlots(str, Enum):
-    """What an ``entities`` model sees (:data:`sb3_robosoccer.agents.adapters.ENTITY_SLOTS`)."""
-
-    auto = "auto"
-    model = "model"
-    all = "all"
+#: What an ``entities`` model sees (:data:`sb3_robosoccer.agents.adapters.ENTITY_SLOTS`).
+EntitySlots = Enum("EntitySlots", {slots: slots for slots in ENTITY_SLOTS}, type=str)
 
 
 EntitySlotsOpt = Annotated[
@@ -354,7 +344,6 @@ def render(
         typer.echo("warning: render --seed is now --problem-seed (the old name still works)", err=True)
         seed = old_seed
     check_folder(out.parent)
-    from sb3_robosoccer.agents.adapters import StatePolicy
     from sb3_robosoccer.sim.episode import record_episode
     from sb3_robosoccer.viz import rendering
 
@@ -368,7 +357,7 @@ def render(
         vecnormalize=vecnormalize,
         entity_slots=entity_slots,
     )
-    episode = record_episode(config, seed, problem, StatePolicy(team, config))
+    episode = record_episode(config, seed, problem, team)
     try:
         if kind == "plot":
             rendering.plot_episode(episode, out)

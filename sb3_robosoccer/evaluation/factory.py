@@ -1,7 +1,7 @@
 """The policy kinds of every command, and the one factory that builds them.
 
 :data:`POLICY_KINDS` names what ``--policy`` takes; :func:`make_policy` turns a kind (and
-its model file or planner options) into a :class:`~sb3_robosoccer.agents.adapters.TeamPolicy`
+its model file or planner options) into a :class:`~sb3_robosoccer.sim.policy.TeamPolicy`
 with the domain it observes.
 """
 
@@ -11,18 +11,22 @@ from pathlib import Path
 from typing import Any
 
 from sb3_robosoccer.agents.adapters import (
-    BaselinePolicy,
     ModelPolicy,
     TeamPolicy,
     domain_for_model,
     model_tracker,
 )
-from sb3_robosoccer.sim.domains import DomainConfig, load_domain
+from sb3_robosoccer.planners import PLANNERS, make_planner
+from sb3_robosoccer.sim.baselines import TargetToTargetPolicy
+from sb3_robosoccer.sim.domains import DomainConfig, domain_config
 
 __all__ = ["POLICY_KINDS", "make_policy"]
 
 
-POLICY_KINDS = ("model", "baseline", "untrained", "orca", "rrtstar", "rrtconnect", "mpc", "greedy")
+#: Every kind of policy: a model file, the straight-line baseline, an untrained network, and
+#: every planner (:data:`~sb3_robosoccer.planners.PLANNERS`). The CLI's ``--policy`` choices
+#: are these.
+POLICY_KINDS: tuple[str, ...] = ("model", "baseline", "untrained", *PLANNERS)
 
 
 def make_policy(
@@ -61,9 +65,8 @@ def make_policy(
     :raises ValueError: the model's observations do not fit the domain
     """
     from sb3_robosoccer.agents import models
-    from sb3_robosoccer.planners import PLANNERS, make_planner
 
-    config = load_domain(domain)
+    config = domain_config(domain)
     no_file = {"model_file": "", "model_sha256": "", "vecnormalize": ""}
     if vecnormalize is not None and kind != "model":
         raise ValueError("a VecNormalize file goes with a model")
@@ -77,7 +80,7 @@ def make_policy(
     if planning_ms is not None:
         raise ValueError("a planning time goes with rrtstar or rrtconnect")
     if kind == "baseline":
-        return BaselinePolicy(), config, no_file
+        return TargetToTargetPolicy(config), config, no_file
     if kind == "untrained":
         from sb3_robosoccer.training.run import (
             build_env,
@@ -89,8 +92,8 @@ def make_policy(
         train_config = load_train_config(builtin_train_config("default"))
         model = build_model(train_config, build_env(train_config))
         model.robosoccer_observation = train_config.domain_config().observation_layout()
-        policy = ModelPolicy(model, "untrained", deterministic)
-        return policy, domain_for_model(config, model), no_file
+        config = domain_for_model(config, model)
+        return ModelPolicy(model, "untrained", deterministic, config=config), config, no_file
     if kind != "model":
         raise ValueError(f"unknown policy {kind!r}: expected one of {', '.join(POLICY_KINDS)}")
     path = Path(model_path) if model_path is not None else models.default_model_path()
@@ -103,7 +106,7 @@ def make_policy(
     if vecnormalize is not None:
         normalize = models.load_vecnormalize(vecnormalize, config).normalize_obs
     tracker = model_tracker(model, config, source=str(path))
-    policy = ModelPolicy(model, name, deterministic, normalize=normalize, tracker=tracker)
+    policy = ModelPolicy(model, name, deterministic, normalize=normalize, tracker=tracker, config=config)
     files = {
         "model_file": models.portable_name(model_path),
         "model_sha256": models.file_sha256(path),

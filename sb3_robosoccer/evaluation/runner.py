@@ -43,7 +43,7 @@ import numpy as np
 import pandas as pd
 
 from sb3_robosoccer.agents.adapters import TeamPolicy
-from sb3_robosoccer.sim.domains import DomainConfig, load_domain
+from sb3_robosoccer.sim.domains import DomainConfig, domain_config
 from sb3_robosoccer.sim.observation import observe
 from sb3_robosoccer.sim.world import World, WorldState
 
@@ -98,7 +98,7 @@ def available_memory() -> int | None:
 
 def results_bytes(domain: str | DomainConfig, n_problems: int, trajectories: bool = False) -> int:
     """About how much memory the results of ``n_problems`` problems take at their peak."""
-    config = load_domain(domain)
+    config = domain_config(domain)
     per_problem = EPISODE_BYTES
     if trajectories:
         rows = (config.horizon + 1) * (config.n_agents + config.n_obstacles) + config.n_targets
@@ -151,7 +151,7 @@ def evaluate(
     if problems < 1:
         raise ValueError(f"problems must be >= 1, got {problems}")
     check_seeds(seeds, problems)
-    config = load_domain(domain)
+    config = domain_config(domain)
     seeds = [int(s) for s in seeds]
     total = len(seeds) * problems
     check_fits(config, total, trajectories)
@@ -210,7 +210,7 @@ def evaluate_state(
 
     All worlds of ``state`` step together (no chunks).
     """
-    config = load_domain(domain)
+    config = domain_config(domain)
     if config.obstacle_control == "external" and opponents is None:
         from sb3_robosoccer.sim.baselines import pursuit_actions
 

@@ -16,12 +16,13 @@ from typing import Any
 
 import pandas as pd
 
-from sb3_robosoccer.agents.adapters import BaselinePolicy, ModelPolicy, StatePolicy, domain_for_model
+from sb3_robosoccer.agents.adapters import ModelPolicy, domain_for_model
 from sb3_robosoccer.agents.models import load_model
 from sb3_robosoccer.common.config import ConfigError
 from sb3_robosoccer.evaluation.factory import make_policy
 from sb3_robosoccer.evaluation.results import episodes_for_csv, summarize, timing_table, write_csv
 from sb3_robosoccer.evaluation.runner import evaluate, run_policies
+from sb3_robosoccer.sim.baselines import TargetToTargetPolicy
 from sb3_robosoccer.training.run import builtin_train_config, list_checkpoints, load_train_config
 
 __all__ = ["CURVE_METRICS", "checkpoint_curves", "reproduce"]
@@ -64,7 +65,7 @@ def checkpoint_curves(
                 progress(f"{run_dir.name} step {step}")
             steps_seen.append(step)
     for domain in domains:
-        frame = evaluate(BaselinePolicy(), domain, seeds, problems)
+        frame = evaluate(TargetToTargetPolicy(), domain, seeds, problems)
         for step in sorted(set(steps_seen)):
             rows += _metric_rows(frame, "", pd.NA, step, domain, "baseline")
     return pd.DataFrame(rows)
@@ -151,7 +152,7 @@ def reproduce(
     files["timing"] = write_csv(timing_table(episodes), out / "timing.csv")
     model = load_model(run_dirs[0] / "model.zip")
     simple = domain_for_model("simple", model)
-    episode = record_episode(simple, 10, 0, StatePolicy(ModelPolicy(model), simple))
+    episode = record_episode(simple, 10, 0, ModelPolicy(model, config=simple))
     rendering.plot_episode(episode, out / "figure1_trajectory.png")
     files["figure1"] = out / "figure1_trajectory.png"
     return files

@@ -1,9 +1,10 @@
 """Planners as team policies: RRT* / RRTConnect replanning (OMPL), ORCA, and the MPC reference.
 
-Each planner is a :class:`~sb3_robosoccer.agents.adapters.TeamPolicy`: called once per step
-with the observations and the :class:`~sb3_robosoccer.sim.world.WorldState` of every world,
-it returns (B, A, 2) actions. Like the learned policy, it plans for each agent on its
-own, treating obstacles, teammates in play and unassigned targets as discs.
+Each planner is a :class:`~sb3_robosoccer.sim.policy.TeamPolicy`: called once per step
+with the observations and the :class:`~sb3_robosoccer.sim.world.WorldState` of every world
+(or ``act(state)`` with the state alone), it returns (B, A, 2) actions. Like the learned
+policy, it plans for each agent on its own, treating obstacles, teammates in play and
+unassigned targets as discs.
 
 - :class:`~sb3_robosoccer.planners.orca.ORCAPolicy` (``orca``): ORCA, compiled with
   numba (a core dependency), no extra dependency.

@@ -70,7 +70,8 @@ from typing import Literal
 import numpy as np
 
 from sb3_robosoccer.sim.baselines import baseline_actions
-from sb3_robosoccer.sim.domains import DomainConfig, load_domain
+from sb3_robosoccer.sim.domains import DomainConfig, domain_config
+from sb3_robosoccer.sim.policy import ObservingPolicy
 from sb3_robosoccer.sim.world import WorldState, gather, transition
 
 __all__ = ["MPCPolicy", "TARGET_POINTS", "COLLISION_POINTS"]
@@ -123,7 +124,7 @@ class _Memory:
     age: np.ndarray  # (B, A) steps since the plan was made
 
 
-class MPCPolicy:
+class MPCPolicy(ObservingPolicy):
     """Sampling MPC over the world's own transition, for every agent (module docstring).
 
     An oracle reference: it rolls out the true opponent model, so it is not a fair
@@ -189,7 +190,7 @@ class MPCPolicy:
             raise ValueError(f"gamma must be in (0, 1], got {gamma}")
         if not terminal_weight >= 0:
             raise ValueError(f"terminal_weight must be >= 0, got {terminal_weight}")
-        self.config = load_domain(domain)
+        self.config = domain_config(domain)
         self.candidates = int(candidates)
         self.horizon = int(horizon)
         self.hold = min(int(hold), self.horizon)

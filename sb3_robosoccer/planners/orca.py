@@ -98,8 +98,9 @@ import numpy as np
 from numba import njit
 
 from sb3_robosoccer.sim import kernels
-from sb3_robosoccer.sim.domains import DomainConfig, load_domain
+from sb3_robosoccer.sim.domains import DomainConfig, domain_config
 from sb3_robosoccer.sim.kernels import _insert
+from sb3_robosoccer.sim.policy import ObservingPolicy
 from sb3_robosoccer.sim.world import WorldState, entity_distances
 
 __all__ = ["STEP_SECONDS", "ORCAPolicy", "linear_program2", "linear_program3", "orca_lines"]
@@ -627,7 +628,7 @@ class _Memory:
     obstacle_vel: np.ndarray
 
 
-class ORCAPolicy:
+class ORCAPolicy(ObservingPolicy):
     """ORCA for every agent of every world (module docstring: algorithm and memory).
 
     The defaults were chosen on seed 10, problems 0-99 of the built-in domains; the
@@ -676,7 +677,7 @@ class ORCAPolicy:
             raise ValueError("time horizons must be positive")
         if max_neighbors < 0 or neighbor_dist < 0:
             raise ValueError("max_neighbors and neighbor_dist must be non-negative")
-        self.config = load_domain(domain)
+        self.config = domain_config(domain)
         self.time_horizon = float(time_horizon)
         self.obstacle_time_horizon = float(obstacle_time_horizon)
         self.neighbor_dist = float(neighbor_dist)

@@ -119,7 +119,8 @@ try:
 except ImportError as err:  # the optional [classical] extra is not installed
     raise ImportError('RRT* needs OMPL: pip install "sb3-robosoccer[classical]"') from err
 
-from sb3_robosoccer.sim.domains import DomainConfig, load_domain
+from sb3_robosoccer.sim.domains import DomainConfig, domain_config
+from sb3_robosoccer.sim.policy import ObservingPolicy
 from sb3_robosoccer.sim.world import WorldState, entity_distances
 
 __all__ = ["RRTStarPolicy", "segment_free"]
@@ -221,7 +222,7 @@ def _release_all() -> None:
         policy._release()
 
 
-class RRTStarPolicy:
+class RRTStarPolicy(ObservingPolicy):
     """RRT* (or RRTConnect) replanning for every agent at every step (module docstring).
 
     :param domain: a domain name, YAML path, mapping or :class:`DomainConfig`
@@ -285,7 +286,7 @@ class RRTStarPolicy:
             raise ValueError(f"unknown start_overlap {start_overlap!r}: expected shrink or ignore")
         if fallback not in ("straight", "approximate", "stop"):
             raise ValueError(f"unknown fallback {fallback!r}: expected straight, approximate or stop")
-        self.config = load_domain(domain)
+        self.config = domain_config(domain)
         self.planner = planner
         self.time_limit_ms = time_limit_ms
         self.seed = int(seed)

@@ -4,7 +4,8 @@ It knows nothing of Gymnasium, SB3 or the CLI."""
 
 from sb3_robosoccer.sim.baselines import TargetToTargetPolicy, baseline_actions
 from sb3_robosoccer.sim.domains import DomainConfig, DomainError, ObservationConfig, load_domain
-from sb3_robosoccer.sim.episode import Episode, StatePolicy, record_episode
+from sb3_robosoccer.sim.episode import Episode, record_episode
+from sb3_robosoccer.sim.policy import ObservingPolicy, TeamPolicy
 from sb3_robosoccer.sim.world import StepEvents, World, WorldState
 
 __all__ = [
@@ -12,9 +13,10 @@ __all__ = [
     "DomainError",
     "Episode",
     "ObservationConfig",
-    "StatePolicy",
+    "ObservingPolicy",
     "StepEvents",
     "TargetToTargetPolicy",
+    "TeamPolicy",
     "World",
     "WorldState",
     "baseline_actions",

@@ -11,7 +11,7 @@ from typing import Any
 
 import numpy as np
 
-from sb3_robosoccer.sim.domains import DomainConfig, load_domain
+from sb3_robosoccer.sim.domains import DomainConfig, domain_config
 from sb3_robosoccer.sim.observation import target_offset
 from sb3_robosoccer.sim.world import WorldState
 
@@ -42,19 +42,26 @@ def pursuit_actions(state: WorldState) -> np.ndarray:
 
 
 class TargetToTargetPolicy:
-    """The straight-line baseline as a policy over a batch of agents.
+    """The straight-line baseline as a team policy (:class:`~sb3_robosoccer.sim.policy.TeamPolicy`).
 
-    :meth:`act` reads the world state; :meth:`predict` follows SB3's signature and reads
-    observations of any shape ``(..., D)``, so it drops in wherever a model is expected.
+    :meth:`act` and ``policy(obs, state)`` read the world state (the observation is not
+    needed); :meth:`predict` follows SB3's signature and reads observations of any shape
+    ``(..., D)``, so it drops in wherever a model is expected.
 
     :param domain: the domain whose observation layout ``predict`` reads
     """
 
+    name = "baseline"
+
     def __init__(self, domain: str | DomainConfig = "simple") -> None:
-        self.config = load_domain(domain)
+        self.config = domain_config(domain)
 
     def act(self, state: WorldState) -> np.ndarray:
         """(B, A, 2) actions for every agent of every world."""
+        return baseline_actions(state)
+
+    def __call__(self, obs: np.ndarray | None, state: WorldState) -> np.ndarray:
+        """(B, A, 2) actions for every agent of every world (``obs`` is not used)."""
         return baseline_actions(state)
 
     def predict(

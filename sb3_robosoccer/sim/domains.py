@@ -29,6 +29,7 @@ __all__ = [
     "PAPER_DOMAINS",
     "ObservationConfig",
     "RewardConfig",
+    "domain_config",
     "domain_to_dict",
     "load_domain",
     "parse_domain",
@@ -363,7 +364,22 @@ def _builtin_path(name: str) -> Any:
     return resources.files("sb3_robosoccer.configs").joinpath("domains", f"{name}.yaml")
 
 
-def load_domain(domain: str | Path | DomainConfig | Mapping[str, Any]) -> DomainConfig:
+#: Every form a public entry point takes for a domain.
+DomainLike = str | Path | DomainConfig | Mapping[str, Any]
+
+
+def domain_config(domain: DomainLike) -> DomainConfig:
+    """The domain as a :class:`DomainConfig`: a config as it is, anything else resolved by
+    :func:`load_domain`.
+
+    What every public entry point (``World``, the envs, planners, ``evaluate``,
+    ``make_policy``, ...) calls on its ``domain`` argument: a domain is resolved once, where
+    it enters, and passed down typed, so the calls below an entry point resolve nothing.
+    """
+    return domain if isinstance(domain, DomainConfig) else load_domain(domain)
+
+
+def load_domain(domain: DomainLike) -> DomainConfig:
     """Resolve a domain given by name, by YAML path, as a mapping or as a config.
 
     :param domain: ``"simple"``, ``"dynamic"``, ``"large"``, a path to a YAML file of the

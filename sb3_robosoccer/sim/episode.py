@@ -10,21 +10,15 @@ after ``t`` steps (index 0 is the start); index ``t`` of the event arrays (``col
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Protocol
 
 import numpy as np
 
 from sb3_robosoccer.sim.baselines import TargetToTargetPolicy
 from sb3_robosoccer.sim.domains import DomainConfig
-from sb3_robosoccer.sim.world import World, WorldState
+from sb3_robosoccer.sim.policy import TeamPolicy
+from sb3_robosoccer.sim.world import World
 
-__all__ = ["Episode", "StatePolicy", "record_episode"]
-
-
-class StatePolicy(Protocol):
-    """Anything that maps a batched world state to actions (B, A, 2)."""
-
-    def act(self, state: WorldState) -> np.ndarray: ...
+__all__ = ["Episode", "record_episode"]
 
 
 @dataclass
@@ -101,7 +95,7 @@ def record_episode(
     domain: str | DomainConfig,
     seed: int,
     problem: int,
-    policy: StatePolicy | None = None,
+    policy: TeamPolicy | None = None,
 ) -> Episode:
     """Run ``policy`` on problem ``problem`` of seed ``seed`` until the episode ends.
 

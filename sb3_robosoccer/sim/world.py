@@ -79,7 +79,7 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from sb3_robosoccer.sim import kernels
-from sb3_robosoccer.sim.domains import DomainConfig, load_domain
+from sb3_robosoccer.sim.domains import DomainConfig, domain_config
 from sb3_robosoccer.sim.problems import generate_problems
 
 __all__ = [
@@ -556,7 +556,7 @@ class World:
     """
 
     def __init__(self, domain: str | DomainConfig = "simple") -> None:
-        self.config = load_domain(domain)
+        self.config = domain_config(domain)
         self.state: WorldState | None = None
         self._entities: Entities | None = None
 
