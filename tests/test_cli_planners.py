@@ -115,20 +115,24 @@ def test_cli_eval_mpc_with_options(tmp_path):
     assert (pd.read_csv(out / "timing.csv").decision_ms_per_agent_step > 0).all()
 
 
+BAD_OPTION = "error: Invalid value for '--planner-option': "
+
+
 @pytest.mark.parametrize(
-    "args, message",
+    "args, message, code",
     [
-        (["--policy", "mpc", "--planner-option", "horizon=0"], "error: horizon must be >= 1, got 0"),
-        (["--policy", "mpc", "--planner-option", "depth=3"], "error: unknown planner option 'depth' for mpc"),
-        (["--policy", "mpc", "--planner-option", "horizon=x"], "error: planner option horizon='x': expected"),
-        (["--policy", "mpc", "--planning-ms", "5"], "error: --planning-ms goes with --policy rrtstar"),
-        (["--policy", "baseline", "--planner-option", "horizon=3"], "error: --planner-option goes with"),
+        (["--policy", "mpc", "--planner-option", "horizon=0"], BAD_OPTION + "horizon must be >= 1, got 0", 2),
+        (["--policy", "mpc", "--planner-option", "depth=3"], BAD_OPTION + "unknown planner option", 2),
+        (["--policy", "mpc", "--planner-option", "horizon=x"], BAD_OPTION + "planner option horizon='x'", 2),
+        (["--policy", "mpc", "--planning-ms", "5"], "error: --planning-ms goes with --policy rrtstar", 1),
+        (["--policy", "baseline", "--planner-option", "horizon=3"], "error: --planner-option goes with", 1),
     ],
 )
-def test_cli_bad_mpc_options_are_one_line_errors(tmp_path, args, message):
+def test_cli_bad_mpc_options_are_one_line_errors(tmp_path, args, message, code):
     result = run("eval", "--domain", "dynamic", *args, "--problems", "1", "-o", str(tmp_path / "x"))
-    assert result.exit_code == 1
+    assert result.exit_code == code
     assert len(result.output.strip().splitlines()) == 1 and result.output.startswith(message)
+    assert (code == 2) == result.output.rstrip().endswith("(try 'robosoccer eval --help')")
     assert not (tmp_path / "x").exists()
 
 
@@ -139,4 +143,4 @@ def test_greedy_eval_takes_its_headings_option(tmp_path):
     assert result.exit_code == 0, result.output
     assert (pd.read_csv(out / "episodes.csv").policy == "greedy").all()
     bad = run("eval", "--policy", "greedy", "--planner-option", "headings=0", "-o", str(tmp_path / "bad"))
-    assert bad.exit_code != 0 and "error: headings must be >= 1, got 0" in bad.output
+    assert bad.exit_code == 2 and "headings must be >= 1, got 0" in bad.output

@@ -114,5 +114,5 @@ def test_shield_model_sets_or_removes_the_tracker(tmp_path, monkeypatch, capsys)
     assert load_model(plain).robosoccer_tracking is None
     monkeypatch.setattr("sys.argv", [*argv, "--tracking", "gain=2", "--out", str(tmp_path / "bad.zip")])
     assert script.main() == 2
-    assert "error: --tracking: tracking gain must be in (0, 1]" in capsys.readouterr().out
+    assert "error: --tracking: tracking gain must be a number in (0, 1]" in capsys.readouterr().out
     assert not (tmp_path / "bad.zip").exists()

@@ -179,7 +179,7 @@ def test_eval_names_a_model_file_with_broken_tracker_settings(tmp_path):
     args = ["eval", "--model", str(tmp_path / "broken.zip"), "--domain", "agile_partial", "--problems", "2"]
     result = CliRunner().invoke(app, [*args, "--out", str(out), "--no-progress"])
     assert result.exit_code != 0
-    assert "broken.zip: robosoccer_tracking: tracking gain must be in (0, 1]" in result.output
+    assert "broken.zip: robosoccer_tracking: tracking gain must be a number in (0, 1], got 5" in result.output
     assert "Traceback" not in result.output and not out.exists()
 
 

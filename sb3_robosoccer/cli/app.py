@@ -267,18 +267,24 @@ def _choose_policy(
         raise CliError("--planner-seed goes with --policy rrtstar, rrtconnect or mpc")
     if planner_option and policy.value not in PLANNERS:
         raise CliError(f"--planner-option goes with --policy {', '.join(PLANNERS[:-1])} or {PLANNERS[-1]}")
-    options = planner_options(policy.value, planner_option) if planner_option else None
-    chosen = make_policy(
-        policy.value,
-        model,
-        domain,
-        deterministic=deterministic,
-        planning_ms=planning_ms,
-        planner_seed=planner_seed,
-        planner_options=options,
-        vecnormalize=vecnormalize,
-        entity_slots=entity_slots.value,
-    )
+    try:
+        options = planner_options(policy.value, planner_option) if planner_option else None
+        chosen = make_policy(
+            policy.value,
+            model,
+            domain,
+            deterministic=deterministic,
+            planning_ms=planning_ms,
+            planner_seed=planner_seed,
+            planner_options=options,
+            vecnormalize=vecnormalize,
+            entity_slots=entity_slots.value,
+        )
+    except ValueError as exc:
+        if not planner_option:
+            raise
+        # a bad planner option is a bad flag value: a usage error (status 2, with the hint)
+        raise typer.BadParameter(str(exc), param_hint="'--planner-option'") from None
     if chosen[2].get("vecnormalize"):
         typer.echo(f"observations normalized with {chosen[2]['vecnormalize']} (VecNormalize)", err=True)
     return chosen

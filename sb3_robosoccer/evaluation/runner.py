@@ -35,7 +35,6 @@ end at its own last step (``steps``), whatever the other problems of its batch d
 from __future__ import annotations
 
 import dataclasses
-import os
 import time
 from collections.abc import Callable, Sequence
 
@@ -43,6 +42,7 @@ import numpy as np
 import pandas as pd
 
 from sb3_robosoccer.agents.adapters import TeamPolicy
+from sb3_robosoccer.common.memory import available_memory
 from sb3_robosoccer.sim.domains import DomainConfig, domain_config
 from sb3_robosoccer.sim.observation import observe
 from sb3_robosoccer.sim.world import World, WorldState
@@ -79,21 +79,6 @@ TRAJECTORY_CHUNK_WORLDS = 256
 #: and written) and per trajectory row (the rows, the concatenated and sorted copies).
 EPISODE_BYTES = 600
 TRAJECTORY_ROW_BYTES = 500
-
-
-def available_memory() -> int | None:
-    """Bytes of memory available now (``MemAvailable`` on Linux), or ``None`` if unknown."""
-    try:
-        with open("/proc/meminfo", encoding="ascii") as f:
-            for line in f:
-                if line.startswith("MemAvailable:"):
-                    return int(line.split()[1]) * 1024
-    except (OSError, ValueError, IndexError):
-        pass
-    try:
-        return os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
-    except (ValueError, OSError, AttributeError):
-        return None
 
 
 def results_bytes(domain: str | DomainConfig, n_problems: int, trajectories: bool = False) -> int:

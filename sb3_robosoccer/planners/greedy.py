@@ -59,6 +59,7 @@ class GreedyPolicy(MPCPolicy):
     ) -> None:
         if isinstance(headings, bool) or int(headings) < 1:
             raise ValueError(f"headings must be >= 1, got {headings}")
+        self.headings = int(headings)
         super().__init__(
             domain,
             candidates=max(3, int(headings) + 1),
@@ -68,8 +69,12 @@ class GreedyPolicy(MPCPolicy):
             gamma=1.0,
             terminal_weight=terminal_weight,
         )
-        self.headings = int(headings)
         self._choices = heading_choices(self.headings)
+
+    _smaller = "use fewer headings"
+
+    def _sizes(self) -> str:
+        return f"headings {self.headings}"
 
     def scores(self, state: WorldState, agents: np.ndarray | None = None) -> np.ndarray:
         """(B, A, H + 1) the one-step scores of every choice (-inf for agents not planned:
@@ -80,6 +85,7 @@ class GreedyPolicy(MPCPolicy):
         out = np.full((B, A, K), -np.inf)
         wb, wa = np.nonzero(in_play)
         if len(wb):
+            self.check_fits(len(wb))
             start = time.perf_counter()
             actions = np.empty((len(wb), K, 1, 2))
             actions[:, 0, 0] = baseline_actions(state)[wb, wa]

@@ -69,8 +69,9 @@ from typing import Literal
 
 import numpy as np
 
+from sb3_robosoccer.common.memory import check_memory
 from sb3_robosoccer.sim.baselines import baseline_actions
-from sb3_robosoccer.sim.domains import DomainConfig, domain_config
+from sb3_robosoccer.sim.domains import DomainConfig, domain_config, world_bytes
 from sb3_robosoccer.sim.policy import ObservingPolicy
 from sb3_robosoccer.sim.world import WorldState, gather, transition
 
@@ -203,6 +204,25 @@ class MPCPolicy(ObservingPolicy):
         self.seed = int(seed)
         self._memory: _Memory | None = None
         self.reset_stats()
+        self.check_fits(self.config.n_agents)  # the agents of one world, before any work
+
+    def check_fits(self, rows: int) -> None:
+        """Refuse to plan for ``rows`` agents at once when their rollouts would not fit in
+        memory: each rolls ``candidates`` copies of its world out over ``horizon`` steps.
+
+        :raises MemoryNeedError: (a ``ValueError``) they would not fit
+        """
+        K, H = self.candidates, self.horizon
+        per_candidate = sum(world_bytes(self.config).values()) + H * (2 * 2 * 8 + 2) + 64
+        where = "one world" if rows == self.config.n_agents else f"{rows:,} agents"
+        check_memory(
+            rows * K * per_candidate, f"{self.name}: {self._sizes()}: planning for {where}", self._smaller
+        )
+
+    _smaller = "use fewer candidates or a shorter horizon"
+
+    def _sizes(self) -> str:
+        return f"candidates {self.candidates}, horizon {self.horizon}"
 
     def reset(self) -> None:
         """Forget the plans: the next call replans every agent."""
@@ -291,6 +311,7 @@ class MPCPolicy(ObservingPolicy):
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Best plans (actions (R, H, 2), own (R, H), hold (R, 2)) of the agents (wb, wa)."""
         R, K, H, S = len(wb), self.candidates, self.horizon, self.hold
+        self.check_fits(R)
         keys = (self.seed, state.seed[wb][:, None], state.problem[wb][:, None], state.t[wb][:, None])
         agent = wa[:, None]
         to_target = state.current_target_pos[wb, wa] - state.agent_pos[wb, wa]

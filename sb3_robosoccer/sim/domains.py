@@ -19,6 +19,7 @@ from pathlib import Path
 from typing import Any, Literal
 
 from sb3_robosoccer.common.config import ConfigError, build_config, plain, read_yaml
+from sb3_robosoccer.common.memory import MemoryNeedError, check_memory
 
 __all__ = [
     "BUILTIN_DOMAINS",
@@ -32,6 +33,7 @@ __all__ = [
     "domain_config",
     "domain_to_dict",
     "load_domain",
+    "world_bytes",
     "parse_domain",
 ]
 
@@ -292,6 +294,47 @@ _MINIMA: dict[str, tuple[float, bool]] = {
 }
 
 
+#: Copies of a world's arrays alive at once in a step (the state, its successor, scratch).
+WORLD_COPIES = 4
+
+
+def world_bytes(config: DomainConfig) -> dict[str, int]:
+    """About how many bytes one world of the domain holds, by the keys that size it.
+
+    ``obstacle_delay``: every agent's past positions; ``obstacle_patrol_points``: every
+    opponent's loop; ``entities``: the agents' distances to every entity and their
+    observations (``n_agents`` x ``n_obstacles + n_agents - 1 + n_targets``). Each counts
+    :data:`WORLD_COPIES` copies of 8-byte numbers, plus a fixed part.
+    """
+    A, O, E = config.n_agents, config.n_obstacles, config.n_entities
+    slots = config.entity_slots if config.observation.mode == "entities" else config.observation.n_closest
+    parts = {
+        "obstacle_delay": (config.obstacle_delay + 1) * A * 2,
+        "obstacle_patrol_points": O * config.obstacle_patrol_points * 2,
+        "entities": A * (E * 4 + slots * 13) + O * 16 + config.n_targets * 4,
+    }
+    return {key: WORLD_COPIES * 8 * n + (4096 if key == "entities" else 0) for key, n in parts.items()}
+
+
+def check_worlds_fit(config: DomainConfig, n_worlds: int, source: str | None = None, hint: str = "") -> None:
+    """Refuse ``n_worlds`` worlds of the domain that would not fit in memory.
+
+    :param source: the domain's file, which the message names with the key that sizes the
+        world most (default: the domain's name)
+    :raises MemoryNeedError: they would not fit
+    """
+    parts = world_bytes(config)
+    key = max(parts, key=parts.__getitem__)
+    value = {"entities": config.n_entities}.get(key, getattr(config, key, None))
+    where = f"{source}: {key}" if source else f"domain {config.name!r} ({key} {value})"
+    what = "one world" if n_worlds == 1 else f"a batch of {n_worlds:,} worlds"
+    default_hint = f"make {key} smaller" + ("" if n_worlds == 1 else " or use fewer worlds")
+    try:
+        check_memory(n_worlds * sum(parts.values()), f"{where}: {what} of this domain", hint or default_hint)
+    except MemoryNeedError as exc:
+        raise DomainError(str(exc)) from None
+
+
 #: What a domain's name may be: it becomes part of output paths.
 NAME_PATTERN = re.compile(r"[A-Za-z0-9_][A-Za-z0-9_-]{0,63}")
 
@@ -326,11 +369,17 @@ def parse_domain(data: Mapping[str, Any], source: str = "<domain>") -> DomainCon
         raise DomainError(
             f"{source}: obstacle_control: external opponents must move; obstacle_motion has static ones"
         )
+    if config.observation.max_entities is not None and config.observation.mode != "entities":
+        raise DomainError(
+            f"{source}: observation.max_entities: only the entities mode has entity slots; "
+            f"mode is {config.observation.mode!r} (set mode: entities, or drop max_entities)"
+        )
     if config.observation.dropout >= 1:
         raise DomainError(f"{source}: observation.dropout: must be < 1, got {config.observation.dropout}")
     if config.obstacle_turn_rate is not None and config.obstacle_turn_rate > 180:
         turn = config.obstacle_turn_rate
         raise DomainError(f"{source}: obstacle_turn_rate: must be <= 180 degrees, got {turn}")
+    check_worlds_fit(config, 1, source)
     return config
 
 
@@ -348,7 +397,7 @@ def _check_motion(motion: str | dict[str, Any], source: str) -> None:
             raise DomainError(f"{source}: obstacle_motion.{name}: unknown motion (expected {expected})")
         if isinstance(fraction, bool) or not isinstance(fraction, (int, float)) or not 0 <= fraction <= 1:
             raise DomainError(
-                f"{source}: obstacle_motion.{name}: must be a fraction in [0, 1], got {fraction}"
+                f"{source}: obstacle_motion.{name}: must be a fraction in [0, 1], got {fraction!r}"
             )
     total = sum(motion.values())
     if abs(total - 1) > 1e-6:

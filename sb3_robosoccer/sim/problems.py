@@ -35,7 +35,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from sb3_robosoccer.sim import kernels
-from sb3_robosoccer.sim.domains import OBSTACLE_MOTIONS, DomainConfig, DomainError
+from sb3_robosoccer.sim.domains import OBSTACLE_MOTIONS, DomainConfig, DomainError, check_worlds_fit
 
 __all__ = ["generate_problem", "generate_problems", "largest_remainder", "motion_counts"]
 
@@ -168,5 +168,6 @@ def generate_problems(
         raise ValueError(f"seeds and problems differ in length: {seeds.size} and {problems.size}")
     if seeds.size == 0:
         raise ValueError("at least one problem is needed")
+    check_worlds_fit(config, seeds.size)
     items = [generate_problem(config, int(s), int(i)) for s, i in zip(seeds, problems, strict=True)]
     return {k: np.stack([p[k] for p in items]) for k in items[0]}

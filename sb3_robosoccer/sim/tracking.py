@@ -57,23 +57,33 @@ _DEFAULTS = {"gain": 0.2, "coast": 3}
 RADIUS_TOLERANCE = 1e-4
 
 
-def tracking_settings(settings: dict[str, Any] | None) -> dict[str, Any] | None:
+#: The longest coast: far past any episode, and a number the compiled tracker holds.
+MAX_COAST = 10**9
+
+
+def tracking_settings(settings: Any) -> dict[str, Any] | None:
     """Checked tracker settings (``None`` stays ``None``), the defaults filled in.
 
-    :raises ValueError: an unknown key, a gain outside (0, 1] or a negative coast
+    :raises ValueError: not a mapping, an unknown key, a gain that is not a number in
+        (0, 1], or a coast that is not a whole number of steps in [0, :data:`MAX_COAST`];
+        a bad value is echoed as it was given (``'0.5'`` for a string)
     """
     if settings is None:
         return None
+    if not isinstance(settings, dict):
+        raise ValueError(f"tracking settings must be a mapping of gain and coast, got {settings!r}")
     unknown = set(settings) - set(_DEFAULTS)
     if unknown:
         raise ValueError(f"unknown tracking settings {sorted(unknown)}: expected {sorted(_DEFAULTS)}")
     out = {**_DEFAULTS, **settings}
-    gain, coast = float(out["gain"]), out["coast"]
-    if not 0.0 < gain <= 1.0:
-        raise ValueError(f"tracking gain must be in (0, 1], got {gain}")
-    if isinstance(coast, bool) or int(coast) != coast or int(coast) < 0:
-        raise ValueError(f"tracking coast must be a whole number of steps >= 0, got {coast}")
-    return {"gain": gain, "coast": int(coast)}
+    gain, coast = out["gain"], out["coast"]
+    number = (int, float, np.integer, np.floating)
+    if isinstance(gain, bool) or not isinstance(gain, number) or not 0.0 < float(gain) <= 1.0:
+        raise ValueError(f"tracking gain must be a number in (0, 1], got {gain!r}")
+    whole = isinstance(coast, number) and not isinstance(coast, bool) and float(coast).is_integer()
+    if not whole or not 0 <= coast <= MAX_COAST:
+        raise ValueError(f"tracking coast must be a whole number of steps in [0, {MAX_COAST}], got {coast!r}")
+    return {"gain": float(gain), "coast": int(coast)}
 
 
 def parse_tracking(text: str) -> dict[str, Any]:
