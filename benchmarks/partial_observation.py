@@ -11,7 +11,7 @@ with the tracker (:mod:`sb3_robosoccer.sim.tracking`) at several settings (``tra
 problems give the share of the MPC's gain (``--mpc`` runs the MPC, slow; by default the
 means of ``--mpc-mean`` and the straight line's from this run). Tuning seeds by default:
 choose the tracker's settings here, report on the test seeds (10-12) with
-``scripts/quality_targets.py``.
+``robosoccer quality``.
 """
 
 from __future__ import annotations

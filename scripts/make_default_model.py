@@ -56,6 +56,7 @@ def main() -> int:
     import pandas as pd
 
     import sb3_robosoccer
+    from sb3_robosoccer.agents.acting import KEEP, act_with
     from sb3_robosoccer.agents.models import load_model
     from sb3_robosoccer.common.fileio import atomic_path
     from sb3_robosoccer.sim.tracking import parse_tracking
@@ -94,13 +95,14 @@ def main() -> int:
     with atomic_path(target) as tmp:
         if not acting:
             shutil.copyfile(source, tmp)
-        else:  # the trained weights, acting with the shield, the tracker (scripts/shield_model.py)
-            trained = load_model(source)
-            if args.shield is not None:
-                trained.policy.shield, trained.policy.shield_penalty = args.shield, args.shield_penalty
-                trained.policy_kwargs = {**trained.policy_kwargs, **shield}
-            if tracking is not None:
-                trained.robosoccer_tracking = tracking
+        else:  # the trained weights, acting with the shield, the tracker (robosoccer model act)
+            trained = act_with(
+                load_model(source),
+                shield=KEEP if args.shield is None else args.shield,
+                shield_penalty=args.shield_penalty,
+                tracking=KEEP if tracking is None else tracking,
+                source=str(source),
+            )
             trained.save(tmp)
     model = load_model(target)
     info = {

@@ -35,7 +35,7 @@ for step in "${steps[@]}"; do
         cp tests/data/mlp_relative_simple.zip runs/previous_default/model.zip
         models=(--model default --model runs/previous_default/model.zip)
         [ -f runs/q_crowd_mlp/model.zip ] && models+=(--model runs/q_crowd_mlp/model.zip)
-        python scripts/quality_targets.py "${models[@]}" --out results/quality/quality.csv
+        robosoccer quality "${models[@]}" --out results/quality/quality.csv
         python benchmarks/partial_observation.py --out results/quality/partial_observation.csv
         ;;
     scaling)

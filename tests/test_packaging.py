@@ -52,7 +52,7 @@ def test_top_level_help_shows_every_description_whole():
     result = CliRunner().invoke(app, ["--help"], prog_name="robosoccer")
     assert result.exit_code == 0
     commands = result.output.split("Commands:")[1].strip().splitlines()
-    assert len(commands) == len(app.registered_commands)  # one line each
+    assert len(commands) == len(app.registered_commands) + len(app.registered_groups)  # one line each
     for line in commands:
         assert not line.rstrip().endswith("..."), line
         assert line.rstrip().endswith("."), line

@@ -82,37 +82,3 @@ def test_make_default_model_sums_the_wall_time_over_resumes():
     run_wall_time = _script("make_default_model").run_wall_time
     assert run_wall_time([12.0, 30.0, 41.5]) == 41.5  # one uninterrupted run
     assert run_wall_time([12.0, 30.0, 6.0, 20.0, 3.0]) == 53.0  # resumed twice
-
-
-def test_shield_model_saves_a_copy_that_loads_with_the_shield(tmp_path, monkeypatch):
-    import torch as th
-
-    from sb3_robosoccer.agents.models import load_default_model, load_model
-
-    out = tmp_path / "shielded" / "model.zip"
-    monkeypatch.setattr("sys.argv", ["shield_model.py", "--margin", "0.05", "--out", str(out)])
-    assert _script("shield_model").main() == 0
-    shielded, original = load_model(out), load_default_model()
-    assert shielded.policy.shield == 0.05 and shielded.policy.shield_penalty is None
-    assert shielded.robosoccer_observation == original.robosoccer_observation
-    for a, b in zip(shielded.policy.parameters(), original.policy.parameters(), strict=True):
-        assert th.equal(a, b)
-
-
-def test_shield_model_sets_or_removes_the_tracker(tmp_path, monkeypatch, capsys):
-    from sb3_robosoccer.agents.models import load_model
-
-    script = _script("shield_model")
-    tracked, plain = tmp_path / "tracked.zip", tmp_path / "plain.zip"
-    argv = ["shield_model.py", "--margin", "0", "--penalty", "30"]
-    monkeypatch.setattr("sys.argv", [*argv, "--tracking", "gain=0.5", "--out", str(tracked)])
-    assert script.main() == 0
-    assert load_model(tracked).robosoccer_tracking == {"gain": 0.5, "coast": 3}
-    untrack = ["--model", str(tracked), "--tracking", "off", "--out", str(plain)]
-    monkeypatch.setattr("sys.argv", [*argv, *untrack])
-    assert script.main() == 0
-    assert load_model(plain).robosoccer_tracking is None
-    monkeypatch.setattr("sys.argv", [*argv, "--tracking", "gain=2", "--out", str(tmp_path / "bad.zip")])
-    assert script.main() == 2
-    assert "error: --tracking: tracking gain must be in (0, 1]" in capsys.readouterr().out
-    assert not (tmp_path / "bad.zip").exists()
