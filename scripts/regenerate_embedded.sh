@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Regenerate every committed result that depends on the embedded default model
 # (sb3_robosoccer/data/default_model.zip), after scripts/make_default_model.py changed it.
-# Run from the repository root in the dev venv; about an hour on the 2-core dev machine.
+# Run from the repository root with the package installed; about an hour on two cores.
 #
 #   bash scripts/regenerate_embedded.sh [STEP ...]   # steps: compare quality scaling headroom pursuit bench
 #
@@ -36,7 +36,7 @@ for step in "${steps[@]}"; do
         models=(--model default --model runs/previous_default/model.zip)
         [ -f runs/q_crowd_mlp/model.zip ] && models+=(--model runs/q_crowd_mlp/model.zip)
         robosoccer quality "${models[@]}" --out results/quality/quality.csv
-        python benchmarks/partial_observation.py --out results/quality/partial_observation.csv
+        python studies/partial_observation.py --out results/quality/partial_observation.csv
         ;;
     scaling)
         robosoccer scaling --policy model --policy orca --model sb3_robosoccer/data/default_model.zip \

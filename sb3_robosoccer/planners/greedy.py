@@ -17,7 +17,7 @@ baseline, obstacles move by the world's rules. Ties go to the lower choice, so t
 straight line before any heading. It knows the opponents' rules: an oracle, like the
 MPC, and fast (H + 1 world-steps per agent, no memory, no random numbers).
 
-``benchmarks/mpc_horizon.py`` measured what one step of lookahead captures of the full
+``studies/mpc_horizon.py`` measured what one step of lookahead captures of the full
 MPC's gain over the straight line (79% in agile, 74% in crowd, tuning seed 0).
 :class:`~sb3_robosoccer.dagger.DAgger` uses it as ``expert: greedy``: its labels are then
 exactly choices of the heading policy.

@@ -93,7 +93,7 @@ def _layers(sizes: list[int], activation: type[nn.Module]) -> list[nn.Module]:
 
 #: Entity slots per block in inference (96 agents of crowd's 44 slots, 192 of 22): the
 #: (rows, slots, width) intermediates of a block stay in the cache. Measured on crowd
-#: (``benchmarks/heading_blocks.py``, docs/performance.md).
+#: (``studies/heading_blocks.py``, docs/performance.md).
 INFERENCE_ENTITIES = 4224
 
 #: Indices in an ``entities`` slot: the mask, and the kinds the shield keeps clear of:

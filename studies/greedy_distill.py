@@ -6,7 +6,7 @@ the true world with the score-aligned reward (``score_actions``: 10 per target, 
 step in collision, +1 per step length of progress); its action is the best (ties: the
 straight line). With ``--teacher-horizon h`` > 1 every candidate is held for h steps and
 scored by the discounted (0.97) sum of its rewards: the MPC's held headings without its
-warm start. ``benchmarks/mpc_horizon.py`` measures what such a one-step planner
+warm start. ``studies/mpc_horizon.py`` measures what such a one-step planner
 captures of the MPC's gain.
 
 The student, an MLP (256 x 256, tanh) over the observation of the controlled agent:
@@ -24,7 +24,7 @@ turn off the straight line and the share of the teacher's turns the student make
 (the turn recall). Then evaluated beside the straight line on problems of the tuning
 seeds (default seed 0, 50 problems per domain).
 
-    python benchmarks/greedy_distill.py --obs entities --loss classify --out /tmp/distill.csv
+    python studies/greedy_distill.py --obs entities --loss classify --out /tmp/distill.csv
 
 Not a test and not a shipped learner: a prototype whose numbers are in
 ``docs/experiments.md``. One torch and (set ``NUMBA_NUM_THREADS=1``) one numba thread.

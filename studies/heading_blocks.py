@@ -1,10 +1,10 @@
 """The embedded heading policy's batched inference at one block size, for A/B runs.
 
     for i in 1 2 3 4; do for k in 2816 5632; do
-        taskset -c 0 python benchmarks/heading_blocks.py --entities $k
+        taskset -c 0 python studies/heading_blocks.py --entities $k
     done; done
 
-``predict`` on bench_extractors.py's batch (1024 agents of the crowd domain, 44 slots),
+``predict`` on ``benchmarks/bench_extractors.py``'s batch (1024 agents of the crowd domain, 44 slots),
 the embedded model's network and acting, with
 :data:`~sb3_robosoccer.policies.choice.INFERENCE_ENTITIES` set to ``--entities`` (5632:
 the earlier 128 rows a block). One size per process: alternating sizes in one process
@@ -22,7 +22,7 @@ from pathlib import Path
 
 import torch as th
 
-sys.path.insert(0, str(Path(__file__).parent))
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
 from bench_extractors import observations  # noqa: E402
 
 from sb3_robosoccer.agents.models import load_default_model

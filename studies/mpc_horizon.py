@@ -6,7 +6,7 @@ seeds that are not the test seeds (default: seed 0, 50 problems). The variant wi
 ``horizon 1, hold 1`` is the one-step greedy planner: the 18 headings (and the straight
 line and the warm start) scored by one step of the true world, plus the route left.
 
-    python benchmarks/mpc_horizon.py --domains agile,crowd,dynamic --out /tmp/mpc_horizon.csv
+    python studies/mpc_horizon.py --domains agile,crowd,dynamic --out /tmp/mpc_horizon.csv
 
 Not a test. Each row: the variant's mean score minus the straight line's, its 95%
 interval, its share of the default MPC's gain on the same problems, and the wall time.

@@ -1,6 +1,6 @@
 """What partial observation costs a model in agile_partial, and what the tracker wins back.
 
-    python benchmarks/partial_observation.py [--model default] [--seeds 0,1,2 --problems 50] \\
+    python studies/partial_observation.py [--model default] [--seeds 0,1,2 --problems 50] \\
         [--out results/quality/partial_observation.csv]
 
 Every row evaluates the model (``default``: the embedded one, acting as it does: its

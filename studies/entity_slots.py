@@ -6,7 +6,7 @@ was trained with (``entity_slots="model"``: the closest entities fill them) and 
 model with every entity of the domain (``"all"``); prints and writes, per domain, each
 model variant minus the straight line and all minus model, paired, with 95% intervals.
 
-    python benchmarks/entity_slots.py --domains crowd,a5_o50,a11_o50 --seeds 0,1 --problems 50 \\
+    python studies/entity_slots.py --domains crowd,a5_o50,a11_o50 --seeds 0,1 --problems 50 \\
         --out runs/entity_slots.csv
 
 A domain is a built-in name, a YAML path, or ``aA_oO``: the agile domain with A agents and

@@ -1,6 +1,6 @@
 """Learning quality: train configs, then evaluate them next to the baseline and an untrained policy.
 
-    python benchmarks/learning_quality.py --out results/learning
+    python studies/learning_quality.py --out results/learning
 
 trains ``paper`` and ``default`` (seed 10), then PPO on the paper reward and on the
 score-aligned reward, each for the wall-clock time the default config took, and
