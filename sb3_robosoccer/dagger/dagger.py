@@ -26,7 +26,7 @@ Per update (``n_steps`` decisions of every sub-environment):
    HeadingChoicePolicy``), which picks one of the straight line and H headings, by
    cross-entropy onto the move nearest the label. Its natural expert is ``greedy``
    (:class:`~sb3_robosoccer.planners.greedy.GreedyPolicy`, the one-step planner over
-   the same moves), whose every label is one of them. With ``regret_weight > 0`` the
+   the same moves), whose every label is one of them. Experimental: with ``regret_weight > 0`` the
    dataset also keeps the greedy planner's scores of all the moves, and the loss adds
    that weight times the expected regret of the policy's choice (cost-sensitive
    imitation, as in AggreVaTe: a mistake counts by the points it loses).
@@ -131,8 +131,9 @@ class DAgger(ActorOnlyAlgorithm):
     :param expert_kwargs: the expert's constructor arguments (for the MPC: ``candidates``,
         ``horizon``, ...; for the greedy planner: ``headings``, by default the heading
         policy's)
-    :param regret_weight: weight of the expected regret in the loss (0: cross-entropy
-        only); above 0 it needs ``expert: greedy`` and the HeadingChoicePolicy
+    :param regret_weight: experimental (no shipped config uses it; a study config did):
+        weight of the expected regret in the loss (0: cross-entropy only); above 0 it needs
+        ``expert: greedy`` and the HeadingChoicePolicy
     :param max_grad_norm: clip the gradient norm (``None``: no clipping)
     :param stats_window_size: episodes averaged in the ``rollout/`` logs
     :param tensorboard_log: tensorboard folder (``None``: none)

@@ -10,7 +10,7 @@ The features extractors of :mod:`sb3_robosoccer.policies.extractors` read the
 
 A train config names them (``policy_kwargs: {features_extractor_class: attention}``;
 :data:`EXTRACTORS`). :class:`StraightLineResidualPolicy` starts as the straight line
-and learns a residual on it; a train config names it ``policy: ResidualMlpPolicy``
+and learns a residual on it (experimental); a train config names it ``policy: ResidualMlpPolicy``
 (:data:`POLICIES`), with any algorithm. The MLP policies of the learner stay in
 :mod:`sb3_robosoccer.reinforce.policies`. :class:`HeadingChoicePolicy` picks one of the
 straight line and H headings by scores over every entity; DAgger trains it

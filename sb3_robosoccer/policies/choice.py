@@ -351,7 +351,8 @@ class HeadingChoicePolicy(BasePolicy):
         greedy planner's), ``regret_weight`` times the expected regret of the policy's
         softmax, ``sum_k p_k regret_k`` (:func:`regrets`): the cost-sensitive part, which
         weighs a mistake by what it costs (a missed turn into a collision against a
-        neighbouring heading) instead of counting every mistake the same."""
+        neighbouring heading) instead of counting every mistake the same. The regret term
+        is experimental (DAgger's ``regret_weight``)."""
         logits = self.logits(obs)
         loss = nn.functional.cross_entropy(logits, self.label_choices(obs, labels))
         if expert_scores is not None and regret_weight:

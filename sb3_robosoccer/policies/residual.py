@@ -15,7 +15,8 @@ log standard deviation, the value head) is ``ActorCriticPolicy``'s, so PPO,
 BatchMeanREINFORCE and DAgger train it, and ``save``/``load`` work as for any policy.
 
 A train config names it ``policy: ResidualMlpPolicy``; the target's indices are then
-filled in from the observation mode (:data:`TARGET_INDICES`).
+filled in from the observation mode (:data:`TARGET_INDICES`). Experimental: no shipped
+config or model uses it; the study configs ``studies/configs/res_*.yaml`` did.
 """
 
 from __future__ import annotations

@@ -122,7 +122,8 @@ class BatchMeanREINFORCE(ActorOnlyAlgorithm):
     :param branch_continuation: what the controlled agent does after the candidate's
         steps: ``"hold"`` repeats the candidate action, ``"baseline"`` goes straight at
         its current target
-    :param branch_hold: the steps the candidate is played before ``branch_continuation``
+    :param branch_hold: experimental (no shipped config uses it; a study config did):
+        the steps the candidate is played before ``branch_continuation``
         (1 to ``branch_horizon``): with ``"baseline"``, a heading held for a few steps
         and then the straight line, the candidates of the MPC reference
         (:class:`~sb3_robosoccer.planners.MPCPolicy`, ``hold``)
