@@ -6,11 +6,10 @@ collision avoidance" (ISRR 2009 / STAR 2011), following the logic of RVO2's
 is copied). Every agent of every world is planned in one compiled pass
 (``_orca_worlds``): for each agent its neighbours, half-planes and linear programs, in
 float64 and in the order written (no fast-math), as in :mod:`sb3_robosoccer.sim.kernels`
-(compiled on the first call after an install, about 3 s here, then cached on disk).
-The numpy implementation it replaced (array arithmetic over (agents, neighbours), the
-linear programs masked over agents) is kept in ``tests/orca_numpy.py``
-as the tests' reference: the two make the same decisions, bit for bit on the tested
-scenes.
+(compiled on the first call after an install, then cached on disk). A numpy
+implementation (array arithmetic over (agents, neighbours), the linear programs masked
+over agents) in ``tests/orca_numpy.py`` is the tests' reference: the two make the same
+decisions, bit for bit on the tested scenes.
 
 Per agent and step:
 
@@ -81,11 +80,8 @@ entity distances), then one compiled pass: for each agent in play, the gaps to i
 O + A + M entities, an insertion selection of the K = min(max_neighbors, E) closest,
 their K half-planes, linearProgram2 in O(K^2) and, only where that is infeasible,
 linearProgram3 in O(K^3) at worst. The numpy calls are a fixed cost per step, so the
-time per agent-step falls with the batch size. Measured (``benchmarks/bench_orca.py``,
-one core of a 2-core Xeon; ``docs/performance.md``): a call costs 0.8-1.4 us per
-agent-step at 100-1000 worlds of the simple and large domains (the kernels 0.6-1.0 us of
-it) and 3-7 us at 10 worlds, where the fixed part of about 60-70 us per call dominates;
-the numpy version took 5-17 us at 100-1000 worlds and 48-61 us at 10.
+time per agent-step falls with the batch size. docs/performance.md ("ORCA, compiled")
+gives the measured times per agent-step (``benchmarks/bench_orca.py``).
 """
 
 from __future__ import annotations
@@ -630,10 +626,10 @@ class _Memory:
 class ORCAPolicy:
     """ORCA for every agent of every world (module docstring: algorithm and memory).
 
-    The defaults were chosen on seed 10, problems 0-99 of the built-in domains; the
-    options that depart from the issue's setting (``avoid_targets=False``,
-    ``chasers="until_caught"`` or ``"ignore"``) score better there and are documented
-    for comparison.
+    The numeric defaults were chosen on seed 10, problems 0-99 of the built-in domains.
+    By default ORCA keeps clear of every entity; the options that relax that
+    (``avoid_targets=False``, ``chasers="until_caught"`` or ``"ignore"``) score better
+    there and are documented for comparison.
 
     :param domain: the domain (anything :func:`~sb3_robosoccer.sim.domains.load_domain` takes);
         its target radius is used

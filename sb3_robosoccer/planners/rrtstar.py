@@ -44,8 +44,8 @@ Budget modes
     ``time_limit_ms=None``: stop at the first exact solution (RRT* with an infinite cost
     threshold, so its own loop stops at the first solution; RRTConnect stops there
     anyway), capped at ``max_checks`` motion checks (deterministic; 1500 by default, which
-    99 % of the successful first-solution plans in ``dynamic`` stay under and a failing
-    plan spends 20-40 ms on here) and at ``max_time_ms`` of wall time, whichever comes
+    99 % of the successful first-solution plans in ``dynamic`` stay under) and at
+    ``max_time_ms`` of wall time, whichever comes
     first. A number: RRT* plans for that fixed time and
     returns its best (shortest) path, the path-length objective; for RRTConnect it only
     caps the time.
@@ -92,14 +92,11 @@ Seeding and repeatability
     process see both.
 
 Cost
-    Every motion check is a Python callback (about 2-5 µs with 10-20 discs) and OMPL
-    checks every motion it tries, so a plan costs about as many microseconds as it checks
-    motions times 5. Median time per plan, one plan per agent at step 0 of 200 problems
-    (seed 10, straight line not taken; a shared 2-core machine, so medians only):
-    ``simple`` (12 discs) RRT* first solution 0.21 ms, RRTConnect 0.05 ms, RRT* 5 ms
-    5.2 ms; ``large`` (21 discs) 0.28 ms, 0.09 ms, 5.2 ms. A failing first-solution plan
-    runs to its cap (20-40 ms). :attr:`RRTStarPolicy.plan_seconds` sums the time spent
-    in OMPL.
+    Every motion check is a Python callback (a few µs with 10-20 discs) and OMPL checks
+    every motion it tries, so a plan costs a few microseconds per motion it checks; a
+    failing first-solution plan runs to its cap. docs/performance.md ("Classical planners
+    and the paper's claim") gives the measured times per plan.
+    :attr:`RRTStarPolicy.plan_seconds` sums the time spent in OMPL.
 """
 
 from __future__ import annotations

@@ -26,8 +26,8 @@ the outputs and scratch arrays, so the numbers do not depend on the number of th
 (``NUMBA_NUM_THREADS``, ``numba.set_num_threads``; tested).
 
 Compiled functions are cached on disk (numba's ``cache=True``, next to this file, or in
-``NUMBA_CACHE_DIR``): the first call after an install compiles them (about 30 s here,
-the parallel variants included, once).
+``NUMBA_CACHE_DIR``): the first call after an install compiles them, the parallel
+variants included, once (docs/performance.md gives the time).
 """
 
 from __future__ import annotations
