@@ -1,6 +1,6 @@
 """What partial observation costs a model in agile_partial, and what the tracker wins back.
 
-    python benchmarks/partial_observation.py [--model default] [--seeds 0,1,2 --problems 50] \\
+    python studies/partial_observation.py [--model default] [--seeds 0,1,2 --problems 50] \\
         [--out results/quality/partial_observation.csv]
 
 Every row evaluates the model (``default``: the embedded one, acting as it does: its
@@ -11,7 +11,7 @@ with the tracker (:mod:`sb3_robosoccer.sim.tracking`) at several settings (``tra
 problems give the share of the MPC's gain (``--mpc`` runs the MPC, slow; by default the
 means of ``--mpc-mean`` and the straight line's from this run). Tuning seeds by default:
 choose the tracker's settings here, report on the test seeds (10-12) with
-``scripts/quality_targets.py``.
+``robosoccer quality``.
 """
 
 from __future__ import annotations
