@@ -21,7 +21,7 @@ import argparse  # noqa: E402
 import numpy as np  # noqa: E402
 
 from sb3_robosoccer import make_vec_env  # noqa: E402
-from sb3_robosoccer.envs.robosoccer_env import joint_action, step_infos  # noqa: E402
+from sb3_robosoccer.envs.core import joint_action, step_infos  # noqa: E402
 from sb3_robosoccer.experiments.bench import median_time  # noqa: E402
 from sb3_robosoccer.sim.observation import observe  # noqa: E402
 from sb3_robosoccer.sim.world import transition  # noqa: E402

@@ -28,14 +28,22 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
-from gymnasium import spaces
-from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode
 from gymnasium.vector.utils import batch_space
 
-from sb3_robosoccer.envs.robosoccer_env import choose_problem, joint_action, opponent_actions
-from sb3_robosoccer.sim.domains import DomainConfig, load_domain
-from sb3_robosoccer.sim.observation import observation_bounds, observe
+from sb3_robosoccer.envs.core import (
+    METADATA,
+    ProblemDraws,
+    action_space,
+    check_count,
+    check_render_mode,
+    observation_space,
+    observe_controlled,
+    resolve_domain,
+    step_controlled,
+    warn_no_render_mode,
+)
+from sb3_robosoccer.sim.domains import DomainConfig
 from sb3_robosoccer.sim.world import World
 
 __all__ = ["RoboSoccerVectorEnv"]
@@ -53,17 +61,13 @@ class RoboSoccerVectorEnv(gym.vector.VectorEnv):
     """``num_envs`` :class:`~sb3_robosoccer.RoboSoccerEnv` sub-environments in one batched world.
 
     :param num_envs: the number of sub-environments (worlds)
-    :param domain: a domain name, YAML path or :class:`DomainConfig`
+    :param domain: a domain name, YAML path, registered env id or :class:`DomainConfig`
     :param render_mode: ``None`` or ``"rgb_array"`` (``render()`` returns one image per world)
     :param max_episode_steps: the horizon, as ``gymnasium.make_vec`` passes the registered
         one; another value than the domain's truncates episodes there
     """
 
-    metadata = {
-        "render_modes": ["rgb_array"],
-        "render_fps": 10,
-        "autoreset_mode": AutoresetMode.NEXT_STEP,
-    }
+    metadata = {**METADATA, "autoreset_mode": AutoresetMode.NEXT_STEP}
 
     def __init__(
         self,
@@ -72,35 +76,19 @@ class RoboSoccerVectorEnv(gym.vector.VectorEnv):
         render_mode: str | None = None,
         max_episode_steps: int | None = None,
     ) -> None:
-        if int(num_envs) < 1:
-            raise ValueError(f"num_envs must be >= 1, got {num_envs}")
-        if render_mode not in (None, "rgb_array"):
-            raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
-        self.num_envs = int(num_envs)
-        self.config = load_domain(domain)
+        self.num_envs = check_count("num_envs", num_envs)
+        self.render_mode = check_render_mode(render_mode)
+        self.config = resolve_domain(domain)
         if max_episode_steps is not None and max_episode_steps != self.config.horizon:
             # gymnasium.make_vec passes the registered horizon; another value truncates there.
             self.config = self.config.replace(horizon=int(max_episode_steps))
         self.world = World(self.config)
-        self.render_mode = render_mode
-        low, high = observation_bounds(self.config)
-        self.single_observation_space = spaces.Box(low, high, dtype=np.float32)
-        self.single_action_space = spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
+        self.single_observation_space = observation_space(self.config)
+        self.single_action_space = action_space()
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self.action_space = batch_space(self.single_action_space, self.num_envs)
-        self._rngs: list[np.random.Generator | None] = [None] * self.num_envs
-        self._problem_seeds = [0] * self.num_envs
+        self._draws = ProblemDraws(self.num_envs)
         self._autoreset = np.zeros(self.num_envs, dtype=bool)
-
-    def _draw(self, i: int, seed: int | None, options: dict[str, Any] | None) -> tuple[int, int]:
-        if seed is not None or self._rngs[i] is None:
-            self._rngs[i], _ = seeding.np_random(seed)
-        if seed is not None:
-            self._problem_seeds[i] = int(seed)
-        return choose_problem(self._rngs[i], options, self._problem_seeds[i])
-
-    def _observe(self) -> np.ndarray:
-        return observe(self.config, self.world.state, self.world.entities(), agents=slice(0, 1))[:, 0]
 
     def reset(
         self, *, seed: int | list[int | None] | None = None, options: dict[str, Any] | None = None
@@ -113,34 +101,25 @@ class RoboSoccerVectorEnv(gym.vector.VectorEnv):
             seeds = list(seed)
             if len(seeds) != self.num_envs:
                 raise ValueError(f"seed: a list needs num_envs={self.num_envs} seeds, got {len(seeds)}")
-        drawn = [self._draw(i, s, options) for i, s in enumerate(seeds)]
-        problem_seeds = np.array([d[0] for d in drawn], dtype=np.int64)
-        problems = np.array([d[1] for d in drawn], dtype=np.int64)
+        drawn = self._draws.draw_many(range(self.num_envs), seeds, [options] * self.num_envs)
+        problem_seeds, problems = (np.array(d, dtype=np.int64) for d in drawn)
         self.world.reset(problem_seeds, problems)
         self._autoreset[:] = False
         full = np.ones(self.num_envs, dtype=bool)
         infos = {"seed": problem_seeds, "_seed": full, "problem": problems, "_problem": full.copy()}
-        return self._observe(), infos
+        return observe_controlled(self.world), infos
 
     def step(
         self, actions: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
-        state = self.world.state
-        if state is None:
+        if self.world.state is None:
             raise RuntimeError("call reset() before step()")
         actions = np.asarray(actions, dtype=np.float64).reshape(self.num_envs, 2)
         resetting = self._autoreset.copy()
         # Every world steps (one array operation); those due for a reset are then replaced.
         actions = np.where(resetting[:, None], 0.0, actions)
-        events = self.world.step(
-            joint_action(state, actions),
-            observed=slice(0, 1),
-            obstacle_actions=opponent_actions(self.config, state),
-        )
-        state = self.world.state
+        events, terminated, truncated = step_controlled(self.world, actions)
         rewards = events.reward[:, 0].astype(np.float64)
-        terminated = state.done[:, 0].copy()
-        truncated = (state.t >= self.config.horizon) & ~terminated
         stepped = ~resetting
         columns = {
             "targets_reached": events.reached[:, 0].astype(np.int64),
@@ -151,12 +130,12 @@ class RoboSoccerVectorEnv(gym.vector.VectorEnv):
         }
         if resetting.any():
             index = np.flatnonzero(resetting)
-            drawn = [self._draw(int(i), None, None) for i in index]
-            self.world.reset_worlds(index, np.array([d[0] for d in drawn]), np.array([d[1] for d in drawn]))
+            seeds, problems = self._draws.draw_many(index)
+            self.world.reset_worlds(index, np.array(seeds), np.array(problems))
             rewards[index] = 0.0
             terminated[index] = False
             truncated[index] = False
-        obs = self._observe()
+        obs = observe_controlled(self.world)
         state = self.world.state
         infos: dict[str, Any] = {}
         for key in _STEP_KEYS:
@@ -168,8 +147,7 @@ class RoboSoccerVectorEnv(gym.vector.VectorEnv):
         return obs, rewards, terminated, truncated, infos
 
     def render(self) -> tuple[np.ndarray, ...] | None:
-        if self.render_mode is None:
-            gym.logger.warn("render() called without a render_mode; pass render_mode='rgb_array'")
+        if warn_no_render_mode(self.render_mode):
             return None
         from sb3_robosoccer.viz.rendering import render_rgb
 

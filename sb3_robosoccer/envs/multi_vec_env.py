@@ -26,8 +26,9 @@ from gymnasium import spaces
 from stable_baselines3.common.vec_env import VecEnv, VecMonitor
 from stable_baselines3.common.vec_env.base_vec_env import VecEnvIndices, VecEnvStepReturn
 
+from sb3_robosoccer.envs.core import resolve_domain
 from sb3_robosoccer.envs.vec_env import RoboSoccerVecEnv
-from sb3_robosoccer.sim.domains import DomainConfig, load_domain
+from sb3_robosoccer.sim.domains import DomainConfig
 from sb3_robosoccer.sim.problems import largest_remainder
 
 __all__ = ["MultiDomainVecEnv", "common_layout", "make_multi_vec_env"]
@@ -47,8 +48,8 @@ def common_layout(domains: Sequence[DomainConfig]) -> list[DomainConfig]:
 class MultiDomainVecEnv(VecEnv):
     """``n_envs`` worlds split among several domains (see the module docstring).
 
-    :param domains: a mapping of domain names or paths to weights, or a list of domains
-        (names, paths or configs)
+    :param domains: a mapping of domain names, paths or registered env ids to weights, or
+        a list of domains (names, paths, env ids or configs)
     :param n_envs: sub-environments in all; every domain gets at least one
     :param weights: the list's weights (default: equal)
     """
@@ -70,7 +71,7 @@ class MultiDomainVecEnv(VecEnv):
             raise ValueError(f"domain weights must be > 0, got {weights}")
         if n_envs < len(items):
             raise ValueError(f"n_envs ({n_envs}) must be at least the number of domains ({len(items)})")
-        configs = common_layout([load_domain(d) for d, _ in items])
+        configs = common_layout([resolve_domain(d) for d, _ in items])
         counts = largest_remainder([w / sum(weights) for w in weights], n_envs - len(items)) + 1
         self.parts = [RoboSoccerVecEnv(c, int(n)) for c, n in zip(configs, counts, strict=True)]
         self.offsets = np.concatenate([[0], np.cumsum(counts)]).astype(int)

@@ -12,18 +12,22 @@ from typing import Any
 
 import numpy as np
 from gymnasium import spaces
-from gymnasium.utils import seeding
 from pettingzoo import ParallelEnv
 from pettingzoo.utils.wrappers import BaseParallelWrapper
 
-from sb3_robosoccer.envs.robosoccer_env import choose_problem, render_with_trails
-from sb3_robosoccer.sim.domains import DomainConfig, load_domain
-from sb3_robosoccer.sim.observation import (
-    observation_bounds,
-    observe,
-    observe_opponents,
-    opponent_observation_bounds,
+from sb3_robosoccer.envs.core import (
+    METADATA,
+    ProblemDraws,
+    Trails,
+    check_render_mode,
+    member_done,
+    observe_team,
+    render_with_trails,
+    resolve_domain,
 )
+from sb3_robosoccer.envs.core import action_space as action_box
+from sb3_robosoccer.envs.core import observation_space as observation_box
+from sb3_robosoccer.sim.domains import DomainConfig
 from sb3_robosoccer.sim.world import World, pursuit_rewards
 
 __all__ = ["RoboSoccerParallelEnv", "agent_names", "make_supersuit_vec_env", "opponent_names"]
@@ -87,7 +91,8 @@ class RoboSoccerParallelEnv(ParallelEnv):
 
     ## Arguments
 
-    - ``domain``: a domain name, YAML path or :class:`~sb3_robosoccer.sim.domains.DomainConfig`.
+    - ``domain``: a domain name, YAML path, registered env id or
+      :class:`~sb3_robosoccer.sim.domains.DomainConfig`.
     - ``render_mode``: ``None`` or ``"rgb_array"``.
 
     ## Version History
@@ -95,34 +100,22 @@ class RoboSoccerParallelEnv(ParallelEnv):
     - v0: initial release.
     """
 
-    metadata = {"name": "robosoccer_v0", "render_modes": ["rgb_array"], "render_fps": 10}
+    metadata = {"name": "robosoccer_v0", **METADATA}
 
     def __init__(self, domain: str | DomainConfig = "simple", render_mode: str | None = None) -> None:
-        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise ValueError(
-                f"render_mode must be one of {self.metadata['render_modes']}, got {render_mode!r}"
-            )
-        self.config = load_domain(domain)
+        self.render_mode = check_render_mode(render_mode)
+        self.config = resolve_domain(domain)
         self.world = World(self.config)
-        self.render_mode = render_mode
         self._team = agent_names(self.config)
         self._opponents = opponent_names(self.config)
         self.possible_agents = self._team + self._opponents
         self.agents: list[str] = []
-        low, high = observation_bounds(self.config)
-        self._agent_obs_space = spaces.Box(low, high, dtype=np.float32)
-        self._opponent_obs_space: spaces.Box | None = None
-        if self._opponents:
-            low, high = opponent_observation_bounds(self.config)
-            self._opponent_obs_space = spaces.Box(low, high, dtype=np.float32)
-        self._action_spaces = {
-            name: spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32) for name in self.possible_agents
-        }
-        self._np_random: np.random.Generator | None = None
-        self._problem_seed = 0
+        self._agent_obs_space = observation_box(self.config)
+        self._opponent_obs_space = observation_box(self.config, "opponents") if self._opponents else None
+        self._action_spaces = {name: action_box() for name in self.possible_agents}
+        self._draws = ProblemDraws(1)
         self._episode: tuple[int, int] = (0, 0)
-        self._agent_trail: list[np.ndarray] = []
-        self._obstacle_trail: list[np.ndarray] = []
+        self.trails = Trails()
 
     # -- spaces (cached: PettingZoo wants the same object every time) ---------------------
     @functools.cache  # noqa: B019 - one entry per agent name, as PettingZoo recommends
@@ -146,19 +139,11 @@ class RoboSoccerParallelEnv(ParallelEnv):
     def reset(
         self, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[dict[str, np.ndarray], dict[str, dict[str, Any]]]:
-        if seed is not None or self._np_random is None:
-            self._np_random, _ = seeding.np_random(seed)
-        if seed is not None:
-            self._problem_seed = int(seed)
         wanted = {k: v for k, v in (options or {}).items() if k == "problem"}
-        problem_seed, problem = choose_problem(self._np_random, wanted, self._problem_seed)
-        self.world.reset(problem_seed, [problem])
+        problem_seed, problem = self._draws.draw(0, seed, wanted)
+        self.trails.restart(self.world.reset(problem_seed, [problem]))
         self._episode = (problem_seed, problem)
         self.agents = list(self.possible_agents)
-        state = self.world.state
-        assert state is not None
-        self._agent_trail = [state.agent_pos[0].copy()]
-        self._obstacle_trail = [state.obstacle_pos[0].copy()]
         info = {"seed": problem_seed, "problem": problem}
         return self._observations(self.agents), {name: dict(info) for name in self.agents}
 
@@ -194,10 +179,9 @@ class RoboSoccerParallelEnv(ParallelEnv):
         before = state
         events = self.world.step(joint, obstacle_actions=opponent_actions)
         state = self.world.state
-        self._agent_trail.append(state.agent_pos[0].copy())
-        self._obstacle_trail.append(state.obstacle_pos[0].copy())
+        self.trails.record(state)
         live = list(self.agents)
-        done = state.done[0]
+        done = member_done(state)[0]
         truncate = bool(state.t[0] >= self.config.horizon)
         seed, problem = self._episode
         rewards: dict[str, float] = {}
@@ -216,11 +200,11 @@ class RoboSoccerParallelEnv(ParallelEnv):
                 }
         if self._opponents:
             pursuit, contact = pursuit_rewards(self.config, before, state, events.in_play)
-            chased = state.obstacle_chases[0]
+            opponents_done = member_done(state, "opponents")[0]
             for o, name in enumerate(self._opponents):
                 if name in live:
                     rewards[name] = float(pursuit[0, o])
-                    terminations[name] = bool(done[chased[o]])
+                    terminations[name] = bool(opponents_done[o])
                     infos[name] = {"contact": int(contact[0, o]), "seed": seed, "problem": problem}
         truncations = {name: truncate and not terminations[name] for name in live}
         observations = self._observations(live)
@@ -242,12 +226,12 @@ class RoboSoccerParallelEnv(ParallelEnv):
         state = self.world.state
         assert state is not None
         out: dict[str, np.ndarray] = {}
-        team = observe(self.config, state, self.world.entities())[0]
+        team = observe_team(self.world)[0]
         for a, name in enumerate(self._team):
             if name in names:
                 out[name] = team[a]
         if self._opponents:
-            opponents = observe_opponents(self.config, state)[0]
+            opponents = observe_team(self.world, "opponents")[0]
             for o, name in enumerate(self._opponents):
                 if name in names:
                     out[name] = opponents[o]

@@ -24,9 +24,10 @@ the slots are the opponents of every world (``b * O + o``), with the opponents'
 observations and pursuit rewards (:func:`sb3_robosoccer.sim.world.pursuit_rewards`); an
 opponent is done when its agent is. The other team follows ``agent_policy`` (default:
 the straight-line baseline) or, when the agents are the team, ``opponent_policy``
-(default: :func:`~sb3_robosoccer.sim.baselines.pursuit_actions`): any callable
-``state -> actions``, or an object with ``act(state)`` (a trained model through
-:class:`~sb3_robosoccer.agents.adapters.StatePolicy`).
+(default: :func:`~sb3_robosoccer.sim.baselines.pursuit_actions`): a
+:class:`~sb3_robosoccer.sim.episode.StatePolicy` (an object with ``act(state)``, as a
+trained model through :class:`~sb3_robosoccer.agents.adapters.StatePolicy`), or any
+callable ``state -> actions``.
 
 **Candidate scoring** (what BatchMeanREINFORCE needs): :meth:`score_actions` gives
 every slot's reward for each of its K candidate actions from the current state, nothing
@@ -41,47 +42,35 @@ then returns. Without ``chosen``, candidate ``k`` of every teammate is played to
 from __future__ import annotations
 
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from typing import Any, Literal
 
-import gymnasium as gym
 import numpy as np
-from gymnasium import spaces
-from stable_baselines3.common.vec_env import VecEnv
 from stable_baselines3.common.vec_env.base_vec_env import VecEnvIndices, VecEnvStepReturn
 
-from sb3_robosoccer.envs.robosoccer_env import RoboSoccerEnv
-from sb3_robosoccer.envs.vec_env import SharedAttrs, WorldProblems, candidate_actions
-from sb3_robosoccer.sim.baselines import baseline_actions, pursuit_actions
-from sb3_robosoccer.sim.domains import DomainConfig, load_domain
-from sb3_robosoccer.sim.observation import (
-    observation_bounds,
-    observe,
-    observe_opponents,
-    opponent_observation_bounds,
+from sb3_robosoccer.envs.core import (
+    TEAMS,
+    WorldVecEnv,
+    as_state_policy,
+    candidate_actions,
+    check_count,
+    member_done,
+    observation_space,
+    observe_team,
+    resolve_domain,
+    team_rewards,
 )
-from sb3_robosoccer.sim.world import StepEvents, World, WorldState, pursuit_rewards, transition
+from sb3_robosoccer.sim.baselines import baseline_actions, pursuit_actions
+from sb3_robosoccer.sim.domains import DomainConfig
+from sb3_robosoccer.sim.world import StepEvents, WorldState, transition
 
 __all__ = ["RoboSoccerTeamVecEnv", "make_team_vec_env"]
 
-StateActions = Callable[[WorldState], np.ndarray]
 
-
-def _as_state_policy(policy: Any, default: StateActions) -> StateActions:
-    if policy is None:
-        return default
-    act = getattr(policy, "act", None)
-    if callable(act):
-        return act
-    if callable(policy):
-        return policy
-    raise TypeError(f"a team policy must be callable(state) or have act(state), got {type(policy).__name__}")
-
-
-class RoboSoccerTeamVecEnv(WorldProblems, SharedAttrs, VecEnv):
+class RoboSoccerTeamVecEnv(WorldVecEnv):
     """Every agent (or every opponent) of ``n_envs`` worlds as one slot (module docstring).
 
-    :param domain: a domain name, YAML path or :class:`DomainConfig`
+    :param domain: a domain name, YAML path, registered env id or :class:`DomainConfig`
     :param n_envs: the number of worlds (the VecEnv has ``n_envs * A`` slots, or
         ``n_envs * O`` with ``team="opponents"``)
     :param team: ``"agents"`` or ``"opponents"`` (needs ``obstacle_control: external``)
@@ -91,7 +80,7 @@ class RoboSoccerTeamVecEnv(WorldProblems, SharedAttrs, VecEnv):
     :param render_mode: ``None`` or ``"rgb_array"`` (``get_images``: each slot's world)
     """
 
-    spec = None
+    _MEMBERS = "slots"
     #: :meth:`score_actions` takes ``chosen`` (BatchMeanREINFORCE passes it).
     scores_with_chosen = True
 
@@ -104,39 +93,22 @@ class RoboSoccerTeamVecEnv(WorldProblems, SharedAttrs, VecEnv):
         opponent_policy: Any = None,
         render_mode: str | None = None,
     ) -> None:
-        if n_envs < 1:
-            raise ValueError(f"n_envs must be >= 1, got {n_envs}")
-        if team not in ("agents", "opponents"):
+        n_worlds = check_count("n_envs", n_envs)
+        if team not in TEAMS:
             raise ValueError(f"team must be 'agents' or 'opponents', got {team!r}")
-        if render_mode not in (None, "rgb_array"):
-            raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
-        self.config = load_domain(domain)
-        self.external = self.config.obstacle_control == "external"
+        config = resolve_domain(domain)
+        self.external = config.obstacle_control == "external"
         if team == "opponents" and not self.external:
             raise ValueError(
-                "team='opponents' needs a domain with obstacle_control: external "
-                f"({self.config.name!r} has none)"
+                f"team='opponents' needs a domain with obstacle_control: external ({config.name!r} has none)"
             )
-        if team == "opponents" and self.config.n_obstacles == 0:
-            raise ValueError(f"team='opponents': domain {self.config.name!r} has no opponents")
+        if team == "opponents" and config.n_obstacles == 0:
+            raise ValueError(f"team='opponents': domain {config.name!r} has no opponents")
         self.team = team
-        self.n_worlds = int(n_envs)
-        self.n_members = self.config.n_agents if team == "agents" else self.config.n_obstacles
-        self.agent_policy = _as_state_policy(agent_policy, baseline_actions)
-        self.opponent_policy = _as_state_policy(opponent_policy, pursuit_actions)
-        self.world = World(self.config)
-        self.render_mode = render_mode
-        bounds = observation_bounds if team == "agents" else opponent_observation_bounds
-        low, high = bounds(self.config)
-        super().__init__(
-            self.n_worlds * self.n_members,
-            spaces.Box(low, high, dtype=np.float32),
-            spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32),
-        )
-        self.metadata = dict(RoboSoccerEnv.metadata)
-        self._SLOTS_PER_WORLD = self.n_members
-        self._init_problems(self.n_worlds)
-        self._actions: np.ndarray | None = None
+        self.n_members = config.n_agents if team == "agents" else config.n_obstacles
+        self.agent_policy = as_state_policy(agent_policy, baseline_actions)
+        self.opponent_policy = as_state_policy(opponent_policy, pursuit_actions)
+        super().__init__(config, n_worlds, self.n_members, observation_space(config, team), render_mode)
         self._live = np.zeros((self.n_worlds, self.n_members), dtype=bool)
         self._last_obs: np.ndarray | None = None
         self._ep_return = np.zeros((self.n_worlds, self.n_members))
@@ -155,34 +127,17 @@ class RoboSoccerTeamVecEnv(WorldProblems, SharedAttrs, VecEnv):
     def _joint(self, state: WorldState, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
         """(agent actions (B, A, 2), opponent actions (B, O, 2) or None) for the team's ``actions``."""
         if self.team == "agents":
-            return actions, (self.opponent_policy(state) if self.external else None)
-        return self.agent_policy(state), actions
+            return actions, (self.opponent_policy.act(state) if self.external else None)
+        return self.agent_policy.act(state), actions
 
     def _observe(self) -> np.ndarray:
-        state = self.world.state
-        assert state is not None
-        if self.team == "agents":
-            obs = observe(self.config, state, self.world.entities())
-        else:
-            obs = observe_opponents(self.config, state)
-        return obs.reshape(self.num_envs, -1)
-
-    def _member_done(self, state: WorldState) -> np.ndarray:
-        if self.team == "agents":
-            return state.done
-        rows = np.arange(state.n_worlds)[:, None]
-        return state.done[rows, state.obstacle_chases]
-
-    def _rewards(self, before: WorldState, after: WorldState, events: StepEvents) -> np.ndarray:
-        if self.team == "agents":
-            return np.where(events.in_play, events.reward, 0.0)
-        return pursuit_rewards(self.config, before, after, events.in_play)[0]
+        return observe_team(self.world, self.team).reshape(self.num_envs, -1)
 
     # -- VecEnv API ---------------------------------------------------------------------------
     def reset(self) -> np.ndarray:
         seeds, problems = self._next_problems(range(self.n_worlds), explicit=True)
         self.world.reset(seeds, problems)
-        self._live[:] = ~self._member_done(self.world.state)
+        self._live[:] = ~member_done(self.world.state, self.team)
         self._ep_return[:] = 0
         self._ep_length[:] = 0
         self.reset_infos = [
@@ -191,9 +146,6 @@ class RoboSoccerTeamVecEnv(WorldProblems, SharedAttrs, VecEnv):
         ]
         self._last_obs = self._observe()
         return self._last_obs
-
-    def step_async(self, actions: np.ndarray) -> None:
-        self._actions = np.asarray(actions)
 
     def step_wait(self) -> VecEnvStepReturn:
         state = self.world.state
@@ -206,8 +158,8 @@ class RoboSoccerTeamVecEnv(WorldProblems, SharedAttrs, VecEnv):
         events = self.world.step(agent_actions, observed=observed, obstacle_actions=opponent_actions)
         after = self.world.state
         live = self._live
-        rewards = np.where(live, self._rewards(state, after, events), 0.0)
-        terminated = self._member_done(after) & live
+        rewards = np.where(live, team_rewards(self.config, state, after, events, self.team), 0.0)
+        terminated = member_done(after, self.team) & live
         world_over = after.done.all(axis=1) | (after.t >= self.config.horizon)
         truncated = live & ~terminated & (after.t >= self.config.horizon)[:, None]
         ended = terminated | truncated
@@ -235,7 +187,7 @@ class RoboSoccerTeamVecEnv(WorldProblems, SharedAttrs, VecEnv):
             index = np.flatnonzero(world_over)
             seeds, problems = self._next_problems(index, explicit=False)
             self.world.reset_worlds(index, np.array(seeds), np.array(problems))
-            fresh = ~self._member_done(self.world.state)
+            fresh = ~member_done(self.world.state, self.team)
             self._live[index] = fresh[index]
             for j, b in enumerate(index):
                 for m in range(n):
@@ -276,19 +228,6 @@ class RoboSoccerTeamVecEnv(WorldProblems, SharedAttrs, VecEnv):
             infos[i] = {"inert": True, "TimeLimit.truncated": False}
         return infos
 
-    def close(self) -> None:
-        self.world.state = None
-
-    def get_images(self) -> Sequence[np.ndarray | None]:
-        if self.render_mode != "rgb_array":
-            return [None] * self.num_envs
-        from sb3_robosoccer.viz.rendering import render_rgb
-
-        images = [render_rgb(self.config, self.world.state, b) for b in range(self.n_worlds)]
-        return [images[i // self.n_members] for i in range(self.num_envs)]
-
-    _MEMBERS = "slots"
-
     def env_method(
         self, method_name: str, *method_args: Any, indices: VecEnvIndices = None, **method_kwargs: Any
     ) -> list[Any]:
@@ -299,16 +238,13 @@ class RoboSoccerTeamVecEnv(WorldProblems, SharedAttrs, VecEnv):
             (state,) = method_args or (method_kwargs["state"],)
             worlds = sorted({i // self.n_members for i in idx})
             self.world.put(np.array(worlds), state.repeat(len(worlds)) if state.n_worlds == 1 else state)
-            self._live[worlds] = ~self._member_done(self.world.state)[worlds]
+            self._live[worlds] = ~member_done(self.world.state, self.team)[worlds]
             self._last_obs = self._observe()
             return [None] * len(idx)
         raise AttributeError(
             f"RoboSoccerTeamVecEnv supports env_method 'get_state', 'set_state'; not {method_name!r} "
             "(score_actions is batched: call it on the VecEnv)"
         )
-
-    def env_is_wrapped(self, wrapper_class: type[gym.Wrapper], indices: VecEnvIndices = None) -> list[bool]:
-        return [False for _ in self._get_indices(indices)]
 
     # -- candidate scoring ----------------------------------------------------------------------
     def score_actions(self, actions: np.ndarray, chosen: np.ndarray | None = None) -> np.ndarray:
@@ -326,9 +262,9 @@ class RoboSoccerTeamVecEnv(WorldProblems, SharedAttrs, VecEnv):
         cand = actions.reshape(B, n, K, 2).transpose(0, 2, 1, 3)  # (B, K, n, 2)
         repeated = state.repeat(K)
         if self.team == "opponents":
-            other = self.agent_policy(state)
+            other = self.agent_policy.act(state)
         else:
-            other = self.opponent_policy(state) if self.external else None
+            other = self.opponent_policy.act(state) if self.external else None
         other_k = None if other is None else np.repeat(other, K, axis=0)  # (B*K, ., 2)
         if chosen is None:
             out = self._score_joint(repeated, cand.reshape(B * K, n, 2), other_k, slice(None))
@@ -350,10 +286,10 @@ class RoboSoccerTeamVecEnv(WorldProblems, SharedAttrs, VecEnv):
     ) -> np.ndarray:
         """(B*K, n) rewards of the team members for one transition of the repeated state."""
         if self.team == "agents":
-            _, events, _ = transition(self.config, state, team, observed, other)
-            return np.where(events.in_play, events.reward, 0.0)
-        nxt, events, _ = transition(self.config, state, other, slice(0, 0), team)
-        return pursuit_rewards(self.config, state, nxt, events.in_play)[0]
+            nxt, events, _ = transition(self.config, state, team, observed, other)
+        else:
+            nxt, events, _ = transition(self.config, state, other, slice(0, 0), team)
+        return team_rewards(self.config, state, nxt, events, self.team)
 
 
 def make_team_vec_env(

@@ -11,106 +11,30 @@ the same seeds, step for step, at a fraction of the cost.
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Sequence
 from typing import Any
 
-import gymnasium as gym
 import numpy as np
-from gymnasium import spaces
-from gymnasium.utils import seeding
 from stable_baselines3.common.vec_env import VecEnv, VecMonitor
 from stable_baselines3.common.vec_env.base_vec_env import VecEnvIndices, VecEnvStepReturn
 
-from sb3_robosoccer.envs.robosoccer_env import (
-    RoboSoccerEnv,
-    choose_problem,
-    joint_action,
-    opponent_actions,
+from sb3_robosoccer.envs.core import (
+    WorldVecEnv,
+    candidate_actions,
+    check_count,
+    observation_space,
+    observe_controlled,
     resolve_domain,
     score_controlled,
+    step_controlled,
     step_infos,
 )
 from sb3_robosoccer.sim.domains import DomainConfig
-from sb3_robosoccer.sim.observation import observation_bounds, observe
-from sb3_robosoccer.sim.world import World, WorldState
+from sb3_robosoccer.sim.world import WorldState
 
 __all__ = ["RoboSoccerVecEnv", "make_vec_env"]
 
 
-def candidate_actions(state: WorldState | None, actions: np.ndarray, num_envs: int) -> np.ndarray:
-    """``score_actions``' input checked: (num_envs, K, 2) finite float64 candidates.
-
-    :raises RuntimeError: no reset yet
-    :raises ValueError: the shape is wrong, or a value is NaN or infinite
-    """
-    if state is None:
-        raise RuntimeError("call reset() before score_actions()")
-    actions = np.asarray(actions, dtype=np.float64)
-    if actions.ndim != 3 or actions.shape[0] != num_envs or actions.shape[2] != 2:
-        raise ValueError(f"actions must have shape ({num_envs}, K, 2), got {actions.shape}")
-    if not np.isfinite(actions).all():
-        raise ValueError("actions must be finite: got NaN or infinite values")
-    return actions
-
-
-class WorldProblems:
-    """The problem draws of a batched VecEnv, per world, as each world's ``RoboSoccerEnv``
-    would draw them. World ``b`` reads the seed and options set (``seed()``,
-    ``set_options()``) for its first slot, ``b * _SLOTS_PER_WORLD``."""
-
-    _SLOTS_PER_WORLD = 1
-
-    def _init_problems(self, n_worlds: int) -> None:
-        self._rngs: list[np.random.Generator | None] = [None] * n_worlds
-        self._problem_seeds = [0] * n_worlds
-
-    def _next_problems(self, worlds: Iterable[int], explicit: bool) -> tuple[list[int], list[int]]:
-        """Draw the next problem of each world.
-
-        Seeds and options set with ``seed()`` / ``set_options()`` apply to the next
-        explicit :meth:`reset` only; an automatic reset after an episode ends uses
-        neither, as in ``DummyVecEnv``.
-        """
-        seeds, problems = [], []
-        for b in worlds:
-            slot = b * self._SLOTS_PER_WORLD
-            seed, options = (self._seeds[slot], self._options[slot]) if explicit else (None, None)  # type: ignore[attr-defined]
-            if seed is not None or self._rngs[b] is None:
-                self._rngs[b], _ = seeding.np_random(seed)
-            if seed is not None:
-                self._problem_seeds[b] = int(seed)
-            s, p = choose_problem(self._rngs[b], options, self._problem_seeds[b])
-            seeds.append(s)
-            problems.append(p)
-        if explicit:
-            self._reset_seeds()  # type: ignore[attr-defined]
-            self._reset_options()  # type: ignore[attr-defined]
-        return seeds, problems
-
-
-class SharedAttrs:
-    """``get_attr`` and ``set_attr`` of a batched VecEnv whose members are one world's
-    agents or worlds of one domain: they share the attributes :data:`SHARED_ATTRS`
-    (the VecEnv's own), and none can be set one by one."""
-
-    SHARED_ATTRS = ("config", "render_mode", "observation_space", "action_space", "metadata", "spec")
-    _MEMBERS = "members"
-
-    def get_attr(self, attr_name: str, indices: VecEnvIndices = None) -> list[Any]:
-        if attr_name not in self.SHARED_ATTRS:
-            raise AttributeError(
-                f"{type(self).__name__} {self._MEMBERS} share only {', '.join(self.SHARED_ATTRS)}; "
-                f"no attribute {attr_name!r}"
-            )
-        return [getattr(self, attr_name) for _ in self._get_indices(indices)]  # type: ignore[attr-defined]
-
-    def set_attr(self, attr_name: str, value: Any, indices: VecEnvIndices = None) -> None:
-        raise AttributeError(
-            f"{type(self).__name__} {self._MEMBERS} have no settable attribute {attr_name!r}"
-        )
-
-
-class RoboSoccerVecEnv(WorldProblems, SharedAttrs, VecEnv):
+class RoboSoccerVecEnv(WorldVecEnv):
     """``n_envs`` robosoccer envs in one batched world.
 
     :param domain: a domain name, YAML path or :class:`DomainConfig`, or a registered env
@@ -126,56 +50,26 @@ class RoboSoccerVecEnv(WorldProblems, SharedAttrs, VecEnv):
     """
 
     _MEMBERS = "sub-environments"
-    spec = None  # no Gymnasium registry entry: the vector is built directly
 
     def __init__(
         self, domain: str | DomainConfig = "simple", n_envs: int = 8, render_mode: str | None = None
     ) -> None:
-        if n_envs < 1:
-            raise ValueError(f"n_envs must be >= 1, got {n_envs}")
-        if render_mode not in (None, "rgb_array"):
-            raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
-        self.config = resolve_domain(domain)
-        self.world = World(self.config)
-        self.render_mode = render_mode
-        low, high = observation_bounds(self.config)
-        super().__init__(
-            n_envs,
-            spaces.Box(low, high, dtype=np.float32),
-            spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32),
-        )
-        self.metadata = dict(RoboSoccerEnv.metadata)
-        self._init_problems(n_envs)
-        self._actions: np.ndarray | None = None
-
-    def _observe(self) -> np.ndarray:
-        return observe(self.config, self.world.state, self.world.entities(), agents=slice(0, 1))[:, 0]
+        n_envs = check_count("n_envs", n_envs)
+        config = resolve_domain(domain)
+        super().__init__(config, n_envs, 1, observation_space(config), render_mode)
 
     # -- VecEnv API -------------------------------------------------------------------------
     def reset(self) -> np.ndarray:
         seeds, problems = self._next_problems(range(self.num_envs), explicit=True)
         self.world.reset(seeds, problems)
         self.reset_infos = [{"seed": s, "problem": p} for s, p in zip(seeds, problems, strict=True)]
-        return self._observe()
-
-    def step_async(self, actions: np.ndarray) -> None:
-        self._actions = np.asarray(actions)
+        return observe_controlled(self.world)
 
     def step_wait(self) -> VecEnvStepReturn:
-        if self.world.state is None:
-            raise RuntimeError("call reset() before step()")
-        actions = np.asarray(self._actions, dtype=np.float64).reshape(self.num_envs, 2)
+        events, terminated, truncated = step_controlled(self.world, self._actions)
         state = self.world.state
-        events = self.world.step(
-            joint_action(state, actions),
-            observed=slice(0, 1),
-            obstacle_actions=opponent_actions(self.config, state),
-        )
-        state = self.world.state
-        obs = self._observe()
+        obs = observe_controlled(self.world)
         rewards = events.reward[:, 0].astype(np.float32)
-        terminated = state.done[:, 0]
-        truncated = (state.t >= self.config.horizon) & ~terminated
         dones = terminated | truncated
         infos = step_infos(events, state)
         for info, flag in zip(infos, truncated.tolist(), strict=True):  # as DummyVecEnv: every step
@@ -188,18 +82,8 @@ class RoboSoccerVecEnv(WorldProblems, SharedAttrs, VecEnv):
             self.world.reset_worlds(index, np.array(seeds), np.array(problems))
             for j, b in enumerate(index):
                 self.reset_infos[b] = {"seed": seeds[j], "problem": problems[j]}
-            obs = self._observe()
+            obs = observe_controlled(self.world)
         return obs, rewards, dones, infos
-
-    def close(self) -> None:
-        self.world.state = None
-
-    def get_images(self) -> Sequence[np.ndarray | None]:
-        if self.render_mode != "rgb_array":
-            return [None] * self.num_envs
-        from sb3_robosoccer.viz.rendering import render_rgb
-
-        return [render_rgb(self.config, self.world.state, b) for b in range(self.num_envs)]
 
     def env_method(
         self, method_name: str, *method_args: Any, indices: VecEnvIndices = None, **method_kwargs: Any
@@ -207,9 +91,7 @@ class RoboSoccerVecEnv(WorldProblems, SharedAttrs, VecEnv):
         idx = list(self._get_indices(indices))
         if method_name == "score_actions":
             (actions,) = method_args or (method_kwargs["actions"],)
-            actions = np.asarray(actions, dtype=np.float64)
-            if actions.ndim != 2 or actions.shape[1] != 2:
-                raise ValueError(f"actions must have shape (K, 2), got {actions.shape}")
+            actions = candidate_actions(self.world.state, actions)
             batch = np.broadcast_to(actions, (self.num_envs, *actions.shape))
             return list(self.score_actions(batch)[idx])
         if method_name == "get_state":
@@ -223,9 +105,6 @@ class RoboSoccerVecEnv(WorldProblems, SharedAttrs, VecEnv):
             f"RoboSoccerVecEnv supports env_method 'score_actions', 'get_state', 'set_state'; "
             f"not {method_name!r}"
         )
-
-    def env_is_wrapped(self, wrapper_class: type[gym.Wrapper], indices: VecEnvIndices = None) -> list[bool]:
-        return [False for _ in self._get_indices(indices)]
 
     # -- beyond the VecEnv API ------------------------------------------------------------------
     def score_actions(
@@ -241,7 +120,7 @@ class RoboSoccerVecEnv(WorldProblems, SharedAttrs, VecEnv):
         :param actions: (n_envs, K, 2) candidate actions of every sub-environment
         :param horizon: score over this many steps, ``gamma`` discounting: the candidate
             for ``hold`` steps, then ``continuation``
-            (:func:`~sb3_robosoccer.envs.robosoccer_env.score_controlled`)
+            (:func:`~sb3_robosoccer.envs.core.score_controlled`)
         :return: (n_envs, K) the reward each would get; nothing is committed
         """
         actions = candidate_actions(self.world.state, actions, self.num_envs)

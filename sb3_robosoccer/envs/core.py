@@ -1,0 +1,570 @@
+"""The env core: what every adapter of the batched world shares, written once.
+
+The adapters of :mod:`sb3_robosoccer.envs` (the Gymnasium env, the SB3 VecEnv, Gymnasium's
+vector env, the multi-domain VecEnv, the team VecEnv and the PettingZoo env) are thin
+layers over one :class:`~sb3_robosoccer.sim.world.World`; this module holds the parts
+they have in common:
+
+- **Resolving a domain** (:func:`resolve_domain`): a domain name, a YAML path, a
+  registered env id or a :class:`~sb3_robosoccer.sim.domains.DomainConfig`, at the edge.
+- **Arguments and spaces**: :func:`check_render_mode`, :func:`check_count`,
+  :func:`action_space`, :func:`observation_space`, :data:`METADATA`.
+- **Problems** (:class:`ProblemDraws`): every world's generator and last seed, and the
+  (seed, problem) a reset loads (:func:`choose_problem`).
+- **The controlled agent** (agent 0, teammates on the baseline, external opponents in
+  pursuit): :func:`step_controlled` (the step with its ``terminated`` / ``truncated``),
+  :func:`observe_controlled`, :func:`step_infos`, :func:`score_controlled` and the
+  checks of candidate actions (:func:`candidate_actions`).
+- **Teams** (every agent, or every opponent, acting): :func:`observe_team`,
+  :func:`member_done`, :func:`team_rewards`, and the other team's policy as a
+  :class:`~sb3_robosoccer.sim.episode.StatePolicy` (:func:`as_state_policy`).
+- **Rendering** one world with its paths (:class:`Trails`, :func:`render_with_trails`).
+- **The SB3 VecEnvs' base** (:class:`WorldVecEnv`): one world of ``n_worlds`` worlds,
+  ``slots_per_world`` slots each, seeding and options per slot, shared attributes.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterable, Sequence
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+from gymnasium.utils import seeding
+from stable_baselines3.common.vec_env import VecEnv
+from stable_baselines3.common.vec_env.base_vec_env import VecEnvIndices
+
+from sb3_robosoccer.sim.baselines import baseline_actions, pursuit_actions
+from sb3_robosoccer.sim.domains import DomainConfig, DomainError, load_domain
+from sb3_robosoccer.sim.episode import StatePolicy
+from sb3_robosoccer.sim.observation import (
+    observation_bounds,
+    observe,
+    observe_opponents,
+    opponent_observation_bounds,
+)
+from sb3_robosoccer.sim.world import (
+    StepEvents,
+    World,
+    WorldState,
+    pursuit_rewards,
+    score_first_agent,
+    transition,
+)
+
+__all__ = [
+    "ENV_IDS",
+    "METADATA",
+    "TEAMS",
+    "ProblemDraws",
+    "Trails",
+    "WorldVecEnv",
+    "action_space",
+    "as_state_policy",
+    "candidate_actions",
+    "check_count",
+    "check_render_mode",
+    "choose_problem",
+    "joint_action",
+    "member_done",
+    "observation_space",
+    "observe_controlled",
+    "observe_team",
+    "opponent_actions",
+    "render_with_trails",
+    "resolve_domain",
+    "score_controlled",
+    "step_controlled",
+    "step_infos",
+    "team_rewards",
+    "warn_no_render_mode",
+]
+
+# -- domains, arguments and spaces ---------------------------------------------------------
+
+#: Registered ids and the domain each one loads.
+ENV_IDS: dict[str, str] = {
+    "RoboSoccer-v0": "simple",
+    "RoboSoccerNav-v0": "simple",  # the same env under the name the project's overview uses
+    "RoboSoccerDynamic-v0": "dynamic",
+    "RoboSoccerLarge-v0": "large",
+    "RoboSoccerAgile-v0": "agile",
+    "RoboSoccerCrowd-v0": "crowd",
+    "RoboSoccerAgilePartial-v0": "agile_partial",
+}
+
+#: The render modes and frame rate of every adapter (each adds its own keys).
+METADATA: dict[str, Any] = {"render_modes": ["rgb_array"], "render_fps": 10}
+
+#: The two teams an adapter can hand to its learner.
+TEAMS = ("agents", "opponents")
+
+
+def resolve_domain(domain: str | DomainConfig) -> DomainConfig:
+    """A domain given by name, YAML path, config, or registered env id (``RoboSoccerLarge-v0``,
+    also as ``sb3_robosoccer:RoboSoccerLarge-v0``).
+
+    :raises DomainError: none of those; the message lists the ids too
+    """
+    if isinstance(domain, str):
+        env_id = domain.removeprefix("sb3_robosoccer:")
+        if env_id in ENV_IDS:
+            return load_domain(ENV_IDS[env_id])
+    try:
+        return load_domain(domain)
+    except DomainError as exc:
+        if not str(exc).startswith("unknown domain"):
+            raise
+        raise DomainError(f"{exc}, or a registered env id ({', '.join(ENV_IDS)})") from None
+
+
+def check_render_mode(render_mode: str | None) -> str | None:
+    """``render_mode`` itself if it is ``None`` or one of :data:`METADATA`'s render modes.
+
+    :raises ValueError: another value
+    """
+    if render_mode is not None and render_mode not in METADATA["render_modes"]:
+        raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
+    return render_mode
+
+
+def check_count(name: str, value: int) -> int:
+    """``value`` as an int when it is at least 1 (a number of envs or worlds).
+
+    :raises ValueError: it is below 1
+    """
+    if int(value) < 1:
+        raise ValueError(f"{name} must be >= 1, got {value}")
+    return int(value)
+
+
+def action_space() -> spaces.Box:
+    """``Box(-1, 1, (2,), float32)``: every agent's and opponent's action."""
+    return spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
+
+
+def observation_space(config: DomainConfig, team: str = "agents") -> spaces.Box:
+    """The tight float32 Box of one agent's observation (``team="opponents"``: one opponent's)."""
+    bounds = observation_bounds if team == "agents" else opponent_observation_bounds
+    low, high = bounds(config)
+    return spaces.Box(low, high, dtype=np.float32)
+
+
+# -- problems ---------------------------------------------------------------------------------
+
+#: Problems drawn by a plain ``reset()`` take seeds and indices below this bound.
+_DRAW_BOUND = 2**31
+
+
+def choose_problem(
+    np_random: np.random.Generator, options: dict[str, Any] | None, last_seed: int
+) -> tuple[int, int]:
+    """The (seed, problem) a reset loads (see :class:`~sb3_robosoccer.envs.RoboSoccerEnv`,
+    Starting State).
+
+    :param np_random: the env's generator, drawn from when no problem is given
+    :param options: reset options; ``{"problem": i}`` picks problem ``i`` of ``last_seed``
+    :param last_seed: the seed of the last seeded reset (0 if none)
+    """
+    options = options or {}
+    unknown = set(options) - {"problem"}
+    if unknown:
+        raise ValueError(f"unknown reset options {sorted(unknown)}: only 'problem' is accepted")
+    if "problem" in options:
+        return last_seed, int(options["problem"])
+    seed, problem = np_random.integers(0, _DRAW_BOUND, size=2)
+    return int(seed), int(problem)
+
+
+class ProblemDraws:
+    """The problems of ``n_worlds`` worlds, each drawn as a single env's reset draws it.
+
+    World ``i`` has its own generator, made on its first draw or on a seeded one (from
+    that seed, as ``gym.Env.reset(seed=...)`` does), and remembers its last seed, which
+    ``options={"problem": p}`` reads.
+
+    :param n_worlds: the number of worlds
+    """
+
+    def __init__(self, n_worlds: int) -> None:
+        self.rngs: list[np.random.Generator | None] = [None] * n_worlds
+        self.seeds = [0] * n_worlds
+
+    def draw(
+        self,
+        i: int,
+        seed: int | None = None,
+        options: dict[str, Any] | None = None,
+        rng: np.random.Generator | None = None,
+    ) -> tuple[int, int]:
+        """The (seed, problem) of world ``i``'s next episode.
+
+        :param seed: a seed to restart the world's generator from (``None``: go on)
+        :param options: reset options (``{"problem": p}``)
+        :param rng: the generator to draw from instead of the world's own (the Gymnasium
+            env's ``np_random``, already seeded by ``super().reset``)
+        """
+        if rng is not None:
+            self.rngs[i] = rng
+        elif seed is not None or self.rngs[i] is None:
+            self.rngs[i], _ = seeding.np_random(seed)
+        if seed is not None:
+            self.seeds[i] = int(seed)
+        generator = self.rngs[i]
+        assert generator is not None
+        return choose_problem(generator, options, self.seeds[i])
+
+    def draw_many(
+        self,
+        worlds: Iterable[int],
+        seeds: Sequence[int | None] | None = None,
+        options: Sequence[dict[str, Any] | None] | None = None,
+    ) -> tuple[list[int], list[int]]:
+        """The (seeds, problems) of the given worlds, the ``j``-th world with ``seeds[j]`` and
+        ``options[j]`` (``None``: an automatic reset, neither)."""
+        drawn = [
+            self.draw(int(b), None if seeds is None else seeds[j], None if options is None else options[j])
+            for j, b in enumerate(worlds)
+        ]
+        return [d[0] for d in drawn], [d[1] for d in drawn]
+
+
+# -- the controlled agent -------------------------------------------------------------------------
+
+
+def joint_action(state: WorldState, actions: np.ndarray) -> np.ndarray:
+    """(B, A, 2): agent 0 of every world takes ``actions`` (B, 2), teammates the baseline."""
+    if state.agent_pos.shape[1] == 1:
+        return actions.reshape(-1, 1, 2)
+    joint = baseline_actions(state)
+    joint[:, 0] = actions
+    return joint
+
+
+def opponent_actions(config: DomainConfig, state: WorldState) -> np.ndarray | None:
+    """External opponents' actions in the single-agent envs: straight at their agents
+    (:func:`~sb3_robosoccer.sim.baselines.pursuit_actions`); ``None`` for built-in motions."""
+    return pursuit_actions(state) if config.obstacle_control == "external" else None
+
+
+def step_controlled(world: World, actions: np.ndarray) -> tuple[StepEvents, np.ndarray, np.ndarray]:
+    """Step every world with agent 0 on ``actions`` (B, 2), teammates on the baseline and
+    external opponents in pursuit.
+
+    :return: the step's events, and per world ``terminated`` (agent 0 reached all its
+        targets) and ``truncated`` (the horizon, and not terminated)
+    :raises RuntimeError: no reset yet
+    """
+    state = world.state
+    if state is None:
+        raise RuntimeError("call reset() before step()")
+    actions = np.asarray(actions, dtype=np.float64).reshape(state.n_worlds, 2)
+    events = world.step(
+        joint_action(state, actions),
+        observed=slice(0, 1),
+        obstacle_actions=opponent_actions(world.config, state),
+    )
+    state = world.state
+    terminated = state.done[:, 0]
+    truncated = (state.t >= world.config.horizon) & ~terminated
+    return events, terminated, truncated
+
+
+def observe_controlled(world: World) -> np.ndarray:
+    """(B, D) agent 0's observation in every world."""
+    return observe(world.config, world.state, world.entities(), agents=slice(0, 1))[:, 0]
+
+
+def step_infos(events: StepEvents, state: WorldState) -> list[dict[str, Any]]:
+    """The ``info`` of every world after a step: agent 0's and the team's events.
+
+    Built from whole columns (``tolist`` once per key), not per world: for a VecEnv of
+    thousands of worlds this is the difference between one and a dozen milliseconds.
+    """
+    columns = (
+        events.reached[:, 0].astype(np.int64).tolist(),
+        events.collided[:, 0].astype(np.int64).tolist(),
+        events.reached.sum(axis=1).tolist(),
+        events.collided.sum(axis=1).tolist(),
+        events.clearance[:, 0].tolist(),
+        state.seed.tolist(),
+        state.problem.tolist(),
+    )
+    # A dict display per world: about twice as fast as dict(zip(keys, values)).
+    return [
+        {
+            "targets_reached": reached,
+            "collisions": collided,
+            "team_targets_reached": team_reached,
+            "team_collisions": team_collided,
+            "clearance": clearance,
+            "seed": seed,
+            "problem": problem,
+        }
+        for reached, collided, team_reached, team_collided, clearance, seed, problem in zip(
+            *columns, strict=True
+        )
+    ]
+
+
+def candidate_actions(
+    state: WorldState | None, actions: np.ndarray, num_envs: int | None = None
+) -> np.ndarray:
+    """``score_actions``' input checked: finite float64 candidates of shape (K, 2), or
+    (num_envs, K, 2) when ``num_envs`` is given.
+
+    :raises RuntimeError: no reset yet
+    :raises ValueError: the shape is wrong, or a value is NaN or infinite
+    """
+    if state is None:
+        raise RuntimeError("call reset() before score_actions()")
+    actions = np.asarray(actions, dtype=np.float64)
+    if num_envs is None:
+        if actions.ndim != 2 or actions.shape[1] != 2:
+            raise ValueError(f"actions must have shape (K, 2), got {actions.shape}")
+    elif actions.ndim != 3 or actions.shape[0] != num_envs or actions.shape[2] != 2:
+        raise ValueError(f"actions must have shape ({num_envs}, K, 2), got {actions.shape}")
+    if not np.isfinite(actions).all():
+        raise ValueError("actions must be finite: got NaN or infinite values")
+    return actions
+
+
+def score_controlled(
+    world: World,
+    actions: np.ndarray,
+    horizon: int = 1,
+    gamma: float = 1.0,
+    continuation: str = "hold",
+    hold: int = 1,
+) -> np.ndarray:
+    """(B, K) scores of agent 0 for K candidate actions (B, K, 2), teammates on the baseline.
+
+    With ``horizon`` 1 the score is the step's reward. With h > 1 it is the discounted sum
+    ``sum_i gamma^i r_i`` of agent 0's rewards over h steps of a copy of every world per
+    candidate: the candidate action for the first ``hold`` steps, then ``continuation``
+    (``"hold"``: the same action again, ``"baseline"``: straight at its current target),
+    as the MPC reference's held headings (:class:`~sb3_robosoccer.planners.MPCPolicy`);
+    a copy stops counting once its episode ends. Nothing is committed.
+    """
+    if horizon < 1 or continuation not in ("hold", "baseline") or not 1 <= hold <= horizon:
+        raise ValueError(
+            "horizon must be >= 1, continuation hold or baseline and hold in [1, horizon], "
+            f"got {horizon}, {continuation!r}, {hold}"
+        )
+    B, K = actions.shape[:2]
+    if horizon == 1:  # one move of the world, K evaluations of agent 0: score_first_agent
+        return score_first_agent(
+            world.config,
+            world.state,
+            actions,
+            baseline_actions(world.state),
+            opponent_actions(world.config, world.state),
+        )
+    state = world.state.repeat(K)
+    held = np.asarray(actions, dtype=np.float64).reshape(B * K, 2)
+    total, live, discount = np.zeros(B * K), np.ones(B * K, dtype=bool), 1.0
+    for i in range(horizon):
+        joint = baseline_actions(state)
+        if i < hold or continuation == "hold":
+            joint[:, 0] = held
+        state, events, _ = transition(
+            world.config,
+            state,
+            joint,
+            observed=slice(0, 1),
+            obstacle_actions=opponent_actions(world.config, state),
+        )
+        total += np.where(live, discount * events.reward[:, 0], 0.0)
+        live &= ~(events.terminated | events.truncated)
+        discount *= gamma
+    return total.reshape(B, K)
+
+
+# -- teams ------------------------------------------------------------------------------------------
+
+
+def observe_team(world: World, team: str = "agents") -> np.ndarray:
+    """(B, n, D) every agent's observation, or every opponent's with ``team="opponents"``."""
+    if team == "agents":
+        return observe(world.config, world.state, world.entities())
+    return observe_opponents(world.config, world.state)
+
+
+def member_done(state: WorldState, team: str = "agents") -> np.ndarray:
+    """(B, n) the team's members that are done: an agent that reached all its targets, an
+    opponent whose agent did."""
+    if team == "agents":
+        return state.done
+    rows = np.arange(state.n_worlds)[:, None]
+    return state.done[rows, state.obstacle_chases]
+
+
+def team_rewards(
+    config: DomainConfig, before: WorldState, after: WorldState, events: StepEvents, team: str = "agents"
+) -> np.ndarray:
+    """(B, n) the team's rewards for the step from ``before`` to ``after``: the agents' own
+    (0 out of play), or the opponents' pursuit rewards
+    (:func:`~sb3_robosoccer.sim.world.pursuit_rewards`)."""
+    if team == "agents":
+        return np.where(events.in_play, events.reward, 0.0)
+    return pursuit_rewards(config, before, after, events.in_play)[0]
+
+
+class _StateFunction:
+    """A callable ``state -> actions`` as a :class:`~sb3_robosoccer.sim.episode.StatePolicy`."""
+
+    def __init__(self, function: Callable[[WorldState], np.ndarray]) -> None:
+        self.act = function
+
+
+def as_state_policy(policy: Any, default: Callable[[WorldState], np.ndarray]) -> StatePolicy:
+    """``policy`` as a :class:`~sb3_robosoccer.sim.episode.StatePolicy`: an object with
+    ``act(state)`` as it is, a callable ``state -> actions`` as its ``act``, ``None`` as
+    ``default``.
+
+    :raises TypeError: anything else
+    """
+    if policy is None:
+        return _StateFunction(default)
+    if callable(getattr(policy, "act", None)):
+        return policy
+    if callable(policy):
+        return _StateFunction(policy)
+    raise TypeError(f"a team policy must be callable(state) or have act(state), got {type(policy).__name__}")
+
+
+# -- rendering ------------------------------------------------------------------------------------
+
+
+class Trails:
+    """The positions of world 0 since the last reset (agents and obstacles), for rendering."""
+
+    def __init__(self) -> None:
+        self.agents: list[np.ndarray] = []
+        self.obstacles: list[np.ndarray] = []
+
+    def restart(self, state: WorldState) -> None:
+        self.agents = [state.agent_pos[0].copy()]
+        self.obstacles = [state.obstacle_pos[0].copy()]
+
+    def record(self, state: WorldState) -> None:
+        self.agents.append(state.agent_pos[0].copy())
+        self.obstacles.append(state.obstacle_pos[0].copy())
+
+
+def warn_no_render_mode(render_mode: str | None) -> bool:
+    """Whether ``render()`` has nothing to draw (no render mode), with Gymnasium's warning."""
+    if render_mode is None:
+        gym.logger.warn("render() called without a render_mode; pass render_mode='rgb_array'")
+        return True
+    return False
+
+
+def render_with_trails(env: Any) -> np.ndarray | None:
+    """``render()`` of a one-world env (the Gymnasium env, the PettingZoo env): world 0 as
+    an RGB array with the positions the env recorded since its reset (``env.trails``) as
+    trails; ``None``, with Gymnasium's warning, without ``render_mode="rgb_array"``."""
+    if warn_no_render_mode(env.render_mode):
+        return None
+    if env.world.state is None:
+        raise RuntimeError("call reset() before render()")
+    from sb3_robosoccer.viz.rendering import render_rgb
+
+    return render_rgb(
+        env.config,
+        env.world.state,
+        0,
+        agent_trail=np.stack(env.trails.agents),
+        obstacle_trail=np.stack(env.trails.obstacles),
+    )
+
+
+# -- the SB3 VecEnvs' base ----------------------------------------------------------------------------
+
+
+class WorldVecEnv(VecEnv):
+    """Base of the SB3 VecEnvs over one batched world of ``n_worlds`` worlds, each
+    ``slots_per_world`` sub-environments (slot ``b * slots_per_world + m`` is member ``m``
+    of world ``b``).
+
+    It holds the world, draws the worlds' problems (:meth:`_next_problems`: world ``b``
+    reads the seed and options set with ``seed()`` / ``set_options()`` for its first
+    slot), and gives the members' shared attributes (:data:`SHARED_ATTRS`, the VecEnv's
+    own; none can be set one by one) and the images of their worlds.
+
+    :param config: the resolved domain
+    :param n_worlds: the number of worlds
+    :param slots_per_world: sub-environments per world
+    :param observation_space: one sub-environment's observation space
+    :param render_mode: ``None`` or ``"rgb_array"`` (checked)
+    """
+
+    SHARED_ATTRS = ("config", "render_mode", "observation_space", "action_space", "metadata", "spec")
+    _MEMBERS = "members"
+    spec = None  # no Gymnasium registry entry: the vector is built directly
+
+    def __init__(
+        self,
+        config: DomainConfig,
+        n_worlds: int,
+        slots_per_world: int,
+        observation_space: spaces.Box,
+        render_mode: str | None = None,
+    ) -> None:
+        self.render_mode = check_render_mode(render_mode)
+        self.config = config
+        self.world = World(config)
+        self.n_worlds = n_worlds
+        self._slots_per_world = slots_per_world
+        super().__init__(n_worlds * slots_per_world, observation_space, action_space())
+        self.metadata = dict(METADATA)
+        self._draws = ProblemDraws(n_worlds)
+        self._actions: np.ndarray | None = None
+
+    def _next_problems(self, worlds: Iterable[int], explicit: bool) -> tuple[list[int], list[int]]:
+        """Draw the next problem of each world.
+
+        Seeds and options set with ``seed()`` / ``set_options()`` apply to the next
+        explicit :meth:`reset` only; an automatic reset after an episode ends uses
+        neither, as in ``DummyVecEnv``.
+        """
+        if not explicit:
+            return self._draws.draw_many(worlds)
+        worlds = list(worlds)
+        slots = [b * self._slots_per_world for b in worlds]
+        seeds, options = [self._seeds[s] for s in slots], [self._options[s] for s in slots]
+        drawn = self._draws.draw_many(worlds, seeds, options)
+        self._reset_seeds()
+        self._reset_options()
+        return drawn
+
+    def step_async(self, actions: np.ndarray) -> None:
+        self._actions = np.asarray(actions)
+
+    def close(self) -> None:
+        self.world.state = None
+
+    def get_images(self) -> Sequence[np.ndarray | None]:
+        if self.render_mode != "rgb_array":
+            return [None] * self.num_envs
+        from sb3_robosoccer.viz.rendering import render_rgb
+
+        images = [render_rgb(self.config, self.world.state, b) for b in range(self.n_worlds)]
+        return [images[i // self._slots_per_world] for i in range(self.num_envs)]
+
+    def get_attr(self, attr_name: str, indices: VecEnvIndices = None) -> list[Any]:
+        if attr_name not in self.SHARED_ATTRS:
+            raise AttributeError(
+                f"{type(self).__name__} {self._MEMBERS} share only {', '.join(self.SHARED_ATTRS)}; "
+                f"no attribute {attr_name!r}"
+            )
+        return [getattr(self, attr_name) for _ in self._get_indices(indices)]
+
+    def set_attr(self, attr_name: str, value: Any, indices: VecEnvIndices = None) -> None:
+        raise AttributeError(
+            f"{type(self).__name__} {self._MEMBERS} have no settable attribute {attr_name!r}"
+        )
+
+    def env_is_wrapped(self, wrapper_class: type[gym.Wrapper], indices: VecEnvIndices = None) -> list[bool]:
+        return [False for _ in self._get_indices(indices)]
