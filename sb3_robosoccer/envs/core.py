@@ -25,7 +25,8 @@ they have in common:
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
+from pathlib import Path
 from typing import Any
 
 import gymnasium as gym
@@ -101,7 +102,7 @@ METADATA: dict[str, Any] = {"render_modes": ["rgb_array"], "render_fps": 10}
 TEAMS = ("agents", "opponents")
 
 
-def resolve_domain(domain: str | DomainConfig) -> DomainConfig:
+def resolve_domain(domain: str | Path | DomainConfig | Mapping[str, Any]) -> DomainConfig:
     """A domain given by name, YAML path, config, or registered env id (``RoboSoccerLarge-v0``,
     also as ``sb3_robosoccer:RoboSoccerLarge-v0``).
 

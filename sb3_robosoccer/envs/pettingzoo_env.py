@@ -164,20 +164,9 @@ class RoboSoccerParallelEnv(ParallelEnv):
             raise KeyError(
                 f"unknown agents {sorted(unknown)}: expected some of {', '.join(self.possible_agents)}"
             )
-        A = self.config.n_agents
-        # An agent in play without an action holds still; an agent out of play is ignored.
-        joint = np.zeros((1, A, 2))
-        for a, name in enumerate(self._team):
-            if name in actions and name in self.agents:
-                joint[0, a] = np.asarray(actions[name], dtype=np.float64).reshape(2)
-        opponent_actions = None
-        if self._opponents:
-            opponent_actions = np.zeros((1, self.config.n_obstacles, 2))
-            for o, name in enumerate(self._opponents):
-                if name in actions and name in self.agents:
-                    opponent_actions[0, o] = np.asarray(actions[name], dtype=np.float64).reshape(2)
+        opponents = self._joint(actions, self._opponents) if self._opponents else None
         before = state
-        events = self.world.step(joint, obstacle_actions=opponent_actions)
+        events = self.world.step(self._joint(actions, self._team), obstacle_actions=opponents)
         state = self.world.state
         self.trails.record(state)
         live = list(self.agents)
@@ -222,6 +211,15 @@ class RoboSoccerParallelEnv(ParallelEnv):
         return np.concatenate([self._observations(self.possible_agents)[n] for n in self.possible_agents])
 
     # -- helpers ------------------------------------------------------------------------------
+    def _joint(self, actions: dict[str, np.ndarray], names: list[str]) -> np.ndarray:
+        """(1, n, 2) the actions of the named team: a member in play without an action holds
+        still, one out of play is ignored."""
+        joint = np.zeros((1, len(names), 2))
+        for i, name in enumerate(names):
+            if name in actions and name in self.agents:
+                joint[0, i] = np.asarray(actions[name], dtype=np.float64).reshape(2)
+        return joint
+
     def _observations(self, names: list[str]) -> dict[str, np.ndarray]:
         state = self.world.state
         assert state is not None
