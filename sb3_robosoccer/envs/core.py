@@ -489,7 +489,7 @@ class WorldVecEnv(VecEnv):
     ``slots_per_world`` sub-environments (slot ``b * slots_per_world + m`` is member ``m``
     of world ``b``).
 
-    It holds the world, draws the worlds' problems (:meth:`_next_problems`: world ``b``
+    It holds the world, loads the worlds' problems (:meth:`_load_problems`: world ``b``
     reads the seed and options set with ``seed()`` / ``set_options()`` for its first
     slot), and gives the members' shared attributes (:data:`SHARED_ATTRS`, the VecEnv's
     own; none can be set one by one) and the images of their worlds.
@@ -523,22 +523,28 @@ class WorldVecEnv(VecEnv):
         self._draws = ProblemDraws(n_worlds)
         self._actions: np.ndarray | None = None
 
-    def _next_problems(self, worlds: Iterable[int], explicit: bool) -> tuple[list[int], list[int]]:
-        """Draw the next problem of each world.
-
-        Seeds and options set with ``seed()`` / ``set_options()`` apply to the next
-        explicit :meth:`reset` only; an automatic reset after an episode ends uses
-        neither, as in ``DummyVecEnv``.
-        """
-        if not explicit:
-            return self._draws.draw_many(worlds)
-        worlds = list(worlds)
-        slots = [b * self._slots_per_world for b in worlds]
-        seeds, options = [self._seeds[s] for s in slots], [self._options[s] for s in slots]
-        drawn = self._draws.draw_many(worlds, seeds, options)
-        self._reset_seeds()
-        self._reset_options()
-        return drawn
+    def _load_problems(self, worlds: np.ndarray | None = None) -> None:
+        """Load the next problem of every world (``None``: an explicit reset of all, which
+        reads the seeds and options set with ``seed()`` / ``set_options()`` for each
+        world's first slot, then forgets them), or of ``worlds`` (an automatic reset after
+        their episodes ended, which uses neither, as in ``DummyVecEnv``); each problem's
+        seed and index go to its slots' ``reset_infos``."""
+        if worlds is None:
+            index = range(self.n_worlds)
+            slots = [b * self._slots_per_world for b in index]
+            seeds, options = [self._seeds[s] for s in slots], [self._options[s] for s in slots]
+            problem_seeds, problems = self._draws.draw_many(index, seeds, options)
+            self._reset_seeds()
+            self._reset_options()
+            self.world.reset(problem_seeds, problems)
+        else:
+            index = worlds
+            problem_seeds, problems = self._draws.draw_many(index)
+            self.world.reset_worlds(index, np.array(problem_seeds), np.array(problems))
+        n = self._slots_per_world
+        for b, seed, problem in zip(index, problem_seeds, problems, strict=True):
+            for i in range(b * n, (b + 1) * n):
+                self.reset_infos[i] = {"seed": seed, "problem": problem}
 
     def step_async(self, actions: np.ndarray) -> None:
         self._actions = np.asarray(actions)

@@ -135,15 +135,10 @@ class RoboSoccerTeamVecEnv(WorldVecEnv):
 
     # -- VecEnv API ---------------------------------------------------------------------------
     def reset(self) -> np.ndarray:
-        seeds, problems = self._next_problems(range(self.n_worlds), explicit=True)
-        self.world.reset(seeds, problems)
+        self._load_problems()
         self._live[:] = ~member_done(self.world.state, self.team)
         self._ep_return[:] = 0
         self._ep_length[:] = 0
-        self.reset_infos = [
-            {"seed": seeds[i // self.n_members], "problem": problems[i // self.n_members]}
-            for i in range(self.num_envs)
-        ]
         self._last_obs = self._observe()
         return self._last_obs
 
@@ -185,13 +180,9 @@ class RoboSoccerTeamVecEnv(WorldVecEnv):
         self._live = live & ~ended
         if world_over.any():
             index = np.flatnonzero(world_over)
-            seeds, problems = self._next_problems(index, explicit=False)
-            self.world.reset_worlds(index, np.array(seeds), np.array(problems))
+            self._load_problems(index)
             fresh = ~member_done(self.world.state, self.team)
             self._live[index] = fresh[index]
-            for j, b in enumerate(index):
-                for m in range(n):
-                    self.reset_infos[b * n + m] = {"seed": seeds[j], "problem": problems[j]}
             new_obs = self._observe()
             rows = np.repeat(world_over, n)
             obs = np.where(rows[:, None], new_obs, obs)

@@ -60,9 +60,7 @@ class RoboSoccerVecEnv(WorldVecEnv):
 
     # -- VecEnv API -------------------------------------------------------------------------
     def reset(self) -> np.ndarray:
-        seeds, problems = self._next_problems(range(self.num_envs), explicit=True)
-        self.world.reset(seeds, problems)
-        self.reset_infos = [{"seed": s, "problem": p} for s, p in zip(seeds, problems, strict=True)]
+        self._load_problems()
         return observe_controlled(self.world)
 
     def step_wait(self) -> VecEnvStepReturn:
@@ -78,10 +76,7 @@ class RoboSoccerVecEnv(WorldVecEnv):
             index = np.flatnonzero(dones)
             for b in index:
                 infos[b]["terminal_observation"] = obs[b]
-            seeds, problems = self._next_problems(index, explicit=False)
-            self.world.reset_worlds(index, np.array(seeds), np.array(problems))
-            for j, b in enumerate(index):
-                self.reset_infos[b] = {"seed": seeds[j], "problem": problems[j]}
+            self._load_problems(index)
             obs = observe_controlled(self.world)
         return obs, rewards, dones, infos
 
