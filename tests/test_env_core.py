@@ -1,5 +1,5 @@
 """The env core: every adapter takes the same domain forms and arguments, and the team
-VecEnv's other team is a StatePolicy."""
+VecEnv's other team acts through act(state)."""
 
 from __future__ import annotations
 

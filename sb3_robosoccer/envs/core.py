@@ -17,7 +17,7 @@ they have in common:
   checks of candidate actions (:func:`candidate_actions`).
 - **Teams** (every agent, or every opponent, acting): :func:`observe_team`,
   :func:`member_done`, :func:`team_rewards`, and the other team's policy as a
-  :class:`~sb3_robosoccer.sim.episode.StatePolicy` (:func:`as_state_policy`).
+  :class:`~sb3_robosoccer.sim.policy.TeamPolicy` (:func:`as_state_policy`).
 - **Rendering** one world with its paths (:class:`Trails`, :func:`render_with_trails`).
 - **The SB3 VecEnvs' base** (:class:`WorldVecEnv`): one world of ``n_worlds`` worlds,
   ``slots_per_world`` slots each, seeding and options per slot, shared attributes.
@@ -38,13 +38,13 @@ from stable_baselines3.common.vec_env.base_vec_env import VecEnvIndices
 
 from sb3_robosoccer.sim.baselines import baseline_actions, pursuit_actions
 from sb3_robosoccer.sim.domains import DomainConfig, DomainError, load_domain
-from sb3_robosoccer.sim.episode import StatePolicy
 from sb3_robosoccer.sim.observation import (
     observation_bounds,
     observe,
     observe_opponents,
     opponent_observation_bounds,
 )
+from sb3_robosoccer.sim.policy import TeamPolicy
 from sb3_robosoccer.sim.world import (
     StepEvents,
     World,
@@ -108,6 +108,8 @@ def resolve_domain(domain: str | Path | DomainConfig | Mapping[str, Any]) -> Dom
 
     :raises DomainError: none of those; the message lists the ids too
     """
+    if isinstance(domain, DomainConfig):
+        return domain
     if isinstance(domain, str):
         env_id = domain.removeprefix("sb3_robosoccer:")
         if env_id in ENV_IDS:
@@ -413,16 +415,16 @@ def team_rewards(
 
 
 class _StateFunction:
-    """A callable ``state -> actions`` as a :class:`~sb3_robosoccer.sim.episode.StatePolicy`."""
+    """A callable ``state -> actions`` as the ``act`` of a team policy."""
 
     def __init__(self, function: Callable[[WorldState], np.ndarray]) -> None:
         self.act = function
 
 
-def as_state_policy(policy: Any, default: Callable[[WorldState], np.ndarray]) -> StatePolicy:
-    """``policy`` as a :class:`~sb3_robosoccer.sim.episode.StatePolicy`: an object with
-    ``act(state)`` as it is, a callable ``state -> actions`` as its ``act``, ``None`` as
-    ``default``.
+def as_state_policy(policy: Any, default: Callable[[WorldState], np.ndarray]) -> TeamPolicy:
+    """``policy`` as what acts on the state (``act(state)`` of
+    :class:`~sb3_robosoccer.sim.policy.TeamPolicy`): an object with ``act(state)`` as it
+    is, a callable ``state -> actions`` as its ``act``, ``None`` as ``default``.
 
     :raises TypeError: anything else
     """

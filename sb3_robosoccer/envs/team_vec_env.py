@@ -25,9 +25,9 @@ observations and pursuit rewards (:func:`sb3_robosoccer.sim.world.pursuit_reward
 opponent is done when its agent is. The other team follows ``agent_policy`` (default:
 the straight-line baseline) or, when the agents are the team, ``opponent_policy``
 (default: :func:`~sb3_robosoccer.sim.baselines.pursuit_actions`): a
-:class:`~sb3_robosoccer.sim.episode.StatePolicy` (an object with ``act(state)``, as a
-trained model through :class:`~sb3_robosoccer.agents.adapters.StatePolicy`), or any
-callable ``state -> actions``.
+:class:`~sb3_robosoccer.sim.policy.TeamPolicy` (an object with ``act(state)``: the
+baseline, a planner, or a trained model through
+:class:`~sb3_robosoccer.agents.adapters.ModelPolicy`), or any callable ``state -> actions``.
 
 **Candidate scoring** (what BatchMeanREINFORCE needs): :meth:`score_actions` gives
 every slot's reward for each of its K candidate actions from the current state, nothing
