@@ -127,3 +127,13 @@ def test_team_vec_env_plays_a_callable_and_an_act_object_alike():
     np.testing.assert_array_equal(runs[0], runs[1])
     np.testing.assert_array_equal(runs[0], runs[2])
     assert not np.array_equal(runs[0], runs[3])  # the opponents' policy is played
+
+
+@pytest.mark.parametrize("n_envs", [1.5, True, "8", 0, -2])
+def test_a_number_of_envs_is_a_whole_number_of_at_least_one(n_envs):
+    from sb3_robosoccer import make_team_vec_env, make_vec_env
+
+    for make in (make_vec_env, make_team_vec_env):
+        with pytest.raises(ValueError, match=r"^n_envs must be a whole number >= 1, got "):
+            make("dynamic", n_envs=n_envs)
+    assert make_team_vec_env("dynamic", n_envs=np.int64(2), seed=10).num_envs == 6

@@ -25,6 +25,7 @@ they have in common:
 
 from __future__ import annotations
 
+import numbers
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -133,12 +134,12 @@ def check_render_mode(render_mode: str | None) -> str | None:
 
 
 def check_count(name: str, value: int) -> int:
-    """``value`` as an int when it is at least 1 (a number of envs or worlds).
+    """``value`` as an int when it is a whole number of at least 1 (of envs or worlds).
 
-    :raises ValueError: it is below 1
+    :raises ValueError: not a whole number (``1.5``, ``True``, ``"8"``), or below 1
     """
-    if int(value) < 1:
-        raise ValueError(f"{name} must be >= 1, got {value}")
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral) or value < 1:
+        raise ValueError(f"{name} must be a whole number >= 1, got {value!r}")
     return int(value)
 
 
