@@ -21,10 +21,13 @@ from typer.core import TyperGroup
 
 try:  # Typer >= 0.2x carries its own copy of click
     from typer._click import exceptions as click_exceptions
+    from typer._click.globals import get_current_context
 except ImportError:  # pragma: no cover - older Typer runs on click itself
     from click import exceptions as click_exceptions
+    from click.globals import get_current_context
 
 from sb3_robosoccer.common.fileio import check_folder
+from sb3_robosoccer.common.outputs import FolderBusyError, OutputFolder
 from sb3_robosoccer.planners import MissingExtraError
 from sb3_robosoccer.sim.domains import BUILTIN_DOMAINS, DomainConfig, DomainError, load_domain
 from sb3_robosoccer.version import __version__
@@ -110,6 +113,7 @@ def reports_errors(func: F) -> F:
         except (
             CliError,
             DomainError,
+            FolderBusyError,
             MissingExtraError,
             ValueError,
         ) as exc:
@@ -126,6 +130,28 @@ def reports_errors(func: F) -> F:
             raise typer.Exit(130) from None
 
     return wrapper  # type: ignore[return-value]
+
+
+def _say(line: str) -> None:
+    typer.echo(line, err=True)
+
+
+def invocation() -> tuple[str, dict[str, Any]]:
+    """The running command's name and its arguments (for the output folder's manifest)."""
+    ctx = get_current_context(silent=True)
+    if ctx is None:  # pragma: no cover - called outside a command
+        return "robosoccer", {}
+    return str(ctx.info_name), dict(ctx.params)
+
+
+def output_folder(out: Path, files: list[str], **options: Any) -> OutputFolder:
+    """The running command's output folder (:class:`~sb3_robosoccer.common.outputs.OutputFolder`)."""
+    command, args = invocation()
+    return OutputFolder(out, command, args, files=files, say=_say, **options)
+
+
+#: What the evaluation commands write (eval, compare-baseline): one set replaces another whole.
+EVAL_FILES = ["episodes.csv", "paired.csv", "summary.csv", "timing.csv", "trajectories.csv"]
 
 
 def domain_option(value: str) -> DomainConfig:
@@ -369,15 +395,18 @@ def render(
         entity_slots=entity_slots,
     )
     episode = record_episode(config, seed, problem, StatePolicy(team, config))
-    try:
-        if kind == "plot":
-            rendering.plot_episode(episode, out)
-            frames = ""
-        else:
-            n = rendering.animate_episode(episode, out, fps=fps, max_frames=max_frames)
-            frames = f", {n} frames"
-    except OSError as exc:
-        raise CliError(f"cannot write {out}: {exc.strerror or exc}") from None
+    # One file beside whatever else is in its folder: locked and staged, no manifest.
+    with output_folder(out.parent, [out.name], manifest=False) as folder:
+        try:
+            if kind == "plot":
+                rendering.plot_episode(episode, folder.stage(out.name))
+                frames = ""
+            else:
+                n = rendering.animate_episode(episode, folder.stage(out.name), fps=fps, max_frames=max_frames)
+                frames = f", {n} frames"
+        except OSError as exc:
+            raise CliError(f"cannot write {out}: {exc.strerror or exc}") from None
+        folder.commit()
     total = episode.n_agents * episode.n_targets
     typer.echo(
         f"wrote {out} ({kind}{frames}): {config.name} seed {seed} problem {problem}, {team.name}, "
@@ -470,7 +499,14 @@ def train(
 
     try:
         result = run_training(
-            cfg, run_dir, resume=resume is not None, force=force, progress=report, verbose=verbose
+            cfg,
+            run_dir,
+            resume=resume is not None,
+            force=force,
+            progress=report,
+            verbose=verbose,
+            manifest_args=invocation()[1],
+            say=_say,
         )
     except TrainingInterrupted as exc:
         typer.echo(
@@ -593,39 +629,33 @@ def eval_(
     from rich.console import Console
     from rich.table import Table
 
-    from sb3_robosoccer.evaluation.results import (
-        check_out_dir,
-        episodes_for_csv,
-        summarize,
-        timing_table,
-        write_csv,
-    )
+    from sb3_robosoccer.evaluation.results import episodes_for_csv, summarize, timing_table, write_csv
 
     if stochastic and policy is not PolicyKind.model and policy is not PolicyKind.untrained:
         raise CliError("--stochastic goes with --policy model or untrained")
     out = out or Path("results") / "eval" / domain.name
     names = ["episodes.csv", "summary.csv", "timing.csv"] + (["trajectories.csv"] if trajectories else [])
-    check_out_dir(out, names, force)
-    chosen = _choose_policy(
-        policy,
-        model,
-        domain,
-        planning_ms,
-        planner_seed,
-        planner_option,
-        deterministic=not stochastic,
-        vecnormalize=vecnormalize,
-        entity_slots=entity_slots,
-    )
-    episodes, paths = _run_with_progress([chosen], seeds, problems, trajectories, progress)
-    summary = summarize(episodes)
-    timing = timing_table(episodes)
-    out.mkdir(parents=True, exist_ok=True)
-    write_csv(episodes_for_csv(episodes), out / "episodes.csv")
-    write_csv(summary, out / "summary.csv")
-    write_csv(timing, out / "timing.csv")
-    if paths is not None:
-        write_csv(paths, out / "trajectories.csv")
+    with output_folder(out, names, known=EVAL_FILES, force=force) as folder:
+        chosen = _choose_policy(
+            policy,
+            model,
+            domain,
+            planning_ms,
+            planner_seed,
+            planner_option,
+            deterministic=not stochastic,
+            vecnormalize=vecnormalize,
+            entity_slots=entity_slots,
+        )
+        episodes, paths = _run_with_progress([chosen], seeds, problems, trajectories, progress)
+        summary = summarize(episodes)
+        timing = timing_table(episodes)
+        write_csv(episodes_for_csv(episodes), folder.stage("episodes.csv"))
+        write_csv(summary, folder.stage("summary.csv"))
+        write_csv(timing, folder.stage("timing.csv"))
+        if paths is not None:
+            write_csv(paths, folder.stage("trajectories.csv"))
+        folder.commit()
     overall = summary[summary.seed.isna()]
     table = Table(title=f"{chosen[0].name} on {domain.name}: {len(seeds)} seeds x {problems} problems")
     for column in ("metric", "mean", "std", "95% CI"):
@@ -685,7 +715,6 @@ def compare_baseline(
     from sb3_robosoccer.evaluation.factory import make_policy
     from sb3_robosoccer.evaluation.results import (
         HIGHER_IS_BETTER,
-        check_out_dir,
         episodes_for_csv,
         paired_differences,
         summarize,
@@ -697,29 +726,29 @@ def compare_baseline(
         raise CliError("--policy baseline: the baseline is what the policy is compared with; choose another")
     out = out or Path("results") / "compare" / domain.name
     names = ["episodes.csv", "paired.csv", "summary.csv", "timing.csv"]
-    check_out_dir(out, names, force)
-    trained = _choose_policy(
-        policy,
-        model,
-        domain,
-        planning_ms,
-        planner_seed,
-        planner_option,
-        vecnormalize=vecnormalize,
-        entity_slots=entity_slots,
-    )
-    baseline = make_policy("baseline", None, domain)
-    episodes, _ = _run_with_progress([trained, baseline], seeds, problems, False, progress)
-    name = trained[0].name
-    paired = paired_differences(episodes, name, "baseline")
-    diff_summary = summarize(paired.assign(policy=f"{name} - baseline"))
-    summary = summarize(episodes)
-    timing = timing_table(episodes)
-    out.mkdir(parents=True, exist_ok=True)
-    write_csv(episodes_for_csv(episodes), out / "episodes.csv")
-    write_csv(paired, out / "paired.csv")
-    write_csv(pd.concat([summary, diff_summary], ignore_index=True), out / "summary.csv")
-    write_csv(timing, out / "timing.csv")
+    with output_folder(out, names, known=EVAL_FILES, force=force) as folder:
+        trained = _choose_policy(
+            policy,
+            model,
+            domain,
+            planning_ms,
+            planner_seed,
+            planner_option,
+            vecnormalize=vecnormalize,
+            entity_slots=entity_slots,
+        )
+        baseline = make_policy("baseline", None, domain)
+        episodes, _ = _run_with_progress([trained, baseline], seeds, problems, False, progress)
+        name = trained[0].name
+        paired = paired_differences(episodes, name, "baseline")
+        diff_summary = summarize(paired.assign(policy=f"{name} - baseline"))
+        summary = summarize(episodes)
+        timing = timing_table(episodes)
+        write_csv(episodes_for_csv(episodes), folder.stage("episodes.csv"))
+        write_csv(paired, folder.stage("paired.csv"))
+        write_csv(pd.concat([summary, diff_summary], ignore_index=True), folder.stage("summary.csv"))
+        write_csv(timing, folder.stage("timing.csv"))
+        folder.commit()
     table = Table(
         title=f"{name} vs baseline on {domain.name}: {len(seeds)} seeds x {problems} problems, paired"
     )
@@ -766,7 +795,7 @@ def curves(
     """Evaluate every checkpoint of training runs; draw the paper's Figures 2-4 per domain."""
     import torch
 
-    from sb3_robosoccer.evaluation.results import check_out_dir, write_csv
+    from sb3_robosoccer.evaluation.results import write_csv
     from sb3_robosoccer.experiments.protocol import checkpoint_curves
     from sb3_robosoccer.viz import plotting
 
@@ -774,14 +803,15 @@ def curves(
     names = _domain_list(domains)
     out = out or run_dirs[0] / "curves"
     files = ["curves.csv", *[f"curves_{Path(d).stem}.png" for d in names]]
-    check_out_dir(out, files, force)
-    table = checkpoint_curves(
-        run_dirs, names, seeds, problems, progress=lambda msg: typer.echo(msg, err=True)
-    )
-    out.mkdir(parents=True, exist_ok=True)
-    write_csv(table, out / "curves.csv")
-    for name in names:
-        plotting.plot_curves(table, load_domain(name).name, out / f"curves_{Path(name).stem}.png")
+    with output_folder(out, files, force=force) as folder:
+        table = checkpoint_curves(
+            run_dirs, names, seeds, problems, progress=lambda msg: typer.echo(msg, err=True)
+        )
+        write_csv(table, folder.stage("curves.csv"))
+        for name in names:
+            stem = Path(name).stem
+            plotting.plot_curves(table, load_domain(name).name, folder.stage(f"curves_{stem}.png"))
+        folder.commit()
     typer.echo(f"wrote {', '.join(str(out / f) for f in files)}")
 
 
@@ -810,7 +840,7 @@ def reproduce(
 
     import torch
 
-    from sb3_robosoccer.evaluation.results import check_out_dir
+    from sb3_robosoccer.experiments.protocol import REPRODUCE_FILES
     from sb3_robosoccer.experiments.protocol import reproduce as run_protocol
 
     if backend not in ("serial", "ray"):
@@ -818,19 +848,23 @@ def reproduce(
     if address is not None and backend != "ray":
         raise CliError("--address goes with --backend ray")
     torch.set_num_threads(int(os.environ.get("ROBOSOCCER_TORCH_THREADS", "1")))
-    check_out_dir(out, ["curves.csv", "episodes.csv", "summary.csv", "timing.csv"], force)
+    config_path = _train_config_path(config)
     start = time.perf_counter()
-    files = run_protocol(
-        out,
-        config=_train_config_path(config),
-        training_seeds=training_seeds,
-        seeds=seeds,
-        problems=problems,
-        force=force,
-        progress=lambda msg: typer.echo(msg, err=True),
-        backend=backend,
-        address=address,
-    )
+    # Resolved: Ray workers may run in another folder.
+    options = {"in_place": ["runs"], "force": force, "resumable": True}
+    with output_folder(out.resolve(), REPRODUCE_FILES, **options) as folder:
+        files = run_protocol(
+            out,
+            config=config_path,
+            training_seeds=training_seeds,
+            seeds=seeds,
+            problems=problems,
+            force=force,
+            progress=lambda msg: typer.echo(msg, err=True),
+            backend=backend,
+            address=address,
+            folder=folder,
+        )
     typer.echo(
         f"reproduced in {time.perf_counter() - start:.0f} s: " + ", ".join(str(p) for p in files.values())
     )
@@ -883,20 +917,24 @@ def bench(
     if not sizes or min(sizes) < 1:
         fail(f"--batch-sizes: expected comma-separated positive integers, got {batch_sizes!r}", code=2)
     names = _domain_list(domains)
-    files = run_bench(
-        out,
-        chosen,
-        sizes,
-        names,
-        repeats,
-        work,
-        planner_problems,
-        headroom_problems,
-        None if headroom_domains == "all" else _domain_list(headroom_domains),
-        command="robosoccer bench " + shlex.join(sys.argv[2:]) if len(sys.argv) > 1 else "robosoccer bench",
-        progress=lambda msg: typer.echo(msg, err=True),
-    )
-    typer.echo("wrote " + ", ".join(str(p) for p in files.values()))
+    command = "robosoccer bench " + shlex.join(sys.argv[2:]) if len(sys.argv) > 1 else "robosoccer bench"
+    # The sections of several runs add up in one folder: each run replaces the files it writes.
+    with output_folder(out, [], accumulate=True, hint="choose another --out") as folder:
+        staged = run_bench(
+            folder.staged,
+            chosen,
+            sizes,
+            names,
+            repeats,
+            work,
+            planner_problems,
+            headroom_problems,
+            None if headroom_domains == "all" else _domain_list(headroom_domains),
+            command=command,
+            progress=lambda msg: typer.echo(msg, err=True),
+        )
+        folder.commit()
+    typer.echo("wrote " + ", ".join(str(out / p.name) for p in staged.values()))
 
 
 class CountList(list):
@@ -966,7 +1004,6 @@ def scaling_(
     from rich.console import Console
     from rich.table import Table
 
-    from sb3_robosoccer.evaluation.results import check_out_dir
     from sb3_robosoccer.experiments.scaling import (
         cell_text,
         run_scaling,
@@ -982,21 +1019,23 @@ def scaling_(
     if entity_slots is not EntitySlots.auto and "model" not in kinds:
         raise CliError("--entity-slots goes with --policy model (the default)")
     specs = scaling_policies(kinds, model or [], entity_slots.value)
-    check_out_dir(out, scaling_files(specs), force)
-    with _progress_bar(progress, "scaling") as bar:
-        task = bar.add_task("scaling", total=None)
-        table, episodes = run_scaling(
-            specs,
-            base,
-            agents,
-            opponents,
-            extras,
-            seeds,
-            problems,
-            jobs=jobs,
-            progress=lambda done, total, _: bar.update(task, completed=done, total=total),
-        )
-    files = write_scaling(table, episodes, out, seeds, problems)
+    with output_folder(out, scaling_files(specs), force=force) as folder:
+        with _progress_bar(progress, "scaling") as bar:
+            task = bar.add_task("scaling", total=None)
+            table, episodes = run_scaling(
+                specs,
+                base,
+                agents,
+                opponents,
+                extras,
+                seeds,
+                problems,
+                jobs=jobs,
+                progress=lambda done, total, _: bar.update(task, completed=done, total=total),
+            )
+        names = write_scaling(table, episodes, folder.staged, seeds, problems)
+        folder.commit()
+    files = {name: out / name for name in names}
     console = Console()
     for label in dict.fromkeys(table.policy):
         part = table[table.policy == label]
@@ -1084,6 +1123,7 @@ def sweep(
             address=address,
             max_concurrent=max_concurrent,
             progress=lambda msg: typer.echo(msg, err=True),
+            manifest_args=invocation()[1],
         )
     except SweepInterrupted as exc:
         typer.echo(
@@ -1111,5 +1151,5 @@ def sweep(
         )
 
 
-if __name__ == "__main__":  # python -m sb3_robosoccer.cli
+if __name__ == "__main__":  # python -m sb3_robosoccer.cli.app (and sb3_robosoccer.cli: __main__.py)
     app(prog_name="robosoccer")

@@ -16,6 +16,7 @@ import numpy as np
 import pandas as pd
 
 from sb3_robosoccer.common.fileio import atomic_path, check_folder
+from sb3_robosoccer.common.outputs import ResultsExistError
 
 __all__ = [
     "HIGHER_IS_BETTER",
@@ -52,10 +53,6 @@ HIGHER_IS_BETTER = {
 }
 
 _T975 = [12.7062, 4.3027, 3.1824, 2.7764, 2.5706, 2.4469, 2.3646, 2.3060, 2.2622, 2.2281]
-
-
-class ResultsExistError(ValueError):
-    """The output folder already holds results and ``force`` was not given."""
 
 
 def t_quantile(df: int) -> float:

@@ -19,17 +19,30 @@ import pandas as pd
 from sb3_robosoccer.agents.adapters import BaselinePolicy, ModelPolicy, StatePolicy, domain_for_model
 from sb3_robosoccer.agents.models import load_model
 from sb3_robosoccer.common.config import ConfigError
+from sb3_robosoccer.common.outputs import OutputFolder
 from sb3_robosoccer.evaluation.factory import make_policy
 from sb3_robosoccer.evaluation.results import episodes_for_csv, summarize, timing_table, write_csv
 from sb3_robosoccer.evaluation.runner import evaluate, run_policies
 from sb3_robosoccer.training.run import builtin_train_config, list_checkpoints, load_train_config
 
-__all__ = ["CURVE_METRICS", "checkpoint_curves", "reproduce"]
+__all__ = ["CURVE_METRICS", "REPRODUCE_FILES", "checkpoint_curves", "reproduce"]
 
 #: The paper's three metrics, per problem.
 CURVE_METRICS = ("collisions", "targets_reached", "score")
 
 Progress = Callable[[str], None]
+
+#: What :func:`reproduce` writes beside its runs, for the three paper domains.
+REPRODUCE_FILES = [
+    "curves.csv",
+    "figure2_simple.png",
+    "figure3_dynamic.png",
+    "figure4_large.png",
+    "episodes.csv",
+    "summary.csv",
+    "timing.csv",
+    "figure1_trajectory.png",
+]
 
 
 def checkpoint_curves(
@@ -98,8 +111,14 @@ def reproduce(
     progress: Progress | None = None,
     backend: str = "serial",
     address: str | None = None,
+    folder: OutputFolder | None = None,
 ) -> dict[str, Path]:
     """The paper's protocol end to end; returns the files written, by name.
+
+    The folder is written as a unit (:mod:`sb3_robosoccer.common.outputs`): the runs in
+    place as they train (a rerun continues them), the tables and figures committed
+    together at the end. ``folder`` is ``out`` opened by the caller (the CLI, which
+    records its own arguments); by default this function opens it.
 
     The trainings run through :func:`sb3_robosoccer.experiments.tasks.run_tasks`: one after another
     in this process (``backend="serial"``), or as Ray tasks (``"ray"``, on the cluster at
@@ -112,12 +131,33 @@ def reproduce(
     every seed and the baseline on every domain), and ``OUT/figure1_trajectory.png`` (the final model of the
     first seed on problem 0 of seed 10 of the simple domain).
     """
+    out = Path(out).resolve()  # Ray workers may run in another folder
+    if folder is None:
+        args = {"config": str(config), "training_seeds": list(training_seeds), "seeds": list(seeds)}
+        args |= {"problems": problems, "domains": list(domains), "force": force}
+        files = [*REPRODUCE_FILES[:1], *REPRODUCE_FILES[4:]]
+        files += [f"figure{n}_{d}.png" for n, d in enumerate(domains, start=2)]
+        options = {"in_place": ["runs"], "force": force, "resumable": True, "say": progress}
+        with OutputFolder(out, "reproduce", args, files=files, **options) as opened:
+            return reproduce(
+                out,
+                config,
+                training_seeds,
+                seeds,
+                problems,
+                domains,
+                force,
+                progress,
+                backend,
+                address,
+                folder=opened,
+            )
     from sb3_robosoccer.experiments.sweep import train_run
     from sb3_robosoccer.experiments.tasks import run_tasks
     from sb3_robosoccer.sim.episode import record_episode
     from sb3_robosoccer.viz import plotting, rendering
 
-    out = Path(out).resolve()  # Ray workers may run in another folder
+    folder.start()
     path = Path(config) if Path(config).exists() else builtin_train_config(str(config))
     run_dirs = [out / "runs" / f"seed{seed}" for seed in training_seeds]
     # The trainings are independent: run_tasks runs them here one after another, or on Ray.
@@ -134,9 +174,11 @@ def reproduce(
         if not result.ok:
             raise ConfigError(f"training seed {training_seeds[result.index]} failed: {result.error}")
     curves = checkpoint_curves(run_dirs, domains, seeds, problems, progress)
-    files = {"curves": write_csv(curves, out / "curves.csv")}
+    write_csv(curves, folder.stage("curves.csv"))
+    names = {"curves": "curves.csv"}
     for number, domain in enumerate(domains, start=2):
-        files[f"figure{number}"] = plotting.plot_curves(curves, domain, out / f"figure{number}_{domain}.png")
+        names[f"figure{number}"] = f"figure{number}_{domain}.png"
+        plotting.plot_curves(curves, domain, folder.stage(names[f"figure{number}"]))
     finals = []
     for run_dir in run_dirs:
         for domain in domains:
@@ -146,12 +188,14 @@ def reproduce(
     for domain in domains:
         finals.append(make_policy("baseline", None, domain))
     episodes, _ = run_policies(finals, seeds, problems)
-    files["episodes"] = write_csv(episodes_for_csv(episodes), out / "episodes.csv")
-    files["summary"] = write_csv(summarize(episodes), out / "summary.csv")
-    files["timing"] = write_csv(timing_table(episodes), out / "timing.csv")
+    names |= {"episodes": "episodes.csv", "summary": "summary.csv", "timing": "timing.csv"}
+    write_csv(episodes_for_csv(episodes), folder.stage("episodes.csv"))
+    write_csv(summarize(episodes), folder.stage("summary.csv"))
+    write_csv(timing_table(episodes), folder.stage("timing.csv"))
     model = load_model(run_dirs[0] / "model.zip")
     simple = domain_for_model("simple", model)
     episode = record_episode(simple, 10, 0, StatePolicy(ModelPolicy(model), simple))
-    rendering.plot_episode(episode, out / "figure1_trajectory.png")
-    files["figure1"] = out / "figure1_trajectory.png"
-    return files
+    names["figure1"] = "figure1_trajectory.png"
+    rendering.plot_episode(episode, folder.stage("figure1_trajectory.png"))
+    folder.commit()
+    return {key: out / name for key, name in names.items()}

@@ -53,6 +53,7 @@ import yaml
 
 from sb3_robosoccer.common.config import ConfigError, build_config, plain, read_yaml
 from sb3_robosoccer.common.fileio import atomic_path
+from sb3_robosoccer.common.outputs import OutputFolder
 from sb3_robosoccer.experiments.tasks import check_ray, run_tasks
 from sb3_robosoccer.sim.domains import DomainConfig, DomainError, domain_to_dict, load_domain
 
@@ -376,9 +377,7 @@ def _sweep_record(spec: SweepConfig) -> dict[str, Any]:
     return yaml.safe_load(yaml.safe_dump(record))  # as it reads back from the file
 
 
-def _check_sweep_folder(spec: SweepConfig, out: Path) -> None:
-    if out.exists() and not out.is_dir():
-        raise ConfigError(f"{out}: exists and is not a folder")
+def _check_sweep_folder(spec: SweepConfig, out: Path, folder: OutputFolder) -> None:
     record = _sweep_record(spec)
     stored_path = out / "sweep.yaml"
     if stored_path.is_file():
@@ -391,8 +390,9 @@ def _check_sweep_folder(spec: SweepConfig, out: Path) -> None:
             raise ConfigError(
                 f"{out}: holds a sweep with another {what}; choose another --out (nothing was changed)"
             )
-    elif out.is_dir() and any(out.iterdir()):
+    elif folder.user_entries():
         raise ConfigError(f"{out}: is not empty and holds no sweep.yaml; choose another --out")
+    folder.start()
     data = {"sweep": plain(spec), "resolved": record}
     with atomic_path(stored_path) as tmp:
         tmp.write_text(yaml.safe_dump(data, sort_keys=False), encoding="utf-8")
@@ -523,20 +523,44 @@ def run_sweep(
     address: str | None = None,
     max_concurrent: int | None = None,
     progress: Progress | None = None,
+    manifest_args: Mapping[str, Any] | None = None,
 ) -> SweepResult:
     """Run the sweep's trials that are not finished, record each as it ends, write the tables.
+
+    The sweep holds the lock of ``out`` while it runs (:mod:`sb3_robosoccer.common.outputs`);
+    its files are written in place as trials end, so a rerun continues where it stopped.
 
     :param backend: ``"serial"`` (in this process) or ``"ray"`` (see :mod:`sb3_robosoccer.experiments.tasks`)
     :param address: ray: the cluster's address (``None``: a local Ray on this machine)
     :param max_concurrent: at most this many trials at once (default: as many as fit)
+    :param manifest_args: the arguments the folder's manifest records (default: the sweep)
     :raises ConfigError: ``out`` holds another sweep or other files
+    :raises FolderBusyError: another command is writing ``out``
     :raises SweepInterrupted: Ctrl-C; the trials that finished are recorded
     """
     if backend == "ray":
         check_ray(address)
     out = Path(out).resolve()  # workers elsewhere (other folders, other nodes) see the same path
     trials = expand_trials(spec)
-    _check_sweep_folder(spec, out)
+    args = {"sweep": plain(spec)} if manifest_args is None else manifest_args
+    names = ["sweep.yaml", "runs", "trials", "trials.csv", "summary.csv", "sweep.png"]
+    with OutputFolder(
+        out, "sweep", args, in_place=names, resumable=True, hint="choose another --out", say=progress
+    ) as folder:
+        return _run_sweep(spec, out, folder, trials, backend, address, max_concurrent, progress)
+
+
+def _run_sweep(
+    spec: SweepConfig,
+    out: Path,
+    folder: OutputFolder,
+    trials: list[Trial],
+    backend: str,
+    address: str | None,
+    max_concurrent: int | None,
+    progress: Progress | None,
+) -> SweepResult:
+    _check_sweep_folder(spec, out, folder)
     domains = [load_domain(d) for d in spec.eval.domains]
     names = [d.name for d in domains]
     records: dict[str, dict] = {}
@@ -617,4 +641,5 @@ def run_sweep(
         files["plot"] = plot_sweep(summary, list(spec.grid), out / "sweep.png")
     if interrupted:
         raise SweepInterrupted(int((table.status == "ok").sum()), len(trials))
+    folder.commit()
     return SweepResult(table, summary, files, len(todo))

@@ -27,6 +27,7 @@ weights as an uninterrupted run with the same seed.
 
 from __future__ import annotations
 
+import csv
 import dataclasses
 import inspect
 import random
@@ -51,6 +52,7 @@ from stable_baselines3.common.vec_env import VecEnv
 
 from sb3_robosoccer.common.config import ConfigError, apply_overrides, build_config, plain, read_yaml
 from sb3_robosoccer.common.fileio import atomic_path, check_folder
+from sb3_robosoccer.common.outputs import MANIFEST, OutputFolder
 from sb3_robosoccer.dagger import DAgger
 from sb3_robosoccer.envs.multi_vec_env import common_layout, make_multi_vec_env
 from sb3_robosoccer.envs.team_vec_env import make_team_vec_env
@@ -541,11 +543,54 @@ class _AppendingCSV(CSVOutputFormat):
         self.quotechar = '"'
 
 
-def _logger(run_dir: Path, verbose: bool) -> Logger:
+class _RunLogger(Logger):
+    """SB3's logger, counting ``time/iterations`` from the training step a run resumed at
+    (``learn()`` counts its own iterations from 1)."""
+
+    iteration_offset = 0
+
+    def record(self, key: str, value: Any, exclude: str | tuple[str, ...] | None = None) -> None:
+        if key == "time/iterations":
+            value = value + self.iteration_offset
+        super().record(key, value, exclude)
+
+
+def _logger(run_dir: Path, verbose: bool, start: int = 0) -> Logger:
     formats = [_AppendingCSV(str(run_dir / "progress.csv")), make_output_format("tensorboard", str(run_dir))]
     if verbose:
         formats.append(make_output_format("stdout", str(run_dir)))
-    return Logger(str(run_dir), formats)
+    logger = _RunLogger(str(run_dir), formats)
+    logger.iteration_offset = start
+    return logger
+
+
+def _trim_progress(path: Path, num_timesteps: int) -> None:
+    """Drop the rows of ``progress.csv`` logged after a checkpoint (a run killed before
+    its next one): the resumed run logs those updates again. A torn last line goes too."""
+    if not path.is_file():
+        return
+    text = path.read_text(encoding="utf-8")
+    lines = text.split("\n")
+    tail = lines.pop()  # "" after a complete last line, else a torn one
+    if not lines:
+        return
+    header = lines[0].split(",")
+    if "time/total_timesteps" not in header:
+        return
+    column = header.index("time/total_timesteps")
+    kept = [lines[0]]
+    for line in lines[1:]:
+        cells = next(csv.reader([line]), [])
+        try:
+            if float(cells[column]) > num_timesteps:
+                continue
+        except (IndexError, ValueError):
+            pass  # a row without the count (SB3 leaves cells empty): keep it
+        kept.append(line)
+    if len(kept) == len(lines) and not tail:
+        return
+    with atomic_path(path) as tmp:
+        tmp.write_text("\n".join(kept) + "\n", encoding="utf-8")
 
 
 class _EndOfRun(Exception):
@@ -643,7 +688,7 @@ def _foreign_files(run_dir: Path) -> list[str]:
     return sorted(
         p.name
         for p in run_dir.iterdir()
-        if p.name not in RUN_FILES and not p.name.startswith(("events.out.tfevents.", "."))
+        if p.name not in (*RUN_FILES, MANIFEST) and not p.name.startswith(("events.out.tfevents.", "."))
     )
 
 
@@ -651,7 +696,7 @@ def _log_last_step(model: BaseAlgorithm, step: int) -> None:
     """Write what the last update logged, whatever ``log_interval``: SB3 dumps before an
     update, so a run's last update (a whole short run) would never reach the logs."""
     if getattr(model.logger, "name_to_value", None) and getattr(model, "ep_info_buffer", None) is not None:
-        model.dump_logs(step)
+        model.dump_logs(step - getattr(model.logger, "iteration_offset", 0))
 
 
 def _write_yaml(path: Path, data: Any) -> None:
@@ -667,8 +712,10 @@ def train(
     force: bool = False,
     progress: Callable[[int, int, dict[str, float]], None] | None = None,
     verbose: bool = False,
+    manifest_args: Mapping[str, Any] | None = None,
+    say: Callable[[str], None] | None = None,
 ) -> TrainResult:
-    """Train one run into ``run_dir``.
+    """Train one run into ``run_dir``, holding its lock (:mod:`sb3_robosoccer.common.outputs`).
 
     :param config: the run's config; with ``resume`` it may be ``None`` (read from
         ``run_dir/config.yaml``)
@@ -676,12 +723,31 @@ def train(
     :param force: start over in a folder that already holds a finished run
     :param progress: called after every training step with (step, target, stats)
     :param verbose: also log to stdout (SB3's table)
+    :param manifest_args: the arguments the run's manifest records (default: ``resume``, ``force``)
+    :param say: called with a line for the user (what ``force`` removed)
     :raises ConfigError: a bad config, a finished run or a folder holding other files (results)
         without ``force``, nothing to resume
     :raises NotAFolderError: ``run_dir`` or a folder above it is a file
+    :raises FolderBusyError: another command is writing ``run_dir``
     :raises TrainingInterrupted: Ctrl-C; a checkpoint was written
     """
     run_dir = check_folder(run_dir)
+    args = {"resume": resume, "force": force} if manifest_args is None else manifest_args
+    with OutputFolder(
+        run_dir, "train", args, in_place=RUN_FILES, force=force and not resume, resumable=True, say=say
+    ) as folder:
+        return _train(folder, config, run_dir, resume, force, progress, verbose)
+
+
+def _train(
+    folder: OutputFolder,
+    config: TrainConfig | None,
+    run_dir: Path,
+    resume: bool,
+    force: bool,
+    progress: Callable[[int, int, dict[str, float]], None] | None,
+    verbose: bool,
+) -> TrainResult:
     # Before any model is built: torch's orthogonal init (a QR) differs with the thread
     # count, so the same seed gives the same weights only with the same threads.
     config_threads = config.torch_threads if config is not None else None
@@ -695,6 +761,9 @@ def train(
         if not checkpoints:
             raise ConfigError(f"{run_dir}: nothing to resume: no checkpoint")
         model, start = _load_checkpoint(config, checkpoints[-1][1])
+        # A run killed after a checkpoint logged updates that the resumed run logs again.
+        _trim_progress(run_dir / "progress.csv", int(model.num_timesteps))
+        folder.start()
     else:
         assert config is not None
         if (run_dir / "model.zip").exists() and not force:
@@ -716,12 +785,10 @@ def train(
             raise ConfigError(f"cannot build the {config.algorithm} model: {exc}") from None
         # Recorded in the saved model, so evaluation can rebuild the observations.
         model.robosoccer_observation = config.domain_config().observation_layout()
-        if run_dir.exists() and force:
-            for old in [*run_dir.glob("checkpoints/step_*"), *run_dir.glob("events.out.tfevents.*")]:
+        folder.start()  # with force: the earlier set goes (a run's files, or another command's)
+        if force:
+            for old in run_dir.glob("events.out.tfevents.*"):
                 old.unlink()
-            (run_dir / "progress.csv").unlink(missing_ok=True)
-            (run_dir / "model.zip").unlink(missing_ok=True)
-        run_dir.mkdir(parents=True, exist_ok=True)
         resolved = config.resolved()
         if config.device == "auto":  # what it ran on, not what SB3 was asked to choose
             resolved["device"] = str(model.device)
@@ -729,7 +796,7 @@ def train(
         start = 0
         _save_checkpoint(model, run_dir, 0)  # the untrained policy: learning curves start here
     th.set_num_threads(config.torch_threads)  # (again: a resumed run reads its config above)
-    model.set_logger(_logger(run_dir, verbose))
+    model.set_logger(_logger(run_dir, verbose, start))
     callback = _RunCallback(run_dir, start, config.training_steps, config.checkpoint_every, progress)
     remaining = (config.training_steps - start) * config.n_steps * config.n_slots
     if getattr(model, "advantage", "branch") == "episode":  # variable-length steps: the callback stops it
@@ -762,6 +829,7 @@ def train(
     with atomic_path(run_dir / "model.zip") as tmp:
         model.save(tmp)
     model.logger.close()
+    folder.commit(in_place=sorted(p.name for p in run_dir.glob("events.out.tfevents.*")))
     return TrainResult(
         run_dir, run_dir / "model.zip", callback.step, int(model.num_timesteps), time.perf_counter() - began
     )
