@@ -152,6 +152,34 @@ def test_train_killed_then_resumed_logs_every_update_once(tmp_path):
     assert {"config.yaml", "model.zip", "checkpoints", "progress.csv"} <= set(manifest["files"])
 
 
+TINY = """
+algorithm: batch_mean_reinforce
+domain: simple
+n_envs: 2
+training_steps: 2
+checkpoint_every: 1
+hyperparams: {n_steps: 2, learning_rate: 0.001}
+"""
+
+
+def test_reproduce_over_an_eval_folder_needs_force_and_then_replaces_it(tmp_path):
+    out = tmp_path / "out"
+    assert cli("eval", *SMALL, "--trajectories", "--out", str(out)).returncode == 0
+    (tmp_path / "tiny.yaml").write_text(TINY)
+    args = ["--config", str(tmp_path / "tiny.yaml"), "--training-seeds", "1", "--seeds", "10"]
+    args += ["--problems", "1", "--out", str(out)]
+    refused = cli("reproduce", *args)
+    assert refused.returncode == 1 and "results of robosoccer eval" in one_line_error(refused)
+    forced = cli("reproduce", *args, "--force")
+    assert forced.returncode == 0, forced.stderr
+    assert "removed the earlier results (robosoccer eval)" in forced.stderr
+    assert "trajectories.csv" in forced.stderr and not (out / "trajectories.csv").exists()
+    manifest = json.loads((out / MANIFEST).read_text())
+    assert manifest["command"] == "reproduce" and manifest["complete"] is True
+    assert {"runs", "curves.csv", "episodes.csv", "figure1_trajectory.png"} <= set(manifest["files"])
+    assert json.loads((out / "runs" / "seed1" / MANIFEST).read_text())["command"] == "train"
+
+
 SWEEP = """
 config: paper
 set: {training_steps: 5000, checkpoint_every: 1000}

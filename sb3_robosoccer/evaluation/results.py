@@ -2,27 +2,26 @@
 
 Every CSV has one header row, snake_case column names, no index column, plain decimal
 numbers and UTF-8, and is written atomically (a temporary file, then a rename), so an
-interrupted run never leaves a truncated file. A folder that already holds results is
-not written into unless the caller forces it.
+interrupted run never leaves a truncated file. The commands write their folders through
+:class:`sb3_robosoccer.common.outputs.OutputFolder` (a lock, staged files, a manifest).
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
-from sb3_robosoccer.common.fileio import atomic_path, check_folder
+from sb3_robosoccer.common.fileio import atomic_path
 from sb3_robosoccer.common.outputs import ResultsExistError
 
 __all__ = [
     "HIGHER_IS_BETTER",
     "METRICS",
     "ResultsExistError",
-    "check_out_dir",
     "episodes_for_csv",
     "paired_differences",
     "summarize",
@@ -175,22 +174,6 @@ def paired_differences(episodes: pd.DataFrame, policy: str, reference: str) -> p
     diff.insert(0, "reference", reference)
     diff.insert(0, "policy", policy)
     return diff.reset_index()
-
-
-def check_out_dir(out: Path, names: Sequence[str], force: bool) -> None:
-    """Refuse to write ``names`` into ``out`` if any is there already, unless ``force``.
-
-    :raises ResultsExistError: results are there and ``force`` is false
-    :raises NotAFolderError: ``out``, or a folder above it, is a file
-    """
-    check_folder(out)
-    existing = [n for n in names if (out / n).exists()]
-    if existing and not force:
-        raise ResultsExistError(
-            f"{out}: already holds results ({', '.join(existing)}); pass --force to overwrite"
-        )
-    if out.exists() and not out.is_dir():
-        raise ResultsExistError(f"{out}: exists and is not a folder")
 
 
 def write_csv(frame: pd.DataFrame, path: str | Path) -> Path:

@@ -24,6 +24,7 @@ another in this process. The sweep folder ``OUT`` holds::
     trials.csv                   one row per trial (rewritten as each trial ends)
     summary.csv                  per grid point over the seeds: n, mean, std, 95% CI
     sweep.png                    score per grid point (1-D grid: bars, 2-D: a heat map)
+    manifest.json                the command, its arguments, its files (complete at the end)
 
 The driver (this process) writes every file of ``trials/`` and the tables, atomically;
 the workers write only the run folders (so on a cluster ``OUT`` should be a shared

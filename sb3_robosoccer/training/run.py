@@ -8,6 +8,9 @@ A run folder holds::
     checkpoints/step_000500.state.pkl   what else a bit-exact resume needs (RNG states,
                                         the environment, the step count)
     progress.csv         SB3's CSV log; events.out.tfevents.*: TensorBoard
+    manifest.json        the command, its arguments and its files (``"complete"`` once
+                         model.zip is written); the run holds ``.robosoccer.lock``
+                         while it trains (:mod:`sb3_robosoccer.common.outputs`)
 
 A *training step* is one iteration of the on-policy loop: one rollout, then its update.
 For BatchMeanREINFORCE in branch mode that is one gradient update from ``n_steps``
