@@ -851,7 +851,7 @@ def reproduce(
     config_path = _train_config_path(config)
     start = time.perf_counter()
     # Resolved: Ray workers may run in another folder.
-    options = {"in_place": ["runs"], "force": force, "resumable": True}
+    options = {"in_place": ["runs"], "force": force}
     with output_folder(out.resolve(), REPRODUCE_FILES, **options) as folder:
         files = run_protocol(
             out,

@@ -144,8 +144,6 @@ class OutputFolder:
     :param force: replace the earlier results instead of refusing
     :param in_place: names the command writes directly into the folder as it runs (the
         checkpoints of a run), not staged; they are part of its set
-    :param resumable: a rerun of the same command continues what is there: an earlier
-        manifest of the same command is no reason to refuse
     :param accumulate: a rerun of the same command adds to its earlier set: the files it
         writes replace theirs, the others stay (``bench``'s sections); never refuses
         the command's own files
@@ -165,7 +163,6 @@ class OutputFolder:
         known: Iterable[str] = (),
         force: bool = False,
         in_place: Iterable[str] = (),
-        resumable: bool = False,
         accumulate: bool = False,
         manifest: bool = True,
         hint: str = "pass --force to replace them, or choose another --out",
@@ -178,7 +175,6 @@ class OutputFolder:
         self.known = [n for n in dict.fromkeys(known) if n not in self.files]
         self.force = force
         self.in_place = list(dict.fromkeys(in_place))
-        self.resumable = resumable
         self.accumulate = accumulate
         self.manifest = manifest
         self.hint = hint
@@ -295,10 +291,6 @@ class OutputFolder:
             raise ResultsExistError(
                 f"{self.path}: already holds results ({', '.join(existing)}); pass --force to overwrite"
             )
-
-    def holds_results(self) -> bool:
-        """Whether the folder holds an earlier set (a manifest or this command's names)."""
-        return bool(self._earlier) or bool(self._earlier_set())
 
     def user_entries(self) -> list[str]:
         """The folder's entries other than the lock, the staging and the manifest, sorted."""

@@ -137,7 +137,7 @@ def reproduce(
         args |= {"problems": problems, "domains": list(domains), "force": force}
         files = [*REPRODUCE_FILES[:1], *REPRODUCE_FILES[4:]]
         files += [f"figure{n}_{d}.png" for n, d in enumerate(domains, start=2)]
-        options = {"in_place": ["runs"], "force": force, "resumable": True, "say": progress}
+        options = {"in_place": ["runs"], "force": force, "say": progress}
         with OutputFolder(out, "reproduce", args, files=files, **options) as opened:
             return reproduce(
                 out,

@@ -546,7 +546,7 @@ def run_sweep(
     args = {"sweep": plain(spec)} if manifest_args is None else manifest_args
     names = ["sweep.yaml", "runs", "trials", "trials.csv", "summary.csv", "sweep.png"]
     with OutputFolder(
-        out, "sweep", args, in_place=names, resumable=True, hint="choose another --out", say=progress
+        out, "sweep", args, in_place=names, hint="choose another --out", say=progress
     ) as folder:
         return _run_sweep(spec, out, folder, trials, backend, address, max_concurrent, progress)
 

@@ -737,7 +737,7 @@ def train(
     run_dir = check_folder(run_dir)
     args = {"resume": resume, "force": force} if manifest_args is None else manifest_args
     with OutputFolder(
-        run_dir, "train", args, in_place=RUN_FILES, force=force and not resume, resumable=True, say=say
+        run_dir, "train", args, in_place=RUN_FILES, force=force and not resume, say=say
     ) as folder:
         return _train(folder, config, run_dir, resume, force, progress, verbose)
 
