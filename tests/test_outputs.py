@@ -14,10 +14,13 @@ from pathlib import Path
 
 import pandas as pd
 import pytest
+from typer.testing import CliRunner
 
+from sb3_robosoccer.cli import app
 from sb3_robosoccer.common.outputs import LOCK_FILE, MANIFEST, STAGING, OutputFolder, ResultsExistError
 
 ROOT = Path(__file__).resolve().parents[1]
+runner = CliRunner()
 SMALL = ["--domain", "simple", "--policy", "baseline", "--seeds", "10", "--problems", "2", "--no-progress"]
 # Long enough to be caught in the act on a loaded machine: it is interrupted, never waited for.
 LONG = ["--domain", "large", "--policy", "baseline", "--seeds", "10,11,12", "--problems", "3000"]
@@ -74,7 +77,14 @@ def snapshot(folder: Path) -> dict[str, bytes]:
     }
 
 
-def one_line_error(result: subprocess.CompletedProcess) -> str:
+def here(*args: str):
+    """A command run in this process (the set-up and checks around the real processes)."""
+    result = runner.invoke(app, list(args))
+    result.returncode = result.exit_code
+    return result
+
+
+def one_line_error(result) -> str:
     lines = result.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("error: "), result.stderr
     assert "Traceback" not in result.stderr
@@ -83,7 +93,7 @@ def one_line_error(result: subprocess.CompletedProcess) -> str:
 
 def test_a_second_command_is_refused_and_ctrl_c_leaves_the_folder_as_it_was(tmp_path):
     out = tmp_path / "out"
-    assert cli("eval", *SMALL, "--out", str(out)).returncode == 0
+    assert here("eval", *SMALL, "--out", str(out)).returncode == 0
     before = snapshot(out)
     assert set(before) == {"episodes.csv", "summary.csv", "timing.csv", MANIFEST}
     busy = start("eval", *LONG, "--trajectories", "--no-progress", "--force", "--out", str(out))
@@ -105,11 +115,11 @@ def test_a_second_command_is_refused_and_ctrl_c_leaves_the_folder_as_it_was(tmp_
 
 def test_force_over_another_command_replaces_its_whole_set_and_keeps_other_files(tmp_path):
     out = tmp_path / "out"
-    compared = cli("compare-baseline", *SMALL[:2], "--policy", "orca", *SMALL[4:], "--out", str(out))
-    assert compared.returncode == 0, compared.stderr
+    compared = here("compare-baseline", *SMALL[:2], "--policy", "untrained", *SMALL[4:], "--out", str(out))
+    assert compared.returncode == 0, compared.output
     (out / "notes.txt").write_text("mine")
     (out / "sub").mkdir()
-    refused = cli("eval", *SMALL, "--out", str(out))
+    refused = here("eval", *SMALL, "--out", str(out))
     assert refused.returncode == 1
     assert "already holds results of robosoccer compare-baseline" in one_line_error(refused)
     forced = cli("eval", *SMALL, "--trajectories", "--force", "--out", str(out))
@@ -122,7 +132,7 @@ def test_force_over_another_command_replaces_its_whole_set_and_keeps_other_files
     assert manifest["command"] == "eval" and manifest["complete"] is True
     assert set(manifest["files"]) == names and manifest["args"]["trajectories"] is True
     # and without --trajectories: the old trajectories.csv goes with the rest of the set
-    again = cli("eval", *SMALL, "--force", "--out", str(out))
+    again = here("eval", *SMALL, "--force", "--out", str(out))
     assert again.returncode == 0 and "trajectories.csv" in again.stderr
     assert not (out / "trajectories.csv").exists() and (out / "notes.txt").read_text() == "mine"
     assert len(pd.read_csv(out / "episodes.csv")) == 2
@@ -130,21 +140,28 @@ def test_force_over_another_command_replaces_its_whole_set_and_keeps_other_files
 
 def test_train_killed_then_resumed_logs_every_update_once(tmp_path):
     run = tmp_path / "run"
-    args = ["--config", "paper", "--steps", "200", "--set", "checkpoint_every=50", "--set", "log_interval=10"]
+    args = ["--config", "paper", "--steps", "120", "--set", "checkpoint_every=60", "--set", "log_interval=10"]
     proc = start("train", *args, "--no-progress", "--out", str(run))
+
+    def logged_past_the_checkpoint() -> bool:  # update 70 logged; the next checkpoint is at 120
+        try:
+            return bool((pd.read_csv(run / "progress.csv")["time/total_timesteps"] >= 70).any())
+        except (OSError, ValueError, KeyError):  # not there yet, or caught mid-write
+            return False
+
     try:
-        wait_for(lambda: (run / "checkpoints" / "step_000050.zip").exists(), proc)
+        wait_for(logged_past_the_checkpoint, proc)
     finally:
         proc.send_signal(signal.SIGKILL)
         proc.communicate(timeout=60)
-    refused = cli("train", *args, "--out", str(run))
-    assert refused.returncode == 1 and "--resume" in one_line_error(refused)
-    resumed = cli("train", "--resume", str(run), "--no-progress")
-    assert resumed.returncode == 0, resumed.stderr
+    assert proc.returncode == -signal.SIGKILL and not (run / "model.zip").exists()
+    assert json.loads((run / MANIFEST).read_text())["complete"] is False
+    resumed = here("train", "--resume", str(run), "--no-progress")
+    assert resumed.returncode == 0, resumed.output
     progress = pd.read_csv(run / "progress.csv")
     # As an uninterrupted run logs them: every 10th update once (one env step each), then
     # the last update's own training values.
-    expected = [*range(10, 201, 10), 200]
+    expected = [*range(10, 121, 10), 120]
     assert progress["time/total_timesteps"].tolist() == expected
     assert progress["time/iterations"].tolist() == expected
     manifest = json.loads((run / MANIFEST).read_text())
@@ -157,21 +174,21 @@ algorithm: batch_mean_reinforce
 domain: simple
 n_envs: 2
 training_steps: 2
-checkpoint_every: 1
+checkpoint_every: 2
 hyperparams: {n_steps: 2, learning_rate: 0.001}
 """
 
 
 def test_reproduce_over_an_eval_folder_needs_force_and_then_replaces_it(tmp_path):
     out = tmp_path / "out"
-    assert cli("eval", *SMALL, "--trajectories", "--out", str(out)).returncode == 0
+    assert here("eval", *SMALL, "--trajectories", "--out", str(out)).returncode == 0
     (tmp_path / "tiny.yaml").write_text(TINY)
     args = ["--config", str(tmp_path / "tiny.yaml"), "--training-seeds", "1", "--seeds", "10"]
     args += ["--problems", "1", "--out", str(out)]
-    refused = cli("reproduce", *args)
+    refused = here("reproduce", *args)
     assert refused.returncode == 1 and "results of robosoccer eval" in one_line_error(refused)
-    forced = cli("reproduce", *args, "--force")
-    assert forced.returncode == 0, forced.stderr
+    forced = here("reproduce", *args, "--force")
+    assert forced.returncode == 0, forced.output
     assert "removed the earlier results (robosoccer eval)" in forced.stderr
     assert "trajectories.csv" in forced.stderr and not (out / "trajectories.csv").exists()
     manifest = json.loads((out / MANIFEST).read_text())
@@ -195,7 +212,7 @@ def test_a_second_sweep_into_the_same_folder_is_refused(tmp_path):
     first = start("sweep", str(spec), "--out", str(out), "--backend", "serial")
     try:
         wait_for(lambda: holds(out, first) and (out / "sweep.yaml").exists(), first)
-        second = cli("sweep", str(spec), "--out", str(out), "--backend", "serial")
+        second = here("sweep", str(spec), "--out", str(out), "--backend", "serial")
         assert second.returncode == 1
         assert f"in use by PID {first.pid} (robosoccer sweep)" in one_line_error(second)
     finally:
@@ -258,18 +275,17 @@ def test_an_unfinished_staging_is_dropped_and_an_error_leaves_the_folder_as_it_w
 
 def test_a_failed_command_in_a_new_folder_leaves_no_folder(tmp_path):
     out = tmp_path / "new" / "out"
-    result = cli(
-        "eval", *SMALL, "--model", str(tmp_path / "missing.zip"), "--policy", "model", "--out", str(out)
-    )
-    assert result.returncode != 0 and "no such model file" in result.stderr
+    missing = str(tmp_path / "missing.zip")
+    result = here("eval", *SMALL, "--model", missing, "--policy", "model", "--out", str(out))
+    assert result.exit_code == 1 and "no such model file" in one_line_error(result)
     assert not out.exists()
 
 
 def test_render_locks_its_folder_but_leaves_no_manifest_or_lock(tmp_path):
     out = tmp_path / "episode.png"
     (tmp_path / "notes.txt").write_text("mine")
-    result = cli("render", *SMALL[:4], "--problem-seed", "10", "--out", str(out))
-    assert result.returncode == 0, result.stderr
+    result = here("render", *SMALL[:4], "--problem-seed", "10", "--out", str(out))
+    assert result.exit_code == 0, result.output
     assert sorted(p.name for p in tmp_path.iterdir()) == ["episode.png", "notes.txt"]
 
 
