@@ -182,3 +182,18 @@ def test_one_cpu_runs_the_serial_kernels(monkeypatch):
     assert kernels.over_worlds("s", "p", big) == "p" and kernels.over_worlds("s", "p", big - 1) == "s"
     monkeypatch.setattr(kernels, "_cpus", lambda: 1)
     assert kernels.over_worlds("s", "p", big) == "s"
+
+
+@pytest.mark.parametrize(
+    "env, expected",
+    [({}, "3000"), ({"OMP_WAIT_POLICY": "PASSIVE"}, None), ({"GOMP_SPINCOUNT": "10"}, "10")],
+)
+def test_the_kernels_set_a_short_openmp_spin_unless_the_environment_chooses(env, expected):
+    import os
+    import subprocess
+    import sys
+
+    clean = {k: v for k, v in os.environ.items() if k not in ("OMP_WAIT_POLICY", "GOMP_SPINCOUNT")}
+    code = "import os, sb3_robosoccer.sim.kernels; print(os.environ.get('GOMP_SPINCOUNT'))"
+    done = subprocess.run([sys.executable, "-c", code], env={**clean, **env}, capture_output=True, text=True)
+    assert done.stdout.strip() == str(expected)

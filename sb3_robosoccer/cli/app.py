@@ -580,7 +580,7 @@ def _run_with_progress(policies: list, seeds: list[int], problems: int, trajecto
 
     from sb3_robosoccer.evaluation.runner import run_policies
 
-    # One thread: a batched small-MLP forward is several times faster than on two here.
+    # One thread: a batched small-MLP forward is several times faster than on two (docs/performance.md).
     torch.set_num_threads(int(os.environ.get("ROBOSOCCER_TORCH_THREADS", "1")))
     with _progress_bar(enabled, "eval") as bar:
         task = bar.add_task("eval", total=None)

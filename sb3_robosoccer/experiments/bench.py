@@ -35,6 +35,8 @@ import os
 import platform
 import resource
 import statistics
+import subprocess
+import sys
 import time
 from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor
@@ -365,8 +367,71 @@ def section_protocol(repeats: int) -> list[dict]:
     return rows
 
 
+#: How the world's threads run in ``section_threads``: the environment of each child.
+THREAD_SETTINGS: dict[str, dict[str, str]] = {
+    "one thread": {"NUMBA_NUM_THREADS": "1"},
+    "default": {},
+    "passive": {"OMP_WAIT_POLICY": "PASSIVE"},
+    "openmp default": {"OMP_WAIT_POLICY": ""},  # set but empty: GNU OpenMP's own default
+    "spinning": {"OMP_WAIT_POLICY": "ACTIVE"},
+}
+
+
+def _vec_env_rate(domain: str, n_envs: int, steps: int, repeats: int) -> float:
+    """Agent-steps/s of the native VecEnv, median of ``repeats`` runs of ``steps`` steps."""
+    from sb3_robosoccer.envs import make_vec_env
+
+    venv = make_vec_env(domain, n_envs=n_envs, seed=0, monitor=False)
+    return n_envs * venv.config.n_agents / _vec_rate(venv, steps, repeats)
+
+
+def _rate_in_child(setting: str, domain: str, n_envs: int, steps: int, repeats: int) -> float:
+    """:func:`_vec_env_rate` in a fresh process on every CPU, with ``setting``'s environment
+    (a thread count and wait policy take effect only before numba starts its threads)."""
+    unset = ("NUMBA_NUM_THREADS", "OMP_WAIT_POLICY", "GOMP_SPINCOUNT")
+    env = {k: v for k, v in os.environ.items() if k not in unset}
+    env.update(THREAD_SETTINGS[setting])
+    code = (
+        "import os, sys; os.sched_setaffinity(0, range(os.cpu_count())) if hasattr(os, 'sched_setaffinity') "
+        "else None; from sb3_robosoccer.experiments.bench import _vec_env_rate; "
+        f"print(_vec_env_rate({domain!r}, {n_envs}, {steps}, {repeats}))"
+    )
+    done = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True)
+    return float(done.stdout.strip().splitlines()[-1])
+
+
+def section_threads(repeats: int, domain: str = "large", n_envs: int = 1024, rounds: int = 5) -> list[dict]:
+    """The world's threads idle and beside a competing busy process: agent-steps/s of the
+    large-domain VecEnv with one thread, the package's default (a short spin), passive,
+    GNU OpenMP's own default and spinning threads (:data:`THREAD_SETTINGS`), each in a
+    fresh process, the settings interleaved round by round; medians over ``rounds``."""
+    rates: dict[tuple[str, str], list[float]] = {}
+    for _ in range(rounds):
+        for load in ("idle", "busy"):
+            rival = None
+            if load == "busy":  # one other process that keeps a core busy, as a user's machine
+                rival = subprocess.Popen([sys.executable, "-c", "while True: pass"])
+            try:
+                for setting in THREAD_SETTINGS:
+                    rate = _rate_in_child(setting, domain, n_envs, 20, repeats)
+                    rates.setdefault((load, setting), []).append(rate)
+            finally:
+                if rival is not None:
+                    rival.kill()
+                    rival.wait()
+    rows = []
+    for (load, setting), values in rates.items():
+        one = statistics.median(rates[(load, "one thread")])
+        rows.append(dict(domain=domain, n_envs=n_envs, load=load, threads=setting,
+                         agent_steps_per_s=statistics.median(values),
+                         vs_one_thread=statistics.median(values) / one, rounds=len(values),
+                         cpus=os.cpu_count()))  # fmt: skip
+    return rows
+
+
 SECTIONS: dict[str, Callable[..., list[dict]]] = {
     "env": section_env,
+    "threads": section_threads,
     "scaling": section_scaling,
     "motions": section_motions,
     "planners": section_planners,
@@ -377,7 +442,7 @@ SECTIONS: dict[str, Callable[..., list[dict]]] = {
 
 
 #: Sections that use every core (the others run pinned to one).
-ALL_CORES = ("headroom", "training")
+ALL_CORES = ("headroom", "training", "threads")
 
 
 def _child(name: str, kwargs: dict[str, Any]) -> tuple[list[dict], int]:

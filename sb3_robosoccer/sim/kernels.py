@@ -25,6 +25,15 @@ one by the batch size. World ``b`` reads its own inputs and writes only its own 
 the outputs and scratch arrays, so the numbers do not depend on the number of threads
 (``NUMBA_NUM_THREADS``, ``numba.set_num_threads``; tested).
 
+Between parallel regions, OpenMP threads spin before they sleep: by default about
+300,000 times (GNU OpenMP). Beside any other busy process, spinning threads take the
+cores it needs and the step slows several fold; threads that sleep at once
+(``OMP_WAIT_POLICY=PASSIVE``) lose some speed on an idle machine. Importing this module
+sets :data:`SPIN_COUNT` (``GOMP_SPINCOUNT``) where the environment sets neither
+``GOMP_SPINCOUNT`` nor ``OMP_WAIT_POLICY``, before numba starts its threads: a short
+spin, which keeps most of the idle speed and gives way to another process
+(``robosoccer bench --sections threads`` measures the settings).
+
 Compiled functions are cached on disk (numba's ``cache=True``, next to this file, or in
 ``NUMBA_CACHE_DIR``): the first call after an install compiles them, the parallel
 variants included, once (docs/performance.md gives the time).
@@ -36,9 +45,15 @@ import math
 import os
 from typing import Any
 
-import numba
-import numpy as np
-from numba import njit, prange
+#: Spins of an idle OpenMP thread before it sleeps (module docstring, "Threads").
+SPIN_COUNT = 3000
+# Before numba loads its OpenMP threading layer (at the first parallel call).
+if "GOMP_SPINCOUNT" not in os.environ and "OMP_WAIT_POLICY" not in os.environ:
+    os.environ["GOMP_SPINCOUNT"] = str(SPIN_COUNT)
+
+import numba  # noqa: E402
+import numpy as np  # noqa: E402
+from numba import njit, prange  # noqa: E402
 
 __all__ = [
     "OBS_PAPER",

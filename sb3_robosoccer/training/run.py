@@ -131,7 +131,7 @@ class TrainConfig:
         torch does not have (``cuda`` on a CPU build) is an error, and ``auto`` is
         recorded in ``config.yaml`` as the device chosen
     :param torch_threads: torch's CPU threads during the run (1: the small MLPs train
-        several times faster on one thread than on two here)
+        several times faster on one thread than on two, docs/performance.md)
     :param max_wall_time_s: stop at the first training-step boundary after this many
         seconds of training (``None``: no limit), for comparisons at equal wall time
     :param team: train every agent of every world at once, through the team VecEnv
