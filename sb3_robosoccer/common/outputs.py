@@ -80,18 +80,26 @@ def read_manifest(folder: str | os.PathLike[str]) -> dict[str, Any] | None:
 
 
 @contextlib.contextmanager
-def deferred_sigint() -> Iterator[None]:
-    """Hold a Ctrl-C (SIGINT) back until the body is done, then raise it."""
-    caught: list[int] = []
+def sigint_handled_by(handler: Callable[[int, Any], None]) -> Iterator[None]:
+    """Ctrl-C (SIGINT) goes to ``handler`` while the body runs, then to what it went to
+    before; off the main thread, where signals are not ours to touch, nothing changes."""
     try:
-        previous = signal.signal(signal.SIGINT, lambda signum, frame: caught.append(signum))
-    except ValueError:  # not the main thread: signals are not ours to touch
+        previous = signal.signal(signal.SIGINT, handler)
+    except ValueError:  # not the main thread
         yield
         return
     try:
         yield
     finally:
         signal.signal(signal.SIGINT, previous)
+
+
+@contextlib.contextmanager
+def deferred_sigint() -> Iterator[None]:
+    """Hold a Ctrl-C (SIGINT) back until the body is done, then raise it."""
+    caught: list[int] = []
+    with sigint_handled_by(lambda signum, frame: caught.append(signum)):
+        yield
     if caught:
         raise KeyboardInterrupt
 

@@ -34,7 +34,6 @@ import csv
 import dataclasses
 import inspect
 import random
-import signal
 import time
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from contextlib import contextmanager
@@ -55,7 +54,7 @@ from stable_baselines3.common.vec_env import VecEnv
 
 from sb3_robosoccer.common.config import ConfigError, apply_overrides, build_config, plain, read_yaml
 from sb3_robosoccer.common.fileio import atomic_path, check_folder
-from sb3_robosoccer.common.outputs import MANIFEST, OutputFolder
+from sb3_robosoccer.common.outputs import MANIFEST, OutputFolder, sigint_handled_by
 from sb3_robosoccer.dagger import DAgger
 from sb3_robosoccer.envs.multi_vec_env import common_layout, make_multi_vec_env
 from sb3_robosoccer.envs.team_vec_env import make_team_vec_env
@@ -657,15 +656,8 @@ def _sigint_requests_stop(callback: _RunCallback) -> Iterator[None]:
             raise KeyboardInterrupt
         callback.stop_requested = True
 
-    try:
-        previous = signal.signal(signal.SIGINT, handler)
-    except ValueError:  # not the main thread: leave signals alone
+    with sigint_handled_by(handler):
         yield
-        return
-    try:
-        yield
-    finally:
-        signal.signal(signal.SIGINT, previous)
 
 
 # -- the run -----------------------------------------------------------------------------------
