@@ -178,6 +178,10 @@ BAD = [
     ("config: tiny.yaml\nretries: -1\n", "retries: must be >= 0"),
     ("config: tiny.yaml\nset: {n_env: 2}\n", "set.n_env: "),
     ("config: tiny.yaml\nset: {n_envs: 2}\ngrid: {n_envs: [1, 2]}\n", "grid.n_envs: is also under set:"),
+    # refused before the first trial trains: seeds out of range, an evaluation too large
+    ("config: tiny.yaml\nseeds: [99999999999999]\n", "seeds: 99999999999999 is out of range"),
+    ("config: tiny.yaml\neval: {seeds: [100000000000000000000000]}\n", "eval.seeds: 1000000000"),
+    ("config: tiny.yaml\neval: {problems: 1000000000000}\n", "eval.problems: 1,000,000,000,000 problems"),
 ]
 
 

@@ -55,6 +55,7 @@ import yaml
 from sb3_robosoccer.common.config import ConfigError, build_config, plain, read_yaml
 from sb3_robosoccer.common.fileio import atomic_path
 from sb3_robosoccer.common.outputs import OutputFolder
+from sb3_robosoccer.evaluation.runner import SEED_MAX, check_fits, check_seeds
 from sb3_robosoccer.experiments.tasks import check_ray, run_tasks
 from sb3_robosoccer.sim.domains import DomainConfig, DomainError, domain_to_dict, load_domain
 
@@ -162,11 +163,18 @@ def _resolve_config_path(value: str, sweep_file: Path | None) -> Path:
     return path
 
 
-def _check_seeds(seeds: list[int], key: str, source: str) -> None:
+#: The largest training seed (a train config's ``seed``).
+TRAIN_SEED_MAX = 2**32 - 1
+
+
+def _check_seeds(seeds: list[int], key: str, source: str, maximum: int) -> None:
     if not seeds:
         raise ConfigError(f"{source}: {key}: must list at least one seed")
     if any(s < 0 for s in seeds) or len(set(seeds)) != len(seeds):
         raise ConfigError(f"{source}: {key}: must be distinct integers >= 0, got {seeds}")
+    too_big = [s for s in seeds if s > maximum]
+    if too_big:
+        raise ConfigError(f"{source}: {key}: {too_big[0]} is out of range: seeds go from 0 to {maximum}")
 
 
 def _check_key(key: Any, where: str) -> None:
@@ -187,15 +195,23 @@ def parse_sweep(data: Any, source: str, sweep_file: Path | None = None) -> Sweep
     from sb3_robosoccer.training.run import load_train_config
 
     spec: SweepConfig = build_config(SweepConfig, data, source, _MINIMA)
-    _check_seeds(spec.seeds, "seeds", source)
-    _check_seeds(spec.eval.seeds, "eval.seeds", source)
+    _check_seeds(spec.seeds, "seeds", source, TRAIN_SEED_MAX)
+    _check_seeds(spec.eval.seeds, "eval.seeds", source, SEED_MAX)
+    try:
+        check_seeds(spec.eval.seeds, spec.eval.problems)
+    except ValueError as exc:
+        raise ConfigError(f"{source}: eval.problems: {exc}") from None
     if not spec.eval.domains:
         raise ConfigError(f"{source}: eval.domains: must list at least one domain")
     for domain in spec.eval.domains:
         try:
-            load_domain(domain)
+            config = load_domain(domain)
         except DomainError as exc:
             raise ConfigError(f"{source}: eval.domains: {exc}") from None
+        try:  # every trial's evaluation, before the first trial trains
+            check_fits(config, len(spec.eval.seeds) * spec.eval.problems)
+        except ValueError as exc:
+            raise ConfigError(f"{source}: eval.problems: {exc}") from None
     path = _resolve_config_path(spec.config, sweep_file)
     try:
         load_train_config(path)
