@@ -13,6 +13,9 @@ __all__ = ["MemoryNeedError", "available_memory", "check_memory", "gigabytes"]
 
 #: The share of the available memory one piece of work may plan to use.
 USABLE_SHARE = 0.8
+#: Work of at most this many bytes is taken to fit without asking the system (reading
+#: the available memory costs tens of microseconds, paid at every reset of a VecEnv).
+ALWAYS_FITS = 64 * 2**20
 
 
 class MemoryNeedError(ValueError):
@@ -41,13 +44,16 @@ def gigabytes(n_bytes: float) -> str:
 
 
 def check_memory(needed: float, what: str, hint: str = "", free: int | None = None) -> None:
-    """Refuse work whose estimate ``needed`` (bytes) exceeds the usable memory.
+    """Refuse work whose estimate ``needed`` (bytes) exceeds the usable memory (work of
+    at most :data:`ALWAYS_FITS` bytes is never refused).
 
     :param what: the work, for the message (``"domain 'x': one world"``)
     :param hint: what to change, appended after a colon
     :param free: the memory available (default: :func:`available_memory`; unknown: no check)
     :raises MemoryNeedError: the estimate does not fit
     """
+    if needed <= ALWAYS_FITS:
+        return
     free = available_memory() if free is None else free
     if free is not None and needed > USABLE_SHARE * free:
         message = (
