@@ -31,7 +31,7 @@ def test_one_eval_run_resolves_its_domain_once(args):
     calls = counter()(args)
     # one call, at the CLI's edge, on the name; none on a config already resolved
     assert calls["str"] == 1 and calls["DomainConfig"] == 0, dict(calls)
-    assert calls["from sb3_robosoccer.cli.app.domain_option"] == 1
+    assert calls["from sb3_robosoccer.cli.options.domain_option"] == 1
 
 
 def test_domain_config_passes_a_config_through_and_resolves_the_rest():

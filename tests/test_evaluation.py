@@ -106,3 +106,85 @@ def test_results_that_cannot_fit_are_refused_before_running(monkeypatch):
         evaluation.check_fits("simple", 1000, trajectories=True)
     monkeypatch.setattr(evaluation.runner, "available_memory", lambda: None)  # unknown: no check
     evaluation.check_fits("simple", 10**12)
+
+
+def test_reports_are_the_library_half_of_eval_and_compare_baseline(tmp_path):
+    """evaluation_report / comparison_report: the files, their tables and the rows the CLI prints."""
+    from sb3_robosoccer.evaluation.factory import make_policy
+    from sb3_robosoccer.evaluation.report import comparison_report, evaluation_report
+
+    baseline = make_policy("baseline", None, "simple")
+    report = evaluation_report(baseline, [10], 2, trajectories=True)
+    assert report.files == ["episodes.csv", "summary.csv", "timing.csv", "trajectories.csv"]
+    written = report.write(lambda name: tmp_path / "eval" / name)
+    assert [p.name for p in written] == report.files and all(p.is_file() for p in written)
+    assert report.columns() == ["metric", "mean", "std", "95% CI"]
+    assert [row[0] for row in report.rows()] == list(report.summary[report.summary.seed.isna()].metric)
+
+    # a policy beside the baseline on the same problems, paired
+    paired = comparison_report(make_policy("greedy", None, "simple"), baseline, [10], 2)
+    assert paired.files == ["episodes.csv", "paired.csv", "summary.csv", "timing.csv"]
+    assert paired.columns() == ["metric", "greedy", "baseline", "difference (95% CI)", "better"]
+    summary = paired.tables()["summary.csv"]
+    assert set(summary.policy) == {"greedy", "baseline", "greedy - baseline"}
+    score = next(row for row in paired.rows() if row[0] == "score")
+    means = paired.summary[paired.summary.seed.isna() & (paired.summary.metric == "score")]
+    assert score[1] == f"{means[means.policy == 'greedy']['mean'].iloc[0]:.3g}"
+    assert score[4] in ("greedy", "baseline", "no clear difference")
+
+
+def test_a_report_names_the_better_policy_only_where_the_interval_excludes_zero():
+    import math
+
+    import pandas as pd
+
+    from sb3_robosoccer.evaluation.report import Report
+
+    nan = math.nan
+    summary = pd.DataFrame(
+        [
+            {"policy": p, "seed": nan, "metric": m, "mean": v, "std": 0.0, "ci95_low": v, "ci95_high": v}
+            for p, m, v in [
+                ("a", "score", 2.0),
+                ("b", "score", 1.0),
+                ("a", "collisions", 3.0),
+                ("b", "collisions", 1.0),
+                ("a", "steps", 5.0),
+                ("b", "steps", 5.0),
+            ]
+        ]
+    )
+    differences = pd.DataFrame(
+        [
+            {
+                "policy": "a - b",
+                "seed": nan,
+                "metric": "score",
+                "mean": 1.0,
+                "ci95_low": 0.5,
+                "ci95_high": 1.5,
+            },
+            {
+                "policy": "a - b",
+                "seed": nan,
+                "metric": "collisions",
+                "mean": 2.0,
+                "ci95_low": 1.0,
+                "ci95_high": 3.0,
+            },
+            {
+                "policy": "a - b",
+                "seed": nan,
+                "metric": "steps",
+                "mean": 0.1,
+                "ci95_low": -1.0,
+                "ci95_high": 1.2,
+            },
+        ]
+    )
+    empty = pd.DataFrame()
+    report = Report("a", empty, summary, empty, paired=empty, differences=differences, reference="b")
+    better = {row[0]: row[4] for row in report.rows()}
+    # more score is better, more collisions worse, and an interval around 0 says nothing
+    assert better == {"score": "a", "collisions": "b", "steps": "no clear difference"}
+    assert report.rows()[0][1:4] == ["2", "1", "1 (0.5 .. 1.5)"]

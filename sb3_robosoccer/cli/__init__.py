@@ -1,6 +1,10 @@
-"""The ``robosoccer`` command line: a Typer app that parses, calls the library and prints."""
+"""The ``robosoccer`` command line: a thin Typer app, and one module per command group."""
 
-from sb3_robosoccer.cli import model, quality  # noqa: F401  (they register their commands on app)
+# Each module registers its commands on app when imported, in the order of the help.
+# isort: off
+from sb3_robosoccer.cli import train, evaluate, experiments, quality, model  # noqa: F401
+
+# isort: on
 from sb3_robosoccer.cli.app import app
 
 __all__ = ["app"]

@@ -7,7 +7,8 @@ from typing import Annotated
 
 import typer
 
-from sb3_robosoccer.cli.app import SeedsOpt, _domain_list, app, reports_errors
+from sb3_robosoccer.cli.app import app, reports_errors
+from sb3_robosoccer.cli.options import SeedsOpt, domain_list
 from sb3_robosoccer.sim.domains import BUILTIN_DOMAINS
 
 __all__ = ["quality"]
@@ -52,7 +53,7 @@ def quality(
 
     from sb3_robosoccer.experiments.quality import quality_targets, write_quality
 
-    names = _domain_list(domains)
+    names = domain_list(domains)
     table = pd.read_csv(headroom) if headroom.is_file() else None
 
     def echo(row: dict) -> None:
