@@ -60,7 +60,7 @@ def main() -> int:
     from sb3_robosoccer.agents.models import load_model
     from sb3_robosoccer.common.fileio import atomic_path
     from sb3_robosoccer.sim.tracking import parse_tracking
-    from sb3_robosoccer.training.run import builtin_train_config, builtin_train_configs, load_train_config
+    from sb3_robosoccer.training.config import builtin_train_config, builtin_train_configs, load_train_config
 
     out = f"runs/{Path(args.config).stem}_seed{args.seed}"
     command = f"robosoccer train --config {args.config} --seed {args.seed} --out {out} --force --no-progress"

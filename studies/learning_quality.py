@@ -27,14 +27,9 @@ from sb3_robosoccer.common.config import plain
 from sb3_robosoccer.common.fileio import atomic_path
 from sb3_robosoccer.evaluation.runner import evaluate
 from sb3_robosoccer.sim.baselines import TargetToTargetPolicy
-from sb3_robosoccer.training.run import (
-    ALGORITHMS,
-    build_env,
-    build_model,
-    builtin_train_config,
-    load_train_config,
-    train,
-)
+from sb3_robosoccer.training.build import build_env, build_model
+from sb3_robosoccer.training.config import ALGORITHMS, builtin_train_config, load_train_config
+from sb3_robosoccer.training.run import train
 
 METRICS = ["targets_reached", "collisions", "score", "success", "min_clearance"]
 

@@ -226,7 +226,8 @@ def test_model_file_info_is_json():
 
 
 def test_curves_on_tiny_runs(tmp_path):
-    from sb3_robosoccer.training.run import parse_train_config, train
+    from sb3_robosoccer.training.config import parse_train_config
+    from sb3_robosoccer.training.run import train
 
     tiny = {
         "n_envs": 2, "training_steps": 4, "checkpoint_every": 2,

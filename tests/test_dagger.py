@@ -15,7 +15,9 @@ from sb3_robosoccer.envs.multi_vec_env import make_multi_vec_env
 from sb3_robosoccer.evaluation.factory import make_policy
 from sb3_robosoccer.evaluation.runner import evaluate
 from sb3_robosoccer.planners.mpc import MPCPolicy
-from sb3_robosoccer.training.run import list_checkpoints, parse_train_config, train
+from sb3_robosoccer.training.checkpoints import list_checkpoints
+from sb3_robosoccer.training.config import parse_train_config
+from sb3_robosoccer.training.run import train
 
 SMALL_MPC = {"candidates": 4, "horizon": 3, "hold": 2}
 

@@ -21,7 +21,8 @@ from sb3_robosoccer.sim.baselines import baseline_actions
 from sb3_robosoccer.sim.domains import load_domain
 from sb3_robosoccer.sim.kernels import ENTITY_OWN, ENTITY_SLOT
 from sb3_robosoccer.sim.world import transition
-from sb3_robosoccer.training.run import parse_train_config, train
+from sb3_robosoccer.training.config import parse_train_config
+from sb3_robosoccer.training.run import train
 
 ENTITIES = {"observation": {"mode": "entities"}}
 

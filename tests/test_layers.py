@@ -98,7 +98,7 @@ def test_the_graph_sees_the_imports_it_must():
     graph = import_graph()
     assert "sb3_robosoccer.sim.world" in graph["sb3_robosoccer.sim.observation"]  # from ... import
     assert "sb3_robosoccer.sim.kernels" in graph["sb3_robosoccer.sim.world"]  # from pkg import module
-    assert "sb3_robosoccer.training.run" in graph["sb3_robosoccer.evaluation.factory"]  # inside a function
+    assert "sb3_robosoccer.training.build" in graph["sb3_robosoccer.evaluation.factory"]  # inside a function
 
 
 def test_the_package_has_no_import_cycle():

@@ -95,7 +95,7 @@ def test_commands_share_defaults_and_names():
 def test_an_unknown_config_name_lists_the_built_in_ones(tmp_path):
     result = CliRunner().invoke(app, ["train", "--config", "sac", "--out", str(tmp_path / "r")])
     assert result.exit_code == 1
-    from sb3_robosoccer.training.run import builtin_train_configs
+    from sb3_robosoccer.training.config import builtin_train_configs
 
     names = builtin_train_configs()
     assert {"default", "paper", "ppo", "ppo_scale", "reinforce_scale", "multi", "team"} <= set(names)

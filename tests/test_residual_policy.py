@@ -15,7 +15,8 @@ from sb3_robosoccer.policies import TARGET_INDICES, StraightLineResidualPolicy
 from sb3_robosoccer.reinforce import BatchMeanREINFORCE
 from sb3_robosoccer.sim.baselines import baseline_actions
 from sb3_robosoccer.sim.domains import load_domain
-from sb3_robosoccer.training.run import parse_train_config, train
+from sb3_robosoccer.training.config import parse_train_config
+from sb3_robosoccer.training.run import train
 
 
 def _env(mode: str, n: int = 4):

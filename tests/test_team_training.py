@@ -13,7 +13,9 @@ from sb3_robosoccer.cli.app import app
 from sb3_robosoccer.common.config import ConfigError
 from sb3_robosoccer.envs.team_vec_env import RoboSoccerTeamVecEnv
 from sb3_robosoccer.reinforce import BatchMeanREINFORCE
-from sb3_robosoccer.training.run import build_env, load_train_config, parse_train_config, train
+from sb3_robosoccer.training.build import build_env
+from sb3_robosoccer.training.config import load_train_config, parse_train_config
+from sb3_robosoccer.training.run import train
 
 TINY_TEAM = {
     "algorithm": "batch_mean_reinforce",

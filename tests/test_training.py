@@ -17,17 +17,15 @@ from typer.testing import CliRunner
 from sb3_robosoccer.cli.app import app
 from sb3_robosoccer.common.config import ConfigError
 from sb3_robosoccer.reinforce import BatchMeanREINFORCE
-from sb3_robosoccer.training.run import (
+from sb3_robosoccer.training.build import build_env, build_model
+from sb3_robosoccer.training.checkpoints import list_checkpoints
+from sb3_robosoccer.training.config import (
     LinearDecay,
-    TrainingInterrupted,
-    build_env,
-    build_model,
     builtin_train_config,
-    list_checkpoints,
     load_train_config,
     parse_train_config,
-    train,
 )
+from sb3_robosoccer.training.run import TrainingInterrupted, train
 
 TINY = {
     "algorithm": "batch_mean_reinforce",

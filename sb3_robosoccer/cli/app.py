@@ -412,7 +412,7 @@ def render(
 
 def _train_config_path(value: str) -> Path:
     """A shipped config name (``paper``, ``default``, ``ppo``) or a path."""
-    from sb3_robosoccer.training.run import builtin_train_config, builtin_train_configs
+    from sb3_robosoccer.training.config import builtin_train_config, builtin_train_configs
 
     path = Path(value)
     if not path.exists() and path.suffix == "":
@@ -457,7 +457,8 @@ def train(
     """Train a policy (BatchMeanREINFORCE or PPO) from a YAML config into a run folder."""
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
-    from sb3_robosoccer.training.run import TrainingInterrupted, load_train_config
+    from sb3_robosoccer.training.config import load_train_config
+    from sb3_robosoccer.training.run import TrainingInterrupted
     from sb3_robosoccer.training.run import train as run_training
 
     if resume is not None:

@@ -82,12 +82,8 @@ def make_policy(
     if kind == "baseline":
         return TargetToTargetPolicy(config), config, no_file
     if kind == "untrained":
-        from sb3_robosoccer.training.run import (
-            build_env,
-            build_model,
-            builtin_train_config,
-            load_train_config,
-        )
+        from sb3_robosoccer.training.build import build_env, build_model
+        from sb3_robosoccer.training.config import builtin_train_config, load_train_config
 
         train_config = load_train_config(builtin_train_config("default"))
         model = build_model(train_config, build_env(train_config))

@@ -315,7 +315,8 @@ def section_training(repeats: int, configs: Sequence[str] = TRAINING_CONFIGS, st
     import numba
     import torch
 
-    from sb3_robosoccer.training.run import builtin_train_config, load_train_config, train
+    from sb3_robosoccer.training.config import builtin_train_config, load_train_config
+    from sb3_robosoccer.training.run import train
 
     rows = []
     for name in configs:
@@ -353,7 +354,8 @@ def section_protocol(repeats: int) -> list[dict]:
     import tempfile
 
     from sb3_robosoccer.experiments.protocol import reproduce
-    from sb3_robosoccer.training.run import builtin_train_config, load_train_config, train
+    from sb3_robosoccer.training.config import builtin_train_config, load_train_config
+    from sb3_robosoccer.training.run import train
 
     rows = []
     with tempfile.TemporaryDirectory() as tmp:

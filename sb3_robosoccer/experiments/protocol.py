@@ -24,7 +24,8 @@ from sb3_robosoccer.evaluation.factory import make_policy
 from sb3_robosoccer.evaluation.results import episodes_for_csv, summarize, timing_table, write_csv
 from sb3_robosoccer.evaluation.runner import evaluate, run_policies
 from sb3_robosoccer.sim.baselines import TargetToTargetPolicy
-from sb3_robosoccer.training.run import builtin_train_config, list_checkpoints, load_train_config
+from sb3_robosoccer.training.checkpoints import list_checkpoints
+from sb3_robosoccer.training.config import builtin_train_config, load_train_config
 
 __all__ = ["CURVE_METRICS", "REPRODUCE_FILES", "checkpoint_curves", "reproduce"]
 

@@ -151,7 +151,7 @@ def _cell(value: Any) -> str:
 
 
 def _resolve_config_path(value: str, sweep_file: Path | None) -> Path:
-    from sb3_robosoccer.training.run import builtin_train_config
+    from sb3_robosoccer.training.config import builtin_train_config
 
     path = Path(value)
     if path.exists():
@@ -192,7 +192,7 @@ def _fixed_overrides(spec: SweepConfig) -> list[str]:
 def parse_sweep(data: Any, source: str, sweep_file: Path | None = None) -> SweepConfig:
     """Validate a mapping into a :class:`SweepConfig`; also checks that the base config
     and every grid value give a valid train config (one-line :class:`ConfigError`)."""
-    from sb3_robosoccer.training.run import load_train_config
+    from sb3_robosoccer.training.config import load_train_config
 
     spec: SweepConfig = build_config(SweepConfig, data, source, _MINIMA)
     _check_seeds(spec.seeds, "seeds", source, TRAIN_SEED_MAX)
@@ -257,7 +257,7 @@ def _slug(text: str) -> str:
 
 def expand_trials(spec: SweepConfig) -> list[Trial]:
     """Every grid point with every seed, in order (the grid's keys vary slowest, seeds fastest)."""
-    from sb3_robosoccer.training.run import load_train_config
+    from sb3_robosoccer.training.config import load_train_config
 
     path = _resolve_config_path(spec.config, None)
     keys = list(spec.grid)
@@ -302,7 +302,9 @@ def train_run(config_data: Mapping[str, Any], run_dir: str | Path, force: bool =
 
     :raises ConfigError: ``run_dir`` holds a run of another config and ``force`` is false
     """
-    from sb3_robosoccer.training.run import TrainingInterrupted, list_checkpoints, parse_train_config, train
+    from sb3_robosoccer.training.checkpoints import list_checkpoints
+    from sb3_robosoccer.training.config import parse_train_config
+    from sb3_robosoccer.training.run import TrainingInterrupted, train
 
     run_dir = Path(run_dir)
     config = parse_train_config(dict(config_data), str(run_dir / "config.yaml"))
@@ -381,7 +383,7 @@ class SweepResult:
 
 def _sweep_record(spec: SweepConfig) -> dict[str, Any]:
     """What a rerun into the same folder must share: the base config and the evaluation."""
-    from sb3_robosoccer.training.run import load_train_config
+    from sb3_robosoccer.training.config import load_train_config
 
     record = {
         "base": load_train_config(_resolve_config_path(spec.config, None), _fixed_overrides(spec)).resolved(),
