@@ -51,6 +51,7 @@ def test_grid_domains_change_only_the_counts_and_add_the_crowd():
         ((0, 1), (5,), "positive"),
         ((1,), (5, 5), "distinct"),
         ((1.5,), (5,), "positive"),
+        (range(1, 41), range(1, 31), "agents x opponents: 40 x 30 = 1,200 cells, more than the 1,000"),
     ],
 )
 def test_grid_refuses_bad_counts(agents, opponents, message):
@@ -212,6 +213,10 @@ def test_cli_happy_path(tmp_path):
         (["--agents", "1,x"], "expected comma-separated positive integers"),
         (["--opponents", "0,5"], "expected distinct positive integers"),
         (["--agents", "2,2"], "expected distinct positive integers"),
+        (
+            ["--agents", ",".join(map(str, range(1, 101))), "--opponents", "1,2,3,4,5,6,7,8,9,10,11"],
+            "1,100 cells",
+        ),
         (["--base", "nosuch"], "unknown domain 'nosuch'"),
         (["--extra", "nosuch"], "unknown domain 'nosuch'"),
         (["--problems", "0"], "--problems"),

@@ -2,7 +2,13 @@
 
 from __future__ import annotations
 
+import contextlib
 import os
+import re
+import signal
+import subprocess
+import sys
+import time
 from pathlib import Path
 
 import pandas as pd
@@ -87,7 +93,7 @@ def test_a_serial_sweep_writes_run_folders_tables_and_a_plot(serial_sweep):
     folder, out, result = serial_sweep
     trials = pd.read_csv(out / "trials.csv")
     assert len(trials) == 4 and (trials.status == "ok").all() and result.ran == 4
-    assert list(trials.columns[:4]) == ["trial", "hyperparams.learning_rate", "seed", "overrides"]
+    assert list(trials.columns[:4]) == ["trial", "grid.hyperparams.learning_rate", "seed", "overrides"]
     assert trials.overrides[0] == "--set hyperparams.learning_rate=0.001"
     for run_dir in trials.run_dir:  # each a run folder as robosoccer train writes it
         for name in ("config.yaml", "model.zip", "progress.csv", "checkpoints/step_000003.zip"):
@@ -98,8 +104,8 @@ def test_a_serial_sweep_writes_run_folders_tables_and_a_plot(serial_sweep):
     assert trials.simple_score[0] == pytest.approx(episodes[episodes.domain == "simple"].score.mean())
     summary = pd.read_csv(out / "summary.csv")
     assert len(summary) == 2 * 2 * 5 and (summary.n == 2).all()
-    row = summary[(summary["hyperparams.learning_rate"] == 0.01) & (summary.domain == "dynamic")]
-    scores = trials[trials["hyperparams.learning_rate"] == 0.01].dynamic_score
+    row = summary[(summary["grid.hyperparams.learning_rate"] == 0.01) & (summary.domain == "dynamic")]
+    scores = trials[trials["grid.hyperparams.learning_rate"] == 0.01].dynamic_score
     assert row[row.metric == "score"]["mean"].item() == pytest.approx(scores.mean(), abs=1e-6)
     assert (out / "sweep.png").stat().st_size > 0
 
@@ -135,7 +141,7 @@ def test_a_failing_trial_is_retried_then_recorded_and_the_others_stay(tmp_path):
     )
     assert trials.simple_score.isna().tolist() == [True, False]
     summary = pd.read_csv(tmp_path / "out" / "summary.csv")
-    assert summary.groupby("hyperparams.n_action_samples").n.max().tolist() == [0, 1]
+    assert summary.groupby("grid.hyperparams.n_action_samples").n.max().tolist() == [0, 1]
 
 
 def test_ctrl_c_keeps_what_finished_and_a_rerun_continues(tmp_path):
@@ -152,11 +158,91 @@ def test_ctrl_c_keeps_what_finished_and_a_rerun_continues(tmp_path):
     assert run_sweep(spec, tmp_path / "out", backend="serial").ran == 3
 
 
+def test_a_grid_key_named_like_a_column_keeps_its_own_column(tmp_path, monkeypatch):
+    """``grid: {domain: [simple, dynamic]}``: the grid's domain is grid.domain in every
+    table, the plot and the printed table; ``domain`` stays the evaluation's."""
+    monkeypatch.chdir(tmp_path)
+    write_sweep(
+        tmp_path, seeds=[1], grid={"domain": ["simple", "dynamic"]}, eval={"seeds": [10], "problems": 2}
+    )
+    drawn = {}
+    from matplotlib.figure import Figure
+
+    savefig = Figure.savefig
+
+    def keep(fig, *args, **kwargs):
+        drawn["ticks"] = [t.get_text() for t in fig.axes[0].get_xticklabels()]
+        drawn["title"] = fig.axes[0].get_title()
+        return savefig(fig, *args, **kwargs)
+
+    monkeypatch.setattr(Figure, "savefig", keep)
+    result = CliRunner().invoke(
+        app, ["sweep", "sweep.yaml", "--out", "out", "--backend", "serial", "--no-progress"]
+    )
+    assert result.exit_code == 0, result.output
+    trials = pd.read_csv(tmp_path / "out" / "trials.csv")
+    assert list(trials["grid.domain"]) == ["simple", "dynamic"] and list(trials.seed) == [1, 1]
+    summary = pd.read_csv(tmp_path / "out" / "summary.csv")
+    assert list(summary["grid.domain"].unique()) == ["simple", "dynamic"] and set(summary.domain) == {
+        "simple"
+    }
+    scores = summary[summary.metric == "score"].set_index("grid.domain")["mean"]
+    assert scores.to_dict() == pytest.approx(trials.set_index("grid.domain").simple_score.to_dict())
+    rows = [re.split("[│┃]", line) for line in result.stdout.splitlines() if re.search("[│┃]", line)]
+    cells = [[cell.strip() for cell in row[1:3]] for row in rows]
+    assert cells == [["grid.domain", "domain"], ["simple", "simple"], ["dynamic", "simple"]]
+    assert drawn == {"ticks": ["simple", "dynamic"], "title": "eval: simple"}
+
+
+def test_a_rerun_that_would_leave_out_trials_is_refused_and_force_replaces(serial_sweep, tmp_path):
+    import shutil
+
+    folder, out, _ = serial_sweep
+    copy = tmp_path / "out"
+    shutil.copytree(out, copy)
+    files = {name: (copy / name).read_bytes() for name in ("trials.csv", "sweep.yaml", "summary.csv")}
+    for changes, message in [
+        ({"grid": {"hyperparams.learning_rate": [1e-3]}}, "grid.hyperparams.learning_rate leaves out 0.01"),
+        ({"seeds": [1]}, "seeds leaves out 2"),
+        ({"grid": {"n_envs": [2]}}, "grid keys n_envs; the folder's are hyperparams.learning_rate"),
+        ({"grid": {}}, "grid keys none"),
+    ]:
+        spec = load_sweep(write_sweep(tmp_path, **changes))
+        with pytest.raises(ConfigError) as info:
+            run_sweep(spec, copy, backend="serial")
+        assert str(info.value).startswith(f"{copy}: holds a sweep with another grid: this sweep's {message}")
+        assert str(info.value).endswith(
+            "pass --force to replace it, or choose another --out (nothing was changed)"
+        )
+        assert {name: (copy / name).read_bytes() for name in files} == files
+    # More seeds: only the new trials run; sweep.yaml says so; the finished trials stay.
+    said, counted = [], []
+    spec = load_sweep(write_sweep(tmp_path, seeds=[1, 2, 3]))
+    grown = run_sweep(spec, copy, backend="serial", progress=said.append, counts=lambda *c: counted.append(c))
+    assert grown.ran == 2 and len(grown.trials) == 6 and (grown.trials.status == "ok").all()
+    assert (
+        said[0]
+        == f"{copy / 'sweep.yaml'}: updated to this sweep (from 4 to 6 trials); the finished trials stay"
+    )
+    assert counted[:3] == [("expanding", 3, 6), ("expanding", 6, 6), ("trials", 4, 6)]
+    assert counted[-1] == ("trials", 6, 6)
+    pd.testing.assert_frame_equal(numbers(copy).loc[numbers(out).index], numbers(out))
+    assert load_sweep(write_sweep(tmp_path)).seeds == [1, 2]
+    assert yaml.safe_load((copy / "sweep.yaml").read_text())["sweep"]["seeds"] == [1, 2, 3]
+    # --force: the folder's sweep is replaced by this one, whole.
+    said.clear()
+    spec = load_sweep(write_sweep(tmp_path, seeds=[1], grid={"hyperparams.learning_rate": [1e-2]}))
+    replaced = run_sweep(spec, copy, backend="serial", force=True, progress=said.append)
+    assert replaced.ran == 1 and list(replaced.trials.trial) == ["learning_rate=0.01_seed1"]
+    assert sorted(p.name for p in (copy / "runs").iterdir()) == ["learning_rate=0.01_seed1"]
+    assert said[0].startswith(f"--force: removed the earlier results (robosoccer sweep) from {copy}: ")
+
+
 def test_a_folder_of_another_sweep_is_refused(serial_sweep, tmp_path):
     folder, out, _ = serial_sweep
     other = load_sweep(write_sweep(tmp_path, eval={"domains": ["simple"], "seeds": [10], "problems": 4}))
     before = (out / "trials.csv").read_bytes()
-    with pytest.raises(ConfigError, match="holds a sweep with another evaluation"):
+    with pytest.raises(ConfigError, match="holds a sweep with another evaluation; pass --force to replace"):
         run_sweep(other, out, backend="serial")
     assert (out / "trials.csv").read_bytes() == before
     (tmp_path / "junk").mkdir()
@@ -182,6 +268,13 @@ BAD = [
     ("config: tiny.yaml\nseeds: [99999999999999]\n", "seeds: 99999999999999 is out of range"),
     ("config: tiny.yaml\neval: {seeds: [100000000000000000000000]}\n", "eval.seeds: 1000000000"),
     ("config: tiny.yaml\neval: {problems: 1000000000000}\n", "eval.problems: 1,000,000,000,000 problems"),
+    # more trials than a sweep may have, refused before any value is tried
+    (
+        f"config: tiny.yaml\nseeds: [1, 2]\n"
+        f"grid: {{n_envs: {list(range(1, 101))}, log_interval: {list(range(1, 52))}}}\n",
+        "grid: 10,200 trials (100 n_envs x 51 log_interval x 2 seeds), more than the 10,000",
+    ),
+    (f"config: tiny.yaml\nseeds: {list(range(10001))}\n", "seeds: 10,001 trials (10001 seeds), more than"),
 ]
 
 
@@ -219,8 +312,8 @@ def test_cli_sweep_serial_and_its_errors(tmp_path, monkeypatch):
 def test_the_2d_plot(tmp_path):
     trials = pd.DataFrame(
         {
-            "a": ["1", "1", "2", "2"],
-            "b": ["x", "y", "x", "y"],
+            "grid.a": ["1", "1", "2", "2"],
+            "grid.b": ["x", "y", "x", "y"],
             "status": ["ok", "ok", "ok", "failed"],
             **{f"simple_{m}": [1.0, 2.0, 3.0, float("nan")] for m in ("score", "collisions")},
         }
@@ -284,6 +377,124 @@ def test_an_unreachable_address_is_one_line(tmp_path, monkeypatch):
     assert result.exit_code == 1 and "Traceback" not in result.output
     assert result.stderr.startswith("error: cannot reach a Ray cluster at 127.0.0.1:9")
     assert not (tmp_path / "out").exists()
+
+
+@contextlib.contextmanager
+def loopback_server(answer: bytes | None):
+    """A TCP server on 127.0.0.1 that accepts and then says nothing (``None``) or ``answer``."""
+    import socket
+    import threading
+
+    server = socket.create_server(("127.0.0.1", 0))
+    accepted = []
+
+    def serve() -> None:
+        while True:
+            try:
+                conn, _ = server.accept()
+            except OSError:
+                return
+            accepted.append(conn)
+            if answer is not None:
+                conn.recv(1024)
+                conn.sendall(answer)
+                conn.close()
+
+    threading.Thread(target=serve, daemon=True).start()
+    try:
+        yield f"127.0.0.1:{server.getsockname()[1]}"
+    finally:
+        server.close()
+        for conn in accepted:
+            conn.close()
+
+
+@pytest.mark.parametrize(
+    "answer, message",
+    [
+        (None, "error: cannot reach a Ray cluster at {}: no answer within 1 s (is it the port of"),
+        (b"HTTP/1.0 400 Bad request\r\n\r\n", "error: {} answers, but not as a Ray cluster does (is it"),
+        (b"\x00", "error: {} answers, but not as a Ray cluster does"),
+    ],
+)
+def test_an_address_that_does_not_answer_as_ray_is_one_line(tmp_path, monkeypatch, answer, message):
+    pytest.importorskip("ray")
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setattr("sb3_robosoccer.experiments.tasks.ADDRESS_TIMEOUT_S", 1.0)
+    write_sweep(tmp_path, seeds=[1], grid={})
+    with loopback_server(answer) as address:
+        start = time.perf_counter()
+        result = CliRunner().invoke(app, ["sweep", "sweep.yaml", "--out", "out", "--address", address])
+        assert time.perf_counter() - start < 5
+    assert result.exit_code == 1 and "Traceback" not in result.output, result.output
+    assert result.stderr.startswith(message.format(address)) and len(result.stderr.splitlines()) == 1
+    assert not (tmp_path / "out").exists()
+
+
+def test_cpus_no_node_has_are_refused_before_anything_is_written(local_ray, tmp_path):
+    spec = load_sweep(write_sweep(tmp_path, seeds=[1], grid={}, cpus_per_trial=1000))
+    with pytest.raises(ConfigError) as info:
+        run_sweep(spec, tmp_path / "out", backend="ray", source="s.yaml")
+    assert str(info.value) == (
+        "s.yaml: cpus_per_trial: 1000 CPUs per trial, but no node of the local Ray has that many "
+        "(the largest has 2, 2 in all)"
+    )
+    assert not (tmp_path / "out").exists()
+
+
+def session_processes(sid: int) -> list[str]:
+    """The processes of session ``sid``: ``PID COMMAND`` lines of ``ps``."""
+    lines = subprocess.run(["ps", "-eo", "pid,sid,args"], capture_output=True, text=True).stdout.splitlines()
+    return [line for line in lines[1:] if line.split()[1] == str(sid)]
+
+
+def test_ctrl_c_of_a_ray_sweep_exits_130_leaves_no_process_and_resumes(tmp_path):
+    """A terminal's Ctrl-C (SIGINT to the process group) while a trial trains on a local Ray."""
+    pytest.importorskip("ray")
+    (tmp_path / "tiny.yaml").write_text(
+        yaml.safe_dump({**TINY, "training_steps": 100, "checkpoint_every": 5})
+    )
+    path = tmp_path / "sweep.yaml"
+    path.write_text(
+        yaml.safe_dump({**SWEEP, "seeds": [1], "grid": {"hyperparams.learning_rate": [1e-3, 1e-2]}})
+    )
+    command = [
+        sys.executable,
+        "-m",
+        "sb3_robosoccer.cli.app",
+        "sweep",
+        str(path),
+        "--out",
+        str(tmp_path / "out"),
+    ]
+    env = {**os.environ, "RAY_DISABLE_IMPORT_WARNING": "1"}
+    process = subprocess.Popen(
+        [*command, "--backend", "ray", "--max-concurrent", "1", "--no-progress"],
+        env=env,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        start_new_session=True,  # its own process group, as a terminal's foreground job
+    )
+    try:
+        deadline = time.monotonic() + 240
+        while not list((tmp_path / "out" / "runs").glob("*/checkpoints/*.zip")):  # a trial trains
+            assert process.poll() is None and time.monotonic() < deadline, process.stderr.read().decode()
+            time.sleep(0.1)
+        os.killpg(process.pid, signal.SIGINT)
+        stderr = process.communicate(timeout=120)[1].decode()
+    finally:
+        if process.poll() is None:
+            os.killpg(process.pid, signal.SIGKILL)
+    assert process.returncode == 130, stderr
+    assert "rerun the same command to continue" in stderr.splitlines()[-1]
+    assert "Traceback" not in stderr and "bug in Ray" not in stderr
+    deadline = time.monotonic() + 15
+    while session_processes(process.pid) and time.monotonic() < deadline:  # Ray's processes end
+        time.sleep(0.2)
+    assert session_processes(process.pid) == []
+    assert set(pd.read_csv(tmp_path / "out" / "trials.csv").status) <= {"ok", "pending"}
+    result = run_sweep(load_sweep(path), tmp_path / "out", backend="serial")  # and it resumes
+    assert (result.trials.status == "ok").all() and result.ran >= 1
 
 
 def test_reproduce_trains_its_seeds_through_the_same_path_on_ray(local_ray, tmp_path):

@@ -1100,33 +1100,50 @@ def sweep(
     backend: Annotated[
         SweepBackend, typer.Option(help="auto: Ray if installed, else serially in this process.")
     ] = SweepBackend.auto,
+    force: Annotated[
+        bool, typer.Option(help="Replace another sweep (or other results) in --out instead of refusing.")
+    ] = False,
+    progress: Annotated[bool, typer.Option(help="Show a progress bar.")] = True,
 ) -> None:
     """Train and evaluate a config x grid x seeds on Ray; write trials.csv, summary.csv, sweep.png."""
     from rich.console import Console
     from rich.table import Table
 
-    from sb3_robosoccer.experiments.sweep import SweepInterrupted, expand_trials, load_sweep, run_sweep
+    from sb3_robosoccer.experiments.sweep import (
+        SweepInterrupted,
+        count_trials,
+        grid_column,
+        load_sweep,
+        run_sweep,
+    )
 
     spec = load_sweep(sweep_file)
-    n = len(expand_trials(spec))
+    n = count_trials(spec)
     chosen = _sweep_backend(backend, address, f"{n} trial{'s' * (n != 1)}")
     try:
-        result = run_sweep(
-            spec,
-            out,
-            backend=chosen,
-            address=address,
-            max_concurrent=max_concurrent,
-            progress=lambda msg: typer.echo(msg, err=True),
-            manifest_args=invocation()[1],
-        )
+        with _progress_bar(progress, "sweep") as bar:
+            task = bar.add_task("sweep", total=None)
+            result = run_sweep(
+                spec,
+                out,
+                backend=chosen,
+                address=address,
+                max_concurrent=max_concurrent,
+                progress=lambda msg: typer.echo(msg, err=True),
+                manifest_args=invocation()[1],
+                force=force,
+                source=sweep_file,
+                counts=lambda what, done, total: bar.update(
+                    task, description=what, completed=done, total=total
+                ),
+            )
     except SweepInterrupted as exc:
         typer.echo(
             f"{exc}, recorded in {out / 'trials.csv'}; rerun the same command to continue",
             err=True,
         )
         raise typer.Exit(130) from None
-    keys = list(spec.grid)
+    keys = [grid_column(k) for k in spec.grid]
     table = Table(title=f"sweep {sweep_file.name}: score over {len(spec.seeds)} seeds")
     for column in [*keys, "domain", "n", "mean", "95% CI"]:
         table.add_column(column, justify="left" if column in (*keys, "domain") else "right")

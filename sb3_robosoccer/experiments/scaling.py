@@ -61,6 +61,7 @@ __all__ = [
     "DEFAULT_EXTRA",
     "DEFAULT_OPPONENTS",
     "REFERENCE",
+    "SCALING_MAX_CELLS",
     "PolicySpec",
     "ScalingCell",
     "TABLE_COLUMNS",
@@ -124,6 +125,10 @@ class PolicySpec:
     entity_slots: str = "auto"
 
 
+#: The most cells (agent counts x opponent counts) a scaling grid may have, refused up front.
+SCALING_MAX_CELLS = 1_000
+
+
 def _counts(values: Sequence[int], what: str) -> list[int]:
     counts = []
     for v in values:
@@ -166,13 +171,20 @@ def scaling_grid(
     skipped (:class:`ScalingCell`).
 
     :raises DomainError: an unknown base or extra domain, or a name too long
-    :raises ValueError: an empty list of counts, a count below 1, a repeated count
+    :raises ValueError: an empty list of counts, a count below 1, a repeated count, more
+        than :data:`SCALING_MAX_CELLS` cells in the grid
     """
+    agents, opponents = _counts(agents, "agents"), _counts(opponents, "opponents")
+    if len(agents) * len(opponents) > SCALING_MAX_CELLS:
+        raise ValueError(
+            f"agents x opponents: {len(agents)} x {len(opponents)} = {len(agents) * len(opponents):,} "
+            f"cells, more than the {SCALING_MAX_CELLS:,} a scaling grid may have; give fewer counts"
+        )
     base = load_domain(base_domain)
     cells = [
         ScalingCell(base.replace(n_agents=a, n_obstacles=o, name=f"{base.name}_a{a}_o{o}"))
-        for a in _counts(agents, "agents")
-        for o in _counts(opponents, "opponents")
+        for a in agents
+        for o in opponents
     ]
     cells += [ScalingCell(load_domain(d), in_grid=False) for d in extra]
     names = [c.domain.name for c in cells]

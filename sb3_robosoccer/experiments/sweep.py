@@ -17,12 +17,16 @@ problems. The trials are independent; :func:`run_sweep` hands them to
 another in this process. The sweep folder ``OUT`` holds::
 
     sweep.yaml                   the sweep as run (the base config resolved): a rerun
-                                 with other base or eval settings is refused
+                                 with another base, evaluation or grid is refused
     runs/NAME/                   the trial's run folder (robosoccer train's layout)
-    trials/NAME/result.json      the trial's record: status, error, times, metric means
+    trials/NAME/result.json      the trial's record: status, error, times, where it ran
+                                 (host, Ray node id), metric means
     trials/NAME/episodes.csv     its evaluation, one row per problem and domain
     trials.csv                   one row per trial (rewritten as each trial ends)
     summary.csv                  per grid point over the seeds: n, mean, std, 95% CI
+                                 (both name a grid key's column grid.KEY, apart from
+                                 their own columns: grid.domain is a grid value,
+                                 domain the evaluation's domain)
     sweep.png                    score per grid point (1-D grid: bars, 2-D: a heat map)
     manifest.json                the command, its arguments, its files (complete at the end)
 
@@ -33,10 +37,16 @@ folder, mounted at the same path on every node). A trial whose ``result.json`` s
 rest (failed trials included), and a trial cut off in training continues from its last
 checkpoint (bit-exact, :func:`sb3_robosoccer.training.train`). Training and evaluation
 are seeded and use one thread, so a trial gives the same numbers serially and on Ray.
+
+A rerun may add grid values and seeds (the new trials run, ``sweep.yaml`` is updated and
+says so); one that would leave out a trial of the folder (fewer values or seeds, another
+grid key), or that has another base config or evaluation, is refused unless ``force``
+replaces the folder's sweep. A sweep has at most :data:`SWEEP_MAX_TRIALS` trials.
 """
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import itertools
 import json
@@ -56,17 +66,21 @@ from sb3_robosoccer.common.config import ConfigError, build_config, plain, read_
 from sb3_robosoccer.common.fileio import atomic_path
 from sb3_robosoccer.common.outputs import OutputFolder
 from sb3_robosoccer.evaluation.runner import SEED_MAX, check_fits, check_seeds
-from sb3_robosoccer.experiments.tasks import check_ray, run_tasks
+from sb3_robosoccer.experiments.tasks import check_ray, ray_session, run_tasks
 from sb3_robosoccer.sim.domains import DomainConfig, DomainError, domain_to_dict, load_domain
 
 __all__ = [
+    "GRID_PREFIX",
+    "SWEEP_MAX_TRIALS",
     "SWEEP_METRICS",
     "SweepConfig",
     "SweepEval",
     "SweepInterrupted",
     "SweepResult",
     "Trial",
+    "count_trials",
     "expand_trials",
+    "grid_column",
     "load_sweep",
     "plot_sweep",
     "run_sweep",
@@ -77,7 +91,21 @@ __all__ = [
 #: Per-domain metric means a trial records (means over its evaluation problems).
 SWEEP_METRICS: tuple[str, ...] = ("score", "collisions", "targets_reached", "success", "path_length")
 
+#: The most trials a sweep may have (grid points x seeds), refused up front.
+SWEEP_MAX_TRIALS = 10_000
+#: What a grid key's column in trials.csv and summary.csv starts with (``grid.domain``).
+GRID_PREFIX = "grid."
+
 Progress = Callable[[str], None]
+#: Called with (what, done, in all): ``"expanding"`` as the trials are built, ``"trials"``
+#: as they end.
+Counts = Callable[[str, int, int], None]
+
+
+def grid_column(key: str) -> str:
+    """The column of a grid key in trials.csv and summary.csv: ``grid.KEY``, apart from the
+    tables' own columns (``domain``, ``seed``, ``metric``, ...)."""
+    return GRID_PREFIX + key
 
 
 @dataclass(frozen=True)
@@ -218,6 +246,14 @@ def parse_sweep(data: Any, source: str, sweep_file: Path | None = None) -> Sweep
     except ConfigError as exc:
         raise ConfigError(f"{source}: config: {exc}") from None
     fixed = _fixed_overrides(spec)
+    for key, values in spec.grid.items():
+        where = f"{source}: grid.{key}"
+        _check_key(key, where)
+        if key in spec.set:
+            raise ConfigError(f"{where}: is also under set:; give it in one place")
+        if not isinstance(values, list) or not values:
+            raise ConfigError(f"{where}: must be a non-empty list of values, got {values!r}")
+    _check_size(spec, source)
     for key, value in spec.set.items():
         _check_key(key, f"{source}: set.{key}")
         try:
@@ -226,11 +262,6 @@ def parse_sweep(data: Any, source: str, sweep_file: Path | None = None) -> Sweep
             raise ConfigError(f"{source}: set.{key}: {exc}") from None
     for key, values in spec.grid.items():
         where = f"{source}: grid.{key}"
-        _check_key(key, where)
-        if key in spec.set:
-            raise ConfigError(f"{where}: is also under set:; give it in one place")
-        if not isinstance(values, list) or not values:
-            raise ConfigError(f"{where}: must be a non-empty list of values, got {values!r}")
         if len({json.dumps(v, sort_keys=True) for v in values}) != len(values):
             raise ConfigError(f"{where}: lists a value twice")
         for value in values:
@@ -239,6 +270,23 @@ def parse_sweep(data: Any, source: str, sweep_file: Path | None = None) -> Sweep
             except ConfigError as exc:
                 raise ConfigError(f"{where}: {value!r}: {exc}") from None
     return dataclasses.replace(spec, config=str(path))
+
+
+def count_trials(spec: SweepConfig) -> int:
+    """How many trials the sweep has: grid points x seeds (without building them)."""
+    return math.prod(len(values) for values in spec.grid.values()) * len(spec.seeds)
+
+
+def _check_size(spec: SweepConfig, source: str) -> None:
+    count = count_trials(spec)
+    if count <= SWEEP_MAX_TRIALS:
+        return
+    factors = [f"{len(values)} {key}" for key, values in spec.grid.items()]
+    key = "grid" if spec.grid else "seeds"
+    raise ConfigError(
+        f"{source}: {key}: {count:,} trials ({' x '.join([*factors, f'{len(spec.seeds)} seeds'])}), "
+        f"more than the {SWEEP_MAX_TRIALS:,} a sweep may have; split it into smaller sweeps"
+    )
 
 
 def load_sweep(path: str | Path) -> SweepConfig:
@@ -255,23 +303,29 @@ def _slug(text: str) -> str:
     return re.sub(r"[^A-Za-z0-9.=+-]+", "-", text).strip("-")
 
 
-def expand_trials(spec: SweepConfig) -> list[Trial]:
-    """Every grid point with every seed, in order (the grid's keys vary slowest, seeds fastest)."""
+def expand_trials(spec: SweepConfig, progress: Callable[[int, int], None] | None = None) -> list[Trial]:
+    """Every grid point with every seed, in order (the grid's keys vary slowest, seeds fastest).
+
+    :param progress: called with (trials built, trials in all) after each grid point
+    """
     from sb3_robosoccer.training.run import load_train_config
 
     path = _resolve_config_path(spec.config, None)
     keys = list(spec.grid)
+    total = count_trials(spec)
     trials = []
     for combo in itertools.product(*(spec.grid[k] for k in keys)):
         values = dict(zip(keys, combo, strict=True))
+        grid = [f"{k}={_yaml_value(v)}" for k, v in values.items()]
+        parts = [f"{k.rsplit('.', 1)[-1]}={_slug(json.dumps(v).strip(chr(34)))}" for k, v in values.items()]
+        # The seed is a plain field (its range is checked): one config per grid point.
+        point = load_train_config(path, (*_fixed_overrides(spec), *grid, f"seed={spec.seeds[0]}")).resolved()
         for seed in spec.seeds:
-            grid = [f"{k}={_yaml_value(v)}" for k, v in values.items()]
             overrides = (*_fixed_overrides(spec), *grid, f"seed={seed}")
-            config = load_train_config(path, overrides).resolved()
-            parts = [
-                f"{k.rsplit('.', 1)[-1]}={_slug(json.dumps(v).strip(chr(34)))}" for k, v in values.items()
-            ]
+            config = {**copy.deepcopy(point), "seed": seed}
             trials.append(Trial("_".join([*parts, f"seed{seed}"]), values, seed, overrides, config))
+        if progress is not None:
+            progress(len(trials), total)
     names = [t.name for t in trials]
     if len(set(names)) != len(names) or max(map(len, names)) > 100:
         # Readable names collide or grow too long: tell them apart by a digest of their values.
@@ -346,8 +400,19 @@ def run_trial(
         "train_s": trained["train_s"],
         "eval_s": time.perf_counter() - start,
         "node": socket.gethostname(),
+        "ray_node": _ray_node(),
         "episodes": episodes,
     }
+
+
+def _ray_node() -> str:
+    """The id of the Ray node this runs on (several nodes may share a host name), or ``""``."""
+    import sys
+
+    ray = sys.modules.get("ray")  # imported only where Ray runs the trial
+    if ray is None or not ray.is_initialized():
+        return ""
+    return str(ray.get_runtime_context().get_node_id())
 
 
 # -- the sweep (the driver) -------------------------------------------------------------------
@@ -394,23 +459,70 @@ def _sweep_record(spec: SweepConfig) -> dict[str, Any]:
     return yaml.safe_load(yaml.safe_dump(record))  # as it reads back from the file
 
 
-def _check_sweep_folder(spec: SweepConfig, out: Path, folder: OutputFolder) -> None:
+def _lost_trials(stored: Mapping[str, Any], spec: SweepConfig) -> str:
+    """What of the folder's sweep (``sweep:`` of its sweep.yaml) ``spec`` leaves out, or ``""``."""
+    grid, seeds = stored.get("grid"), stored.get("seeds")
+    if not isinstance(grid, Mapping) or not isinstance(seeds, list):
+        return "its sweep.yaml lists no grid and seeds"
+    if set(grid) != set(spec.grid):
+        were = ", ".join(grid) or "none"
+        return f"grid keys {', '.join(spec.grid) or 'none'}; the folder's are {were}"
+
+    def same(value: Any) -> str:
+        return json.dumps(value, sort_keys=True)
+
+    for key, values in grid.items():
+        new = {same(v) for v in spec.grid[key]}
+        gone = [v for v in (values if isinstance(values, list) else [values]) if same(v) not in new]
+        if gone:
+            return f"grid.{key} leaves out {_cell(gone[0])}, which the folder's sweep has"
+    gone = [seed for seed in seeds if seed not in spec.seeds]
+    if gone:
+        return f"seeds leaves out {gone[0]}, which the folder's sweep has"
+    return ""
+
+
+def _check_sweep_folder(
+    spec: SweepConfig, out: Path, folder: OutputFolder, trials: Sequence[Trial], say: Progress
+) -> None:
+    """Refuse a folder that holds another sweep or other files; record this sweep in it.
+
+    With ``force`` (the folder's) the earlier sweep is replaced: its files go first.
+    """
     record = _sweep_record(spec)
     stored_path = out / "sweep.yaml"
-    if stored_path.is_file():
+    refuse = "pass --force to replace it, or choose another --out (nothing was changed)"
+    stored = None
+    if folder.force:
+        folder.start()  # removes the earlier set, sweep.yaml with it
+    elif stored_path.is_file():
         stored = read_yaml(stored_path)
-        if not isinstance(stored, Mapping) or not stored.get("resolved"):
+        if not isinstance(stored, Mapping) or not isinstance(stored.get("resolved"), Mapping):
             raise ConfigError(f"{stored_path}: not a sweep record of robosoccer sweep")
         differ = [k for k in ("base", "eval") if stored["resolved"].get(k) != record[k]]
         if differ:
             what = " and ".join({"base": "base config", "eval": "evaluation"}[k] for k in differ)
-            raise ConfigError(
-                f"{out}: holds a sweep with another {what}; choose another --out (nothing was changed)"
-            )
+            raise ConfigError(f"{out}: holds a sweep with another {what}; {refuse}")
+        lost = _lost_trials(stored.get("sweep") or {}, spec)
+        names = {t.name for t in trials}
+        on_disk = sorted(
+            {p.name for sub in ("runs", "trials") if (out / sub).is_dir() for p in (out / sub).iterdir()}
+            - names
+        )
+        if not lost and on_disk:
+            lost = f"{len(on_disk)} trial(s) of the folder are not among its trials ({on_disk[0]})"
+        if lost:
+            raise ConfigError(f"{out}: holds a sweep with another grid: this sweep's {lost}; {refuse}")
     elif folder.user_entries():
         raise ConfigError(f"{out}: is not empty and holds no sweep.yaml; choose another --out")
     folder.start()
     data = {"sweep": plain(spec), "resolved": record}
+    if stored is not None and yaml.safe_load(yaml.safe_dump(data)) == stored:
+        return
+    if stored is not None:
+        before = count_trials(dataclasses.replace(spec, **{k: stored["sweep"][k] for k in ("grid", "seeds")}))
+        grows = f"from {before} to {len(trials)} trials" if before != len(trials) else "its settings"
+        say(f"{stored_path}: updated to this sweep ({grows}); the finished trials stay")
     with atomic_path(stored_path) as tmp:
         tmp.write_text(yaml.safe_dump(data, sort_keys=False), encoding="utf-8")
 
@@ -433,7 +545,7 @@ def _trials_table(spec: SweepConfig, trials: Sequence[Trial], records: Mapping[s
     for trial in trials:
         record = records.get(trial.name, {})
         row: dict[str, Any] = {"trial": trial.name}
-        row |= {key: _cell(value) for key, value in trial.values.items()}
+        row |= {grid_column(key): _cell(value) for key, value in trial.values.items()}
         row |= {
             "seed": trial.seed,
             "overrides": " ".join(f"--set {o}" for o in trial.overrides[len(spec.set) : -1]),
@@ -458,11 +570,15 @@ def _trials_table(spec: SweepConfig, trials: Sequence[Trial], records: Mapping[s
 def summarize_sweep(trials: pd.DataFrame, grid_keys: Sequence[str], domains: Sequence[str]) -> pd.DataFrame:
     """Per grid point, domain and metric: n, mean, std and 95% t-interval over the seeds
     (each seed's value is its trial's mean over the evaluation problems; failed and
-    pending trials are left out, so ``n`` says how many seeds count)."""
+    pending trials are left out, so ``n`` says how many seeds count).
+
+    :param trials: the table of trials.csv (a grid key's column is :func:`grid_column`)
+    :param grid_keys: the grid's keys (``domain``, ``hyperparams.learning_rate``)
+    """
     from sb3_robosoccer.evaluation.results import describe
 
     rows = []
-    keys = list(grid_keys)
+    keys = [grid_column(k) for k in grid_keys]
     groups = trials.groupby(keys, sort=False, dropna=False) if keys else [((), trials)]
     for point, group in groups:
         point = point if isinstance(point, tuple) else (point,)
@@ -484,17 +600,21 @@ def plot_sweep(
     summary: pd.DataFrame, grid_keys: Sequence[str], path: str | Path, metric: str = "score"
 ) -> Path:
     """The metric per grid point and domain: bars with 95% intervals over the seeds for a
-    1-D grid, a heat map of the means for a 2-D grid (atomic write).
+    1-D grid, a heat map of the means for a 2-D grid (atomic write); a panel per
+    evaluation domain, titled ``eval: DOMAIN``, its axes the grid's keys.
 
+    :param summary: the table of :func:`summarize_sweep`
+    :param grid_keys: the grid's keys (their columns are :func:`grid_column`)
     :raises ValueError: the grid has no key or more than two
     """
     import numpy as np
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
-    keys = list(grid_keys)
-    if len(keys) not in (1, 2):
-        raise ValueError(f"a sweep plot needs a 1-D or 2-D grid, got {len(keys)} keys")
+    names = list(grid_keys)
+    if len(names) not in (1, 2):
+        raise ValueError(f"a sweep plot needs a 1-D or 2-D grid, got {len(names)} keys")
+    keys = [grid_column(k) for k in names]
     data = summary[summary.metric == metric]
     domains = list(dict.fromkeys(data.domain))
     fig = Figure(figsize=(4.2 * len(domains), 3.6), dpi=110, layout="constrained")
@@ -508,7 +628,7 @@ def plot_sweep(
             err = np.vstack([part["mean"] - part.ci95_low, part.ci95_high - part["mean"]])
             ax.bar(x, part["mean"], yerr=np.nan_to_num(err), capsize=3, color="tab:blue")
             ax.set_xticks(x, labels, rotation=30 if max(map(len, labels)) > 6 else 0)
-            ax.set_xlabel(keys[0])
+            ax.set_xlabel(names[0])
             ax.set_ylabel(f"{metric} (mean over seeds, 95% CI)")
             ax.axhline(0, color="black", linewidth=0.6)
             ax.grid(axis="y", alpha=0.3)
@@ -523,10 +643,10 @@ def plot_sweep(
                     ax.text(j, i, f"{value:.3g}", ha="center", va="center", color="white", fontsize=8)
             ax.set_xticks(range(len(cols)), [_label(c) for c in cols])
             ax.set_yticks(range(len(rows)), [_label(r) for r in rows])
-            ax.set_xlabel(keys[1])
-            ax.set_ylabel(keys[0])
+            ax.set_xlabel(names[1])
+            ax.set_ylabel(names[0])
             fig.colorbar(image, ax=ax, label=f"{metric} (mean over seeds)")
-        ax.set_title(domain)
+        ax.set_title(f"eval: {domain}")
     path = Path(path)
     with atomic_path(path) as tmp:
         fig.savefig(tmp, format="png")
@@ -541,30 +661,64 @@ def run_sweep(
     max_concurrent: int | None = None,
     progress: Progress | None = None,
     manifest_args: Mapping[str, Any] | None = None,
+    *,
+    force: bool = False,
+    source: str | Path | None = None,
+    counts: Counts | None = None,
 ) -> SweepResult:
     """Run the sweep's trials that are not finished, record each as it ends, write the tables.
 
     The sweep holds the lock of ``out`` while it runs (:mod:`sb3_robosoccer.common.outputs`);
     its files are written in place as trials end, so a rerun continues where it stopped.
+    On Ray, the cluster is joined (or a local Ray started) and its nodes' CPUs checked
+    before anything is written.
 
     :param backend: ``"serial"`` (in this process) or ``"ray"`` (see :mod:`sb3_robosoccer.experiments.tasks`)
     :param address: ray: the cluster's address (``None``: a local Ray on this machine)
     :param max_concurrent: at most this many trials at once (default: as many as fit)
+    :param progress: called with a line for the user (a trial ended, what a rerun keeps)
     :param manifest_args: the arguments the folder's manifest records (default: the sweep)
-    :raises ConfigError: ``out`` holds another sweep or other files
+    :param force: replace the sweep ``out`` holds (its files, and any other command's
+        results there) instead of refusing another one
+    :param source: the sweep file, named in errors
+    :param counts: called with (what, done, in all) as the trials are built and as they end
+    :raises ConfigError: ``out`` holds another sweep or other files; no Ray node has
+        ``cpus_per_trial`` CPUs
+    :raises BackendError: Ray is not installed, or ``address`` does not answer as Ray
     :raises FolderBusyError: another command is writing ``out``
     :raises SweepInterrupted: Ctrl-C; the trials that finished are recorded
     """
     if backend == "ray":
         check_ray(address)
     out = Path(out).resolve()  # workers elsewhere (other folders, other nodes) see the same path
-    trials = expand_trials(spec)
+    built = None if counts is None else lambda done, total: counts("expanding", done, total)
+    trials = expand_trials(spec, built)
     args = {"sweep": plain(spec)} if manifest_args is None else manifest_args
     names = ["sweep.yaml", "runs", "trials", "trials.csv", "summary.csv", "sweep.png"]
-    with OutputFolder(
-        out, "sweep", args, in_place=names, hint="choose another --out", say=progress
-    ) as folder:
-        return _run_sweep(spec, out, folder, trials, backend, address, max_concurrent, progress)
+
+    def run() -> SweepResult:
+        with OutputFolder(out, "sweep", args, in_place=names, force=force, say=progress) as folder:
+            return _run_sweep(spec, out, folder, trials, backend, address, max_concurrent, progress, counts)
+
+    if backend != "ray":
+        return run()
+    with ray_session(address) as ray:  # joined before the folder is touched
+        _check_cpus(ray, spec.cpus_per_trial, str(source or "sweep"), address)
+        return run()
+
+
+def _check_cpus(ray: Any, cpus: float, source: str, address: str | None) -> None:
+    """Refuse ``cpus_per_trial`` that no node of the Ray cluster has (Ray would wait forever)."""
+    nodes = [n.get("Resources", {}).get("CPU", 0.0) for n in ray.nodes() if n.get("Alive")]
+    largest = max(nodes, default=0.0)
+    if cpus <= largest:
+        return
+    where = f"the Ray cluster at {address}" if address else "the local Ray"
+    total = ray.cluster_resources().get("CPU", 0.0)
+    raise ConfigError(
+        f"{source}: cpus_per_trial: {cpus:g} CPUs per trial, but no node of {where} has that many "
+        f"(the largest has {largest:g}, {total:g} in all)"
+    )
 
 
 def _run_sweep(
@@ -576,8 +730,10 @@ def _run_sweep(
     address: str | None,
     max_concurrent: int | None,
     progress: Progress | None,
+    counts: Counts | None,
 ) -> SweepResult:
-    _check_sweep_folder(spec, out, folder)
+    say = progress or (lambda message: None)
+    _check_sweep_folder(spec, out, folder, trials, say)
     domains = [load_domain(d) for d in spec.eval.domains]
     names = [d.name for d in domains]
     records: dict[str, dict] = {}
@@ -586,7 +742,7 @@ def _run_sweep(
         if record is not None:
             records[trial.name] = record
     todo = [t for t in trials if records.get(t.name, {}).get("status") != "ok"]
-    say = progress or (lambda message: None)
+    tally = counts or (lambda what, done, total: None)
     if len(todo) < len(trials):
         say(
             f"{len(trials) - len(todo)} of {len(trials)} trials finished already: "
@@ -602,6 +758,7 @@ def _run_sweep(
 
     def record(result: Any) -> None:
         trial = todo[result.index]
+        ran[0] += 1
         folder = out / "trials" / trial.name
         entry: dict[str, Any] = {
             "trial": trial.name,
@@ -618,7 +775,7 @@ def _run_sweep(
             entry |= {
                 "status": "ok",
                 "error": None,
-                **{k: result.value[k] for k in ("train_s", "eval_s", "node")},
+                **{k: result.value[k] for k in ("train_s", "eval_s", "node", "ray_node")},
                 "means": {domain: means.loc[domain].to_dict() for domain in means.index},
             }
         else:
@@ -629,11 +786,14 @@ def _run_sweep(
         done = sum(records.get(t.name, {}).get("status") == "ok" for t in trials)
         status = "ok" if result.ok else f"failed: {result.error}"
         say(f"trial {trial.name}: {status} ({done}/{len(trials)} done)")
+        tally("trials", len(trials) - len(todo) + ran[0], len(trials))
 
     args = [
         (t.config, str(out / "runs" / t.name), t.name, domains, spec.eval.seeds, spec.eval.problems)
         for t in todo
     ]
+    ran = [0]  # trials of this call that ended
+    tally("trials", len(trials) - len(todo), len(trials))
     interrupted = False
     try:
         run_tasks(

@@ -32,6 +32,8 @@ from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
 from typing import Any, Literal
 
+from sb3_robosoccer.common.outputs import sigint_handled_by
+
 __all__ = [
     "BACKENDS",
     "BackendError",
@@ -98,24 +100,53 @@ def _import_ray() -> Any:
     return ray
 
 
-def _check_reachable(address: str, timeout: float = 5.0) -> None:
-    """Fail fast on a ``host:port`` nobody listens on (``ray.init`` would wait long)."""
+#: How long an ``--address`` has to answer as Ray (a gRPC server), seconds.
+ADDRESS_TIMEOUT_S = 10.0
+#: The client's connection preface of HTTP/2 (which gRPC speaks) and an empty SETTINGS frame.
+_H2_PREFACE = b"PRI * HTTP/2.0\r\n\r\nSM\r\n\r\n" + bytes([0, 0, 0, 4, 0, 0, 0, 0, 0])
+
+
+def _check_reachable(address: str, timeout: float | None = None) -> None:
+    """Fail fast on a ``host:port`` that does not answer as Ray does: nobody listens, the
+    server says nothing, or it answers but not as a gRPC (HTTP/2) server (``ray.init``
+    would hang, or retry noisily for a long time).
+
+    Ray's head (``ray start --head``, and the Ray Client port of ``ray://``) is a gRPC
+    server: sent HTTP/2's connection preface, it answers with a SETTINGS frame. All within
+    ``timeout`` seconds (default :data:`ADDRESS_TIMEOUT_S`).
+    """
     if address == "auto" or ("://" in address and not address.startswith("ray://")):
         return
     host, sep, port = address.removeprefix("ray://").rpartition(":")
     if not sep or not port.isdigit():
         raise BackendError(f"--address: expected HOST:PORT, ray://HOST:PORT or auto, got {address!r}")
+    timeout = ADDRESS_TIMEOUT_S if timeout is None else timeout
+    deadline = time.monotonic() + timeout
+    hint = "is it the port of `ray start --head`?"
     try:
-        with socket.create_connection((host, int(port)), timeout=timeout):
-            pass
+        with socket.create_connection((host.strip("[]"), int(port)), timeout=timeout) as conn:
+            conn.sendall(_H2_PREFACE)
+            header = b""
+            while len(header) < 9:  # a frame header: length (3), type (1), flags (1), stream (4)
+                conn.settimeout(max(deadline - time.monotonic(), 0.001))
+                chunk = conn.recv(9 - len(header))
+                if not chunk:
+                    break
+                header += chunk
+    except TimeoutError:
+        raise BackendError(
+            f"cannot reach a Ray cluster at {address}: no answer within {timeout:g} s ({hint})"
+        ) from None
     except OSError as exc:
         raise BackendError(f"cannot reach a Ray cluster at {address}: {exc.strerror or exc}") from None
+    if len(header) < 9 or header[3] != 4 or header[5:9] != bytes(4):  # a SETTINGS frame on stream 0
+        raise BackendError(f"{address} answers, but not as a Ray cluster does ({hint})")
 
 
 def check_ray(address: str | None = None) -> None:
     """Fail early, before anything is written, when Ray or its cluster is not there.
 
-    :raises BackendError: Ray is not installed, or nothing listens at ``address``
+    :raises BackendError: Ray is not installed, or ``address`` does not answer as Ray
     """
     _import_ray()
     if address is not None:
@@ -127,7 +158,9 @@ def ray_session(address: str | None = None, num_cpus: int | None = None) -> Iter
     """Ray, connected: the running session, the cluster at ``address``, or a local one.
 
     A session this call starts is shut down at the end; one that was running already
-    (``ray.init`` by the caller, as in the tests) is left running.
+    (``ray.init`` by the caller, as in the tests) is left running. A Ctrl-C while Ray
+    starts or shuts down waits for it (Ray's start and shutdown cut off halfway leave its
+    processes behind); one during the start is raised once Ray is shut down again.
 
     :param address: ``HOST:PORT`` of a cluster's head (``ray start --head``), ``auto``,
         or ``None``: start a local Ray on this machine's cores
@@ -140,21 +173,27 @@ def ray_session(address: str | None = None, num_cpus: int | None = None) -> Iter
         return
     if address is not None:
         _check_reachable(address)
+    caught: list[int] = []
+    with sigint_handled_by(lambda signum, frame: caught.append(signum)):
+        try:
+            ray.init(
+                address=address,
+                num_cpus=None if address else num_cpus,
+                include_dashboard=False,
+                log_to_driver=False,
+                logging_level="WARNING",
+                configure_logging=True,
+            )
+        except (ConnectionError, RuntimeError, ValueError) as exc:
+            where = address or "a local instance"
+            raise BackendError(f"cannot start or join Ray at {where}: {exc}") from None
     try:
-        ray.init(
-            address=address,
-            num_cpus=None if address else num_cpus,
-            include_dashboard=False,
-            log_to_driver=False,
-            logging_level="WARNING",
-            configure_logging=True,
-        )
-    except (ConnectionError, RuntimeError, ValueError) as exc:
-        raise BackendError(f"cannot start or join Ray at {address or 'a local instance'}: {exc}") from None
-    try:
+        if caught:
+            raise KeyboardInterrupt
         yield ray
     finally:
-        ray.shutdown()
+        with sigint_handled_by(lambda signum, frame: None):
+            ray.shutdown()
 
 
 #: How often a worker checks that the process that started it is still there, seconds.
@@ -307,18 +346,26 @@ def _run_ray(
     cpus: float,
     address: str | None,
 ) -> None:
-    with ray_session(address) as ray:
-        remote = ray.remote(num_cpus=cpus, max_retries=retries, retry_exceptions=True)(fn)
+    stop: list[int] = []
+    # Ctrl-C: a flag that the loop below reads, never a KeyboardInterrupt inside a call
+    # into Ray (which can leave Ray's state broken and its processes behind).
+    with sigint_handled_by(lambda signum, frame: stop.append(signum)), ray_session(address) as ray:
+        remote = ray.remote(num_cpus=cpus, max_retries=retries, retry_exceptions=True)(_in_ray_worker)
+        remote = remote.options(name=getattr(fn, "__name__", "task"))  # its name in Ray, not the wrapper's
         pending = deque(range(len(args_list)))
         limit = jobs or len(args_list)
         running: dict[Any, int] = {}
         try:
             while pending or running:
-                while pending and len(running) < limit:
+                while pending and len(running) < limit and not stop:
                     index = pending.popleft()
-                    running[remote.remote(*args_list[index])] = index
-                done, _ = ray.wait(list(running), num_returns=1)
+                    running[remote.remote(fn, *args_list[index])] = index
+                if stop:
+                    raise KeyboardInterrupt
+                done, _ = ray.wait(list(running), num_returns=1, timeout=RAY_POLL_S)
                 for ref in done:
+                    if stop:
+                        raise KeyboardInterrupt
                     index = running.pop(ref)
                     try:
                         result = TaskResult(index, ray.get(ref))
@@ -329,3 +376,19 @@ def _run_ray(
             for ref in running:
                 with contextlib.suppress(Exception):
                     ray.cancel(ref, force=True)
+
+
+#: How often the driver of Ray tasks looks for a Ctrl-C while it waits, seconds.
+RAY_POLL_S = 0.2
+
+
+def _in_ray_worker(fn: Callable[..., Any], *args: Any) -> Any:
+    """Run ``fn(*args)`` in a Ray worker that ignores Ctrl-C: a terminal's Ctrl-C reaches
+    the whole process group, workers included, and it is the driver's to handle (it
+    cancels the tasks and shuts Ray down); a task cut off so continues from its run's
+    last checkpoint when run again."""
+    import signal
+
+    with contextlib.suppress(ValueError):  # not the main thread: signals are not ours to touch
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+    return fn(*args)
