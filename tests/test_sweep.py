@@ -192,6 +192,17 @@ def test_a_grid_key_named_like_a_column_keeps_its_own_column(tmp_path, monkeypat
     cells = [[cell.strip() for cell in row[1:3]] for row in rows]
     assert cells == [["grid.domain", "domain"], ["simple", "simple"], ["dynamic", "simple"]]
     assert drawn == {"ticks": ["simple", "dynamic"], "title": "eval: simple"}
+    # The same folder with a smaller grid: one line, nothing changed; --force replaces.
+    write_sweep(tmp_path, seeds=[1], grid={"domain": ["dynamic"]}, eval={"seeds": [10], "problems": 2})
+    before = (tmp_path / "out" / "trials.csv").read_bytes()
+    command = ["sweep", "sweep.yaml", "--out", "out", "--backend", "serial"]
+    again = CliRunner().invoke(app, command)
+    assert again.exit_code == 1 and len(again.stderr.splitlines()) == 1
+    assert again.stderr.startswith(f"error: {tmp_path / 'out'}: holds a sweep with another grid: ")
+    assert (tmp_path / "out" / "trials.csv").read_bytes() == before
+    forced = CliRunner().invoke(app, [*command, "--force"])
+    assert forced.exit_code == 0, forced.output
+    assert list(pd.read_csv(tmp_path / "out" / "trials.csv")["grid.domain"]) == ["dynamic"]
 
 
 def test_a_rerun_that_would_leave_out_trials_is_refused_and_force_replaces(serial_sweep, tmp_path):
