@@ -79,7 +79,7 @@ def cluster(monkeypatch):
 
 @pytest.mark.cluster
 def test_a_lost_node_s_trial_is_retried_on_the_other_and_gives_the_serial_numbers(
-    cluster, tmp_path, monkeypatch, capsys
+    cluster, tmp_path, monkeypatch
 ):
     ray_cluster, workers = cluster
     (tmp_path / "tiny.yaml").write_text(yaml.safe_dump(TINY))
@@ -121,8 +121,7 @@ def test_a_lost_node_s_trial_is_retried_on_the_other_and_gives_the_serial_number
         pd.read_csv(tmp_path / d / "trials.csv").set_index("trial")[METRICS] for d in ("ray", "serial")
     )
     pd.testing.assert_frame_equal(ray_numbers, serial_numbers)
-    with capsys.disabled():  # the measurement, for docs/performance.md (pytest -s shows it)
-        print(
-            f"\ncluster sweep: {ray_s:.1f} s, node lost at {removed['at_s']:.1f} s, {len(attempts)} attempts "
-            f"for 2 trials ({len(attempts) - 2} retried); serial: {serial_s:.1f} s"
-        )
+    print(  # the measurement of docs/performance.md (pytest -s shows it)
+        f"\ncluster sweep: {ray_s:.1f} s, node lost at {removed['at_s']:.1f} s, {len(attempts)} attempts "
+        f"for 2 trials ({len(attempts) - 2} retried); serial: {serial_s:.1f} s"
+    )
