@@ -14,10 +14,10 @@ from sb3_robosoccer.envs import (
     RoboSoccerVectorEnv,
     robosoccer_v0,
 )
-from sb3_robosoccer.envs.core import ProblemDraws, as_state_policy, resolve_domain
+from sb3_robosoccer.envs.core import ProblemDraws, as_state_policy
 from sb3_robosoccer.envs.multi_vec_env import MultiDomainVecEnv
 from sb3_robosoccer.sim.baselines import baseline_actions, pursuit_actions
-from sb3_robosoccer.sim.domains import DomainError, domain_to_dict, load_domain
+from sb3_robosoccer.sim.domains import DomainError, domain_config, domain_to_dict, load_domain
 from sb3_robosoccer.sim.world import World
 
 
@@ -74,9 +74,9 @@ def test_every_adapter_names_the_bad_domain_and_the_bad_render_mode(adapter):
         make("simple", render_mode="human")
 
 
-def test_resolve_domain_keeps_the_file_errors():
+def test_domain_config_keeps_the_file_errors():
     with pytest.raises(DomainError, match="no such domain file"):
-        resolve_domain("missing.yaml")
+        domain_config("missing.yaml")
 
 
 def test_problem_draws_are_the_single_envs_draws():

@@ -157,7 +157,8 @@ EVAL_FILES = ["episodes.csv", "paired.csv", "summary.csv", "timing.csv", "trajec
 
 
 def domain_option(value: str) -> DomainConfig:
-    """Typer parser for ``--domain``: a built-in name or a path to a YAML file."""
+    """Typer parser for ``--domain``: a built-in name, a path to a YAML file or a registered
+    env id (:func:`~sb3_robosoccer.sim.domains.load_domain`)."""
     try:
         return load_domain(value)
     except DomainError as exc:
@@ -170,8 +171,8 @@ DomainOpt = Annotated[
         "--domain",
         "-d",
         parser=domain_option,
-        metavar="|".join(BUILTIN_DOMAINS) + "|PATH",
-        help="A built-in domain or the path to a domain YAML file.",
+        metavar="|".join(BUILTIN_DOMAINS) + "|PATH|ENV_ID",
+        help="A built-in domain, the path to a domain YAML file or a registered env id (RoboSoccerLarge-v0).",
     ),
 ]
 
@@ -771,7 +772,7 @@ def compare_baseline(
 def _domain_list(value: str) -> list[str]:
     names = [v.strip() for v in value.split(",") if v.strip()]
     for name in names:
-        domain_option(name)  # validates: a built-in name or a YAML path
+        domain_option(name)  # validates: a built-in name, a YAML path or an env id
     if not names:
         raise typer.BadParameter("expected comma-separated domains")
     return names
@@ -971,7 +972,7 @@ def scaling_(
         typer.Option(
             "--base",
             parser=domain_option,
-            metavar="|".join(BUILTIN_DOMAINS) + "|PATH",
+            metavar="|".join(BUILTIN_DOMAINS) + "|PATH|ENV_ID",
             help="The domain the grid's cells are built from (all but the counts).",
         ),
     ] = "agile",  # type: ignore[assignment]

@@ -5,8 +5,9 @@ vector env, the multi-domain VecEnv, the team VecEnv and the PettingZoo env) are
 layers over one :class:`~sb3_robosoccer.sim.world.World`; this module holds the parts
 they have in common:
 
-- **Resolving a domain** (:func:`resolve_domain`): a domain name, a YAML path, a
-  registered env id or a :class:`~sb3_robosoccer.sim.domains.DomainConfig`, at the edge.
+- **Resolving a domain**: each adapter passes its ``domain`` (a name, a YAML path, a
+  registered env id or a :class:`~sb3_robosoccer.sim.domains.DomainConfig`) to
+  :func:`~sb3_robosoccer.sim.domains.domain_config` once, where it enters.
 - **Arguments and spaces**: :func:`check_render_mode`, :func:`check_count`,
   :func:`action_space`, :func:`observation_space`, :data:`METADATA`.
 - **Problems** (:class:`ProblemDraws`): every world's generator and last seed, and the
@@ -26,8 +27,7 @@ they have in common:
 from __future__ import annotations
 
 import numbers
-from collections.abc import Callable, Iterable, Mapping, Sequence
-from pathlib import Path
+from collections.abc import Callable, Iterable, Sequence
 from typing import Any
 
 import gymnasium as gym
@@ -38,7 +38,7 @@ from stable_baselines3.common.vec_env import VecEnv
 from stable_baselines3.common.vec_env.base_vec_env import VecEnvIndices
 
 from sb3_robosoccer.sim.baselines import baseline_actions, pursuit_actions
-from sb3_robosoccer.sim.domains import DomainConfig, DomainError, load_domain
+from sb3_robosoccer.sim.domains import DomainConfig
 from sb3_robosoccer.sim.observation import (
     observation_bounds,
     observe,
@@ -56,7 +56,6 @@ from sb3_robosoccer.sim.world import (
 )
 
 __all__ = [
-    "ENV_IDS",
     "METADATA",
     "TEAMS",
     "ProblemDraws",
@@ -75,7 +74,6 @@ __all__ = [
     "observe_team",
     "opponent_actions",
     "render_with_trails",
-    "resolve_domain",
     "score_controlled",
     "step_controlled",
     "step_infos",
@@ -83,44 +81,13 @@ __all__ = [
     "warn_no_render_mode",
 ]
 
-# -- domains, arguments and spaces ---------------------------------------------------------
-
-#: Registered ids and the domain each one loads.
-ENV_IDS: dict[str, str] = {
-    "RoboSoccer-v0": "simple",
-    "RoboSoccerNav-v0": "simple",  # the same env under the name the project's overview uses
-    "RoboSoccerDynamic-v0": "dynamic",
-    "RoboSoccerLarge-v0": "large",
-    "RoboSoccerAgile-v0": "agile",
-    "RoboSoccerCrowd-v0": "crowd",
-    "RoboSoccerAgilePartial-v0": "agile_partial",
-}
+# -- arguments and spaces ---------------------------------------------------------------------
 
 #: The render modes and frame rate of every adapter (each adds its own keys).
 METADATA: dict[str, Any] = {"render_modes": ["rgb_array"], "render_fps": 10}
 
 #: The two teams an adapter can hand to its learner.
 TEAMS = ("agents", "opponents")
-
-
-def resolve_domain(domain: str | Path | DomainConfig | Mapping[str, Any]) -> DomainConfig:
-    """A domain given by name, YAML path, config, or registered env id (``RoboSoccerLarge-v0``,
-    also as ``sb3_robosoccer:RoboSoccerLarge-v0``).
-
-    :raises DomainError: none of those; the message lists the ids too
-    """
-    if isinstance(domain, DomainConfig):
-        return domain
-    if isinstance(domain, str):
-        env_id = domain.removeprefix("sb3_robosoccer:")
-        if env_id in ENV_IDS:
-            return load_domain(ENV_IDS[env_id])
-    try:
-        return load_domain(domain)
-    except DomainError as exc:
-        if not str(exc).startswith("unknown domain"):
-            raise
-        raise DomainError(f"{exc}, or a registered env id ({', '.join(ENV_IDS)})") from None
 
 
 def check_render_mode(render_mode: str | None) -> str | None:

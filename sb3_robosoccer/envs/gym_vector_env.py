@@ -39,11 +39,10 @@ from sb3_robosoccer.envs.core import (
     check_render_mode,
     observation_space,
     observe_controlled,
-    resolve_domain,
     step_controlled,
     warn_no_render_mode,
 )
-from sb3_robosoccer.sim.domains import DomainConfig
+from sb3_robosoccer.sim.domains import DomainConfig, domain_config
 from sb3_robosoccer.sim.world import World
 
 __all__ = ["RoboSoccerVectorEnv"]
@@ -78,7 +77,7 @@ class RoboSoccerVectorEnv(gym.vector.VectorEnv):
     ) -> None:
         self.num_envs = check_count("num_envs", num_envs)
         self.render_mode = check_render_mode(render_mode)
-        self.config = resolve_domain(domain)
+        self.config = domain_config(domain)
         if max_episode_steps is not None and max_episode_steps != self.config.horizon:
             # gymnasium.make_vec passes the registered horizon; another value truncates there.
             self.config = self.config.replace(horizon=int(max_episode_steps))

@@ -26,9 +26,8 @@ from gymnasium import spaces
 from stable_baselines3.common.vec_env import VecEnv, VecMonitor
 from stable_baselines3.common.vec_env.base_vec_env import VecEnvIndices, VecEnvStepReturn
 
-from sb3_robosoccer.envs.core import resolve_domain
 from sb3_robosoccer.envs.vec_env import RoboSoccerVecEnv
-from sb3_robosoccer.sim.domains import DomainConfig
+from sb3_robosoccer.sim.domains import DomainConfig, domain_config
 from sb3_robosoccer.sim.problems import largest_remainder
 
 __all__ = ["MultiDomainVecEnv", "common_layout", "make_multi_vec_env"]
@@ -71,7 +70,7 @@ class MultiDomainVecEnv(VecEnv):
             raise ValueError(f"domain weights must be > 0, got {weights}")
         if n_envs < len(items):
             raise ValueError(f"n_envs ({n_envs}) must be at least the number of domains ({len(items)})")
-        configs = common_layout([resolve_domain(d) for d, _ in items])
+        configs = common_layout([domain_config(d) for d, _ in items])
         counts = largest_remainder([w / sum(weights) for w in weights], n_envs - len(items)) + 1
         self.parts = [RoboSoccerVecEnv(c, int(n)) for c, n in zip(configs, counts, strict=True)]
         self.offsets = np.concatenate([[0], np.cumsum(counts)]).astype(int)

@@ -23,11 +23,10 @@ from sb3_robosoccer.envs.core import (
     member_done,
     observe_team,
     render_with_trails,
-    resolve_domain,
 )
 from sb3_robosoccer.envs.core import action_space as action_box
 from sb3_robosoccer.envs.core import observation_space as observation_box
-from sb3_robosoccer.sim.domains import DomainConfig
+from sb3_robosoccer.sim.domains import DomainConfig, domain_config
 from sb3_robosoccer.sim.world import World, pursuit_rewards
 
 __all__ = ["RoboSoccerParallelEnv", "agent_names", "make_supersuit_vec_env", "opponent_names"]
@@ -104,7 +103,7 @@ class RoboSoccerParallelEnv(ParallelEnv):
 
     def __init__(self, domain: str | DomainConfig = "simple", render_mode: str | None = None) -> None:
         self.render_mode = check_render_mode(render_mode)
-        self.config = resolve_domain(domain)
+        self.config = domain_config(domain)
         self.world = World(self.config)
         self._team = agent_names(self.config)
         self._opponents = opponent_names(self.config)

@@ -8,7 +8,6 @@ import gymnasium as gym
 import numpy as np
 
 from sb3_robosoccer.envs.core import (
-    ENV_IDS,
     METADATA,
     ProblemDraws,
     Trails,
@@ -21,16 +20,15 @@ from sb3_robosoccer.envs.core import (
     observe_controlled,
     opponent_actions,
     render_with_trails,
-    resolve_domain,
     score_controlled,
     step_controlled,
     step_infos,
 )
-from sb3_robosoccer.sim.domains import DomainConfig, load_domain
+from sb3_robosoccer.sim.domains import ENV_IDS, DomainConfig, domain_config, load_domain
 from sb3_robosoccer.sim.world import World, WorldState
 
-# ENV_IDS, choose_problem, joint_action, opponent_actions, resolve_domain, score_controlled
-# and step_infos live in envs.core; they stay importable from here.
+# choose_problem, joint_action, opponent_actions, score_controlled and step_infos live in
+# envs.core, ENV_IDS in sim.domains; they stay importable from here.
 __all__ = [
     "ENV_IDS",
     "RoboSoccerEnv",
@@ -38,7 +36,6 @@ __all__ = [
     "joint_action",
     "opponent_actions",
     "register_envs",
-    "resolve_domain",
     "score_controlled",
     "step_infos",
 ]
@@ -128,7 +125,7 @@ class RoboSoccerEnv(gym.Env[np.ndarray, np.ndarray]):
 
     def __init__(self, domain: str | DomainConfig = "simple", render_mode: str | None = None) -> None:
         self.render_mode = check_render_mode(render_mode)
-        self.config = resolve_domain(domain)
+        self.config = domain_config(domain)
         self.world = World(self.config)
         self.observation_space = observation_space(self.config)
         self.action_space = action_space()

@@ -57,11 +57,10 @@ from sb3_robosoccer.envs.core import (
     member_done,
     observation_space,
     observe_team,
-    resolve_domain,
     team_rewards,
 )
 from sb3_robosoccer.sim.baselines import baseline_actions, pursuit_actions
-from sb3_robosoccer.sim.domains import DomainConfig
+from sb3_robosoccer.sim.domains import DomainConfig, domain_config
 from sb3_robosoccer.sim.world import StepEvents, WorldState, transition
 
 __all__ = ["RoboSoccerTeamVecEnv", "make_team_vec_env"]
@@ -96,7 +95,7 @@ class RoboSoccerTeamVecEnv(WorldVecEnv):
         n_worlds = check_count("n_envs", n_envs)
         if team not in TEAMS:
             raise ValueError(f"team must be 'agents' or 'opponents', got {team!r}")
-        config = resolve_domain(domain)
+        config = domain_config(domain)
         self.external = config.obstacle_control == "external"
         if team == "opponents" and not self.external:
             raise ValueError(

@@ -23,12 +23,11 @@ from sb3_robosoccer.envs.core import (
     check_count,
     observation_space,
     observe_controlled,
-    resolve_domain,
     score_controlled,
     step_controlled,
     step_infos,
 )
-from sb3_robosoccer.sim.domains import DomainConfig
+from sb3_robosoccer.sim.domains import DomainConfig, domain_config
 from sb3_robosoccer.sim.world import WorldState
 
 __all__ = ["RoboSoccerVecEnv", "make_vec_env"]
@@ -55,7 +54,7 @@ class RoboSoccerVecEnv(WorldVecEnv):
         self, domain: str | DomainConfig = "simple", n_envs: int = 8, render_mode: str | None = None
     ) -> None:
         n_envs = check_count("n_envs", n_envs)
-        config = resolve_domain(domain)
+        config = domain_config(domain)
         super().__init__(config, n_envs, 1, observation_space(config), render_mode)
 
     # -- VecEnv API -------------------------------------------------------------------------

@@ -25,6 +25,7 @@ __all__ = [
     "BUILTIN_DOMAINS",
     "DomainConfig",
     "DomainError",
+    "ENV_IDS",
     "FieldConfig",
     "OBSTACLE_MOTIONS",
     "PAPER_DOMAINS",
@@ -42,6 +43,18 @@ __all__ = [
 BUILTIN_DOMAINS: tuple[str, ...] = ("simple", "dynamic", "large", "agile", "crowd", "agile_partial")
 #: The paper's domains (the reproduction).
 PAPER_DOMAINS: tuple[str, ...] = ("simple", "dynamic", "large")
+#: The Gymnasium env ids the package registers (:func:`sb3_robosoccer.envs.register_envs`)
+#: and the built-in domain each one loads; every entry point that takes a domain takes
+#: them too, also as ``sb3_robosoccer:RoboSoccerLarge-v0``.
+ENV_IDS: dict[str, str] = {
+    "RoboSoccer-v0": "simple",
+    "RoboSoccerNav-v0": "simple",  # the same env under the name the project's overview uses
+    "RoboSoccerDynamic-v0": "dynamic",
+    "RoboSoccerLarge-v0": "large",
+    "RoboSoccerAgile-v0": "agile",
+    "RoboSoccerCrowd-v0": "crowd",
+    "RoboSoccerAgilePartial-v0": "agile_partial",
+}
 #: Opponent motions (:mod:`sb3_robosoccer.sim.world`), in the order of their kernel codes.
 OBSTACLE_MOTIONS: tuple[str, ...] = ("static", "chase", "intercept", "patrol")
 
@@ -418,28 +431,36 @@ DomainLike = str | Path | DomainConfig | Mapping[str, Any]
 
 
 def domain_config(domain: DomainLike) -> DomainConfig:
-    """The domain as a :class:`DomainConfig`: a config as it is, anything else resolved by
-    :func:`load_domain`.
+    """The domain as a :class:`DomainConfig`: a config as it is, anything else (a name, a
+    YAML path, a registered env id, a mapping) resolved by :func:`load_domain`.
 
     What every public entry point (``World``, the envs, planners, ``evaluate``,
-    ``make_policy``, ...) calls on its ``domain`` argument: a domain is resolved once, where
-    it enters, and passed down typed, so the calls below an entry point resolve nothing.
+    ``make_policy``, the CLI's ``--domain``, ...) calls on its ``domain`` argument: a domain
+    is resolved once, where it enters, and passed down typed, so the calls below an entry
+    point resolve nothing.
     """
     return domain if isinstance(domain, DomainConfig) else load_domain(domain)
 
 
 def load_domain(domain: DomainLike) -> DomainConfig:
-    """Resolve a domain given by name, by YAML path, as a mapping or as a config.
+    """Resolve a domain given by name, by YAML path, by registered env id, as a mapping or
+    as a config.
 
-    :param domain: ``"simple"``, ``"dynamic"``, ``"large"``, a path to a YAML file of the
-        same schema, a mapping of that schema, or a :class:`DomainConfig` (returned as is)
-    :raises DomainError: the domain is unknown, the file is missing or malformed, or a
-        value is invalid; the message names the file and the key
+    :param domain: ``"simple"``, ``"dynamic"``, ``"large"`` (any of
+        :data:`BUILTIN_DOMAINS`), a path to a YAML file of the same schema, a registered env
+        id (:data:`ENV_IDS`: ``"RoboSoccerLarge-v0"``, also as
+        ``"sb3_robosoccer:RoboSoccerLarge-v0"``: its built-in domain), a mapping of the
+        schema, or a :class:`DomainConfig` (returned as is)
+    :raises DomainError: the domain is unknown (the message lists the names and the ids),
+        the file is missing or malformed, or a value is invalid; the message names the
+        file and the key
     """
     if isinstance(domain, DomainConfig):
         return domain
     if isinstance(domain, Mapping):
         return parse_domain(domain)
+    if isinstance(domain, str):
+        domain = ENV_IDS.get(domain.removeprefix("sb3_robosoccer:"), domain)
     if isinstance(domain, str) and domain in BUILTIN_DOMAINS:
         path, text = f"{domain}.yaml", _builtin_path(domain).read_text(encoding="utf-8")
         stem = domain
@@ -447,8 +468,8 @@ def load_domain(domain: DomainLike) -> DomainConfig:
         path, text = Path(domain), None
         if path.suffix.lower() not in (".yaml", ".yml") and not path.exists():
             raise DomainError(
-                f"unknown domain {str(domain)!r}: expected one of "
-                f"{', '.join(BUILTIN_DOMAINS)} or a path to a YAML file"
+                f"unknown domain {str(domain)!r}: expected one of {', '.join(BUILTIN_DOMAINS)} "
+                f"or a path to a YAML file, or a registered env id ({', '.join(ENV_IDS)})"
             )
         if not path.is_file():
             raise DomainError(f"{path}: no such domain file")
