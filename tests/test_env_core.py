@@ -137,3 +137,42 @@ def test_a_number_of_envs_is_a_whole_number_of_at_least_one(n_envs):
         with pytest.raises(ValueError, match=r"^n_envs must be a whole number >= 1, got "):
             make("dynamic", n_envs=n_envs)
     assert make_team_vec_env("dynamic", n_envs=np.int64(2), seed=10).num_envs == 6
+
+
+def test_the_team_vec_env_and_the_parallel_env_play_the_same_members():
+    """One teams' step under both multi-agent adapters: the same problem, actions, rewards,
+    ends and counts for every member in play, until the world's episode ends."""
+    pytest.importorskip("pettingzoo")
+    config = load_domain("agile").replace(obstacle_control="external", horizon=60)
+    venv = RoboSoccerTeamVecEnv(config, 1)
+    venv.seed(3)
+    venv.reset()
+    parallel = robosoccer_v0.parallel_env(config)
+    parallel.reset(seed=3)
+    rng = np.random.default_rng(0)
+    while parallel.agents:
+        actions = rng.uniform(-1, 1, (config.n_agents, 2))
+        named = {f"agent_{a}": actions[a] for a in range(config.n_agents)}
+        opponents = parallel.possible_agents[config.n_agents :]
+        named.update(zip(opponents, pursuit_actions(venv.world.state)[0], strict=True))
+        _, rewards, terms, truncs, infos = parallel.step({n: named[n] for n in parallel.agents})
+        _, slot_rewards, dones, slot_infos = venv.step(actions)
+        for name in rewards:
+            if name.startswith("agent_"):
+                a = int(name.split("_")[1])
+                assert rewards[name] == pytest.approx(slot_rewards[a], rel=1e-6)
+                assert (terms[name] or truncs[name]) == bool(dones[a])
+                assert infos[name]["collisions"] == slot_infos[a]["collisions"]
+    assert venv.world.state.t[0] == 0  # the team VecEnv reset its world when the episode ended
+
+
+def test_external_control_without_opponents_steps_both_multi_agent_adapters():
+    config = load_domain("dynamic").replace(obstacle_control="external", n_obstacles=0)
+    venv = RoboSoccerTeamVecEnv(config, 2)
+    venv.reset()
+    assert venv.step(np.zeros((6, 2)))[1].shape == (6,)
+    if "pettingzoo" in ADAPTERS:
+        env = robosoccer_v0.parallel_env(config)
+        env.reset(seed=1)
+        assert env.possible_agents == ["agent_0", "agent_1", "agent_2"]
+        assert set(env.step({a: np.ones(2) for a in env.agents})[1]) == set(env.possible_agents)

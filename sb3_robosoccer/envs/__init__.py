@@ -2,8 +2,8 @@
 VecEnv (every agent a slot), Gymnasium's vector env, the PettingZoo env
 (:mod:`~sb3_robosoccer.envs.robosoccer_v0`, needs the ``team`` extra), and the tracker of
 partially observed entities as a Gymnasium wrapper and a VecEnv wrapper. Each adapter is a
-thin layer over :mod:`~sb3_robosoccer.envs.core`, which holds what they share (domain
-resolution, spaces, problem drawing, the controlled agent's step and observation)."""
+thin layer over :mod:`~sb3_robosoccer.envs.core`, which holds what they share (spaces,
+problem drawing, the controlled agent's step and observation, the teams' step)."""
 
 from typing import Any
 

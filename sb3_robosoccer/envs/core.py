@@ -16,9 +16,12 @@ they have in common:
   pursuit): :func:`step_controlled` (the step with its ``terminated`` / ``truncated``),
   :func:`observe_controlled`, :func:`step_infos`, :func:`score_controlled` and the
   checks of candidate actions (:func:`candidate_actions`).
-- **Teams** (every agent, or every opponent, acting): :func:`observe_team`,
-  :func:`member_done`, :func:`team_rewards`, and the other team's policy as a
-  :class:`~sb3_robosoccer.sim.policy.TeamPolicy` (:func:`as_state_policy`).
+- **Teams** (every agent, and every external opponent, acting): :class:`Teams` holds
+  which members are in play, steps the controlled teams on their actions and the other
+  on its policy (a :class:`~sb3_robosoccer.sim.policy.TeamPolicy`, :func:`as_state_policy`),
+  and scores candidate actions; with :func:`check_team`, :func:`member_names`,
+  :func:`observe_team`, :func:`member_done`, :func:`team_results` and the infos of a
+  step (:func:`member_infos`).
 - **Rendering** one world with its paths (:class:`Trails`, :func:`render_with_trails`).
 - **The SB3 VecEnvs' base** (:class:`WorldVecEnv`): one world of ``n_worlds`` worlds,
   ``slots_per_world`` slots each, seeding and options per slot, shared attributes.
@@ -27,8 +30,8 @@ they have in common:
 from __future__ import annotations
 
 import numbers
-from collections.abc import Callable, Iterable, Sequence
-from typing import Any
+from collections.abc import Callable, Iterable, Mapping, Sequence
+from typing import Any, NamedTuple
 
 import gymnasium as gym
 import numpy as np
@@ -58,7 +61,10 @@ from sb3_robosoccer.sim.world import (
 __all__ = [
     "METADATA",
     "TEAMS",
+    "MemberStep",
     "ProblemDraws",
+    "TeamStep",
+    "Teams",
     "Trails",
     "WorldVecEnv",
     "action_space",
@@ -66,9 +72,12 @@ __all__ = [
     "candidate_actions",
     "check_count",
     "check_render_mode",
+    "check_team",
     "choose_problem",
     "joint_action",
     "member_done",
+    "member_infos",
+    "member_names",
     "observation_space",
     "observe_controlled",
     "observe_team",
@@ -77,7 +86,8 @@ __all__ = [
     "score_controlled",
     "step_controlled",
     "step_infos",
-    "team_rewards",
+    "team_results",
+    "team_size",
     "warn_no_render_mode",
 ]
 
@@ -355,6 +365,30 @@ def score_controlled(
 # -- teams ------------------------------------------------------------------------------------------
 
 
+def check_team(team: str) -> str:
+    """``team`` itself if it is one of :data:`TEAMS`.
+
+    :raises ValueError: another value
+    """
+    if team not in TEAMS:
+        raise ValueError(f"team must be 'agents' or 'opponents', got {team!r}")
+    return team
+
+
+def team_size(config: DomainConfig, team: str = "agents") -> int:
+    """The number of members of the team: agents, or opponents."""
+    return config.n_agents if team == "agents" else config.n_obstacles
+
+
+def member_names(config: DomainConfig) -> dict[str, list[str]]:
+    """The names of every team that can act, in world index order: ``agent_0 ..``, and
+    ``opponent_0 ..`` when the domain's opponents are external (and there are any)."""
+    names = {"agents": [f"agent_{a}" for a in range(config.n_agents)]}
+    if config.obstacle_control == "external" and config.n_obstacles > 0:
+        names["opponents"] = [f"opponent_{o}" for o in range(config.n_obstacles)]
+    return names
+
+
 def observe_team(world: World, team: str = "agents") -> np.ndarray:
     """(B, n, D) every agent's observation, or every opponent's with ``team="opponents"``."""
     if team == "agents":
@@ -371,15 +405,19 @@ def member_done(state: WorldState, team: str = "agents") -> np.ndarray:
     return state.done[rows, state.obstacle_chases]
 
 
-def team_rewards(
+def team_results(
     config: DomainConfig, before: WorldState, after: WorldState, events: StepEvents, team: str = "agents"
-) -> np.ndarray:
-    """(B, n) the team's rewards for the step from ``before`` to ``after``: the agents' own
-    (0 out of play), or the opponents' pursuit rewards
-    (:func:`~sb3_robosoccer.sim.world.pursuit_rewards`)."""
+) -> tuple[np.ndarray, dict[str, np.ndarray], dict[str, np.ndarray]]:
+    """The team's part of the step from ``before`` to ``after``, (B, n) arrays each: its
+    rewards (the agents' own, 0 out of play; the opponents' pursuit rewards,
+    :func:`~sb3_robosoccer.sim.world.pursuit_rewards`), the events its infos count
+    (``targets_reached``, ``collisions``; ``contact``) and the measures they report as
+    they are (the agents' ``clearance``; none)."""
     if team == "agents":
-        return np.where(events.in_play, events.reward, 0.0)
-    return pursuit_rewards(config, before, after, events.in_play)[0]
+        counted = {"targets_reached": events.reached, "collisions": events.collided}
+        return np.where(events.in_play, events.reward, 0.0), counted, {"clearance": events.clearance}
+    rewards, contact = pursuit_rewards(config, before, after, events.in_play)
+    return rewards, {"contact": contact}, {}
 
 
 class _StateFunction:
@@ -403,6 +441,186 @@ def as_state_policy(policy: Any, default: Callable[[WorldState], np.ndarray]) ->
     if callable(policy):
         return _StateFunction(policy)
     raise TypeError(f"a team policy must be callable(state) or have act(state), got {type(policy).__name__}")
+
+
+class MemberStep(NamedTuple):
+    """One team's part of a :meth:`Teams.step`, (B, n) arrays.
+
+    :param live: the members in play during the step
+    :param rewards: their rewards (0 for the members out of play)
+    :param terminated: in play and now done (:func:`member_done`)
+    :param truncated: in play, not done, and their world reached the horizon
+    :param events: what an info counts (:func:`team_results`), of the members in play
+    :param measures: what an info reports as it is (the agents' ``clearance``)
+    """
+
+    live: np.ndarray
+    rewards: np.ndarray
+    terminated: np.ndarray
+    truncated: np.ndarray
+    events: dict[str, np.ndarray]
+    measures: dict[str, np.ndarray]
+
+
+class TeamStep(NamedTuple):
+    """A :meth:`Teams.step`: the world's events and every controlled team's part."""
+
+    events: StepEvents
+    members: dict[str, MemberStep]
+
+    @property
+    def over(self) -> np.ndarray:
+        """(B,) the worlds whose episode ended (every agent done, or the horizon)."""
+        return self.events.terminated | self.events.truncated
+
+
+class Teams:
+    """The members of a domain's teams over a batch of worlds, each in play or not, all
+    stepped as one array operation: the multi-agent part of the team VecEnv and the
+    PettingZoo env.
+
+    The ``controlled`` teams act on the actions each step is given; the other team plays
+    its policy (the agents ``agent_policy``, default the straight-line baseline; external
+    opponents ``opponent_policy``, default
+    :func:`~sb3_robosoccer.sim.baselines.pursuit_actions`; built-in opponents their
+    motions). A member is in play from its world's (re)start (:meth:`restart`) until it is
+    done (:func:`member_done`) or its world reaches the horizon; ``live[team]`` (B, n)
+    tells which members are.
+
+    :param config: the resolved domain
+    :param controlled: the teams whose actions the caller gives
+    :param agent_policy: a :class:`~sb3_robosoccer.sim.policy.TeamPolicy` or a callable
+        ``state -> actions`` (:func:`as_state_policy`)
+    :param opponent_policy: the same, for external opponents
+    :raises ValueError: ``"opponents"`` controlled in a domain without external opponents
+    :raises TypeError: a policy is neither
+    """
+
+    def __init__(
+        self,
+        config: DomainConfig,
+        controlled: Sequence[str] = ("agents",),
+        agent_policy: Any = None,
+        opponent_policy: Any = None,
+    ) -> None:
+        self.external = config.obstacle_control == "external"
+        if "opponents" in controlled and not self.external:
+            raise ValueError(
+                f"team='opponents' needs a domain with obstacle_control: external ({config.name!r} has none)"
+            )
+        if "opponents" in controlled and config.n_obstacles == 0:
+            raise ValueError(f"team='opponents': domain {config.name!r} has no opponents")
+        self.config = config
+        self.controlled = tuple(controlled)
+        self.policies = {
+            "agents": as_state_policy(agent_policy, baseline_actions),
+            "opponents": as_state_policy(opponent_policy, pursuit_actions),
+        }
+        self.live: dict[str, np.ndarray] = {}
+
+    def restart(self, state: WorldState, worlds: np.ndarray | None = None) -> None:
+        """Bring every member of ``worlds`` (``None``: of all) into play, unless done."""
+        for team in self.controlled:
+            fresh = ~member_done(state, team)
+            if worlds is None:
+                self.live[team] = fresh
+            else:
+                self.live[team][worlds] = fresh[worlds]
+
+    def actions(self, state: WorldState, given: Mapping[str, np.ndarray | None]) -> dict[str, Any]:
+        """Both teams' actions: ``given``'s for the teams it names, the others' policies'
+        (``None`` for built-in opponents)."""
+        return {
+            team: given[team]
+            if team in given
+            else (self.policies[team].act(state) if team == "agents" or self.external else None)
+            for team in TEAMS
+        }
+
+    def step(self, world: World, given: Mapping[str, np.ndarray]) -> TeamStep:
+        """Step every world of ``world``, the controlled teams on ``given`` ((B, n, 2) each),
+        and take the members that ended out of play."""
+        before = world.state
+        actions = self.actions(before, given)
+        observed = slice(None) if "agents" in self.controlled else slice(0, 0)
+        events = world.step(actions["agents"], observed=observed, obstacle_actions=actions["opponents"])
+        after = world.state
+        horizon = (after.t >= self.config.horizon)[:, None]
+        members = {}
+        for team in self.controlled:
+            live = self.live[team]
+            rewards, counted, measures = team_results(self.config, before, after, events, team)
+            terminated = member_done(after, team) & live
+            truncated = live & ~terminated & horizon
+            counted = {key: happened & live for key, happened in counted.items()}
+            rewards = np.where(live, rewards, 0.0)
+            members[team] = MemberStep(live, rewards, terminated, truncated, counted, measures)
+            self.live[team] = live & ~(terminated | truncated)
+        return TeamStep(events, members)
+
+    def score(
+        self, state: WorldState, team: str, candidates: np.ndarray, chosen: np.ndarray | None = None
+    ) -> np.ndarray:
+        """(B, n, K) the rewards of K candidate actions (B, n, K, 2) of every member of the
+        team from ``state``, nothing committed; 0 for the members out of play.
+
+        With ``chosen`` ((B, n), the candidate each member will play) a member's candidates
+        are scored with its teammates' actions fixed as they will be played (their chosen
+        candidates) and the other team's as its policy plays them, so the chosen
+        candidate's score is the reward the step then returns. Without it, candidate ``k``
+        of every member is played together (K joint actions per world, one transition).
+        """
+        B, n, K = candidates.shape[:3]
+        repeated = state.repeat(K)
+        others = {
+            other: None if acts is None else np.repeat(acts, K, axis=0)  # (B*K, ., 2)
+            for other, acts in self.actions(state, {team: None}).items()
+        }
+        joint = candidates.transpose(0, 2, 1, 3)  # (B, K, n, 2)
+        if chosen is None:
+            played = {**others, team: joint.reshape(B * K, n, 2)}
+            rewards = self._rewards(repeated, team, played, slice(None)).reshape(B, K, n)
+        else:
+            chosen_actions = np.take_along_axis(candidates, chosen[..., None, None], axis=2)[:, :, 0]
+            rewards = np.empty((B, K, n))
+            for m in range(n):
+                team_k = np.repeat(chosen_actions[:, None], K, axis=1)  # (B, K, n, 2)
+                team_k[:, :, m] = joint[:, :, m]
+                played = {**others, team: team_k.reshape(B * K, n, 2)}
+                out = self._rewards(repeated, team, played, slice(m, m + 1))
+                rewards[:, :, m] = out.reshape(B, K, n)[:, :, m]
+        return np.where(self.live[team][:, :, None], rewards.transpose(0, 2, 1), 0.0)
+
+    def _rewards(self, state: WorldState, team: str, actions: dict[str, Any], observed: slice) -> np.ndarray:
+        """The team's rewards for one transition of ``state`` on both teams' ``actions``."""
+        observed = observed if team == "agents" else slice(0, 0)
+        after, events, _ = transition(self.config, state, actions["agents"], observed, actions["opponents"])
+        return team_results(self.config, state, after, events, team)[0]
+
+
+def member_infos(step: MemberStep, **fields: Any) -> list[dict[str, Any]]:
+    """One info per member of a team's step (member ``m`` of world ``b`` at ``b * n + m``):
+    the step's events (1 where one happened, else 0), then ``fields``, each a constant or
+    a (B, n) array (a boolean one is ``False`` but where it is set).
+
+    Every member gets a copy of the quiet info (nothing happened), then the few members
+    where something did are patched: at thousands of members the info list is otherwise
+    the largest cost of a step after the world's kernel.
+    """
+    columns = {key: value for key, value in fields.items() if isinstance(value, np.ndarray)}
+    quiet = {**dict.fromkeys(step.events, 0), **{k: False if k in columns else v for k, v in fields.items()}}
+    infos = list(map(dict.copy, [quiet] * step.live.size))
+    for key, happened in step.events.items():
+        for i in np.flatnonzero(happened).tolist():
+            infos[i][key] = 1
+    for key, column in columns.items():
+        if column.dtype == bool:
+            for i in np.flatnonzero(column).tolist():
+                infos[i][key] = True
+        else:
+            for info, value in zip(infos, column.reshape(-1).tolist(), strict=True):
+                info[key] = value
+    return infos
 
 
 # -- rendering ------------------------------------------------------------------------------------

@@ -7,7 +7,6 @@
 
 from __future__ import annotations
 
-import functools
 from typing import Any
 
 import numpy as np
@@ -18,30 +17,35 @@ from pettingzoo.utils.wrappers import BaseParallelWrapper
 from sb3_robosoccer.envs.core import (
     METADATA,
     ProblemDraws,
+    Teams,
     Trails,
     check_render_mode,
-    member_done,
+    member_infos,
+    member_names,
     observe_team,
     render_with_trails,
 )
 from sb3_robosoccer.envs.core import action_space as action_box
 from sb3_robosoccer.envs.core import observation_space as observation_box
 from sb3_robosoccer.sim.domains import DomainConfig, domain_config
-from sb3_robosoccer.sim.world import World, pursuit_rewards
+from sb3_robosoccer.sim.world import World
 
 __all__ = ["RoboSoccerParallelEnv", "agent_names", "make_supersuit_vec_env", "opponent_names"]
+
+#: What ``step`` returns: observations, rewards, terminations, truncations and infos by name.
+_StepReturn = tuple[
+    dict[str, np.ndarray], dict[str, float], dict[str, bool], dict[str, bool], dict[str, dict[str, Any]]
+]
 
 
 def agent_names(config: DomainConfig) -> list[str]:
     """``agent_0 .. agent_{A-1}``: the names of a domain's agents (world index order)."""
-    return [f"agent_{a}" for a in range(config.n_agents)]
+    return member_names(config)["agents"]
 
 
 def opponent_names(config: DomainConfig) -> list[str]:
     """``opponent_0 ..``: the opponents as agents (``obstacle_control: external``), else none."""
-    if config.obstacle_control != "external":
-        return []
-    return [f"opponent_{o}" for o in range(config.n_obstacles)]
+    return member_names(config).get("opponents", [])
 
 
 class RoboSoccerParallelEnv(ParallelEnv):
@@ -105,34 +109,26 @@ class RoboSoccerParallelEnv(ParallelEnv):
         self.render_mode = check_render_mode(render_mode)
         self.config = domain_config(domain)
         self.world = World(self.config)
-        self._team = agent_names(self.config)
-        self._opponents = opponent_names(self.config)
-        self.possible_agents = self._team + self._opponents
+        names = member_names(self.config)
+        #: (name, team, index in the team) of every member, in ``possible_agents`` order.
+        self._members = [(name, team, m) for team in names for m, name in enumerate(names[team])]
+        self.possible_agents = [name for name, _, _ in self._members]
         self.agents: list[str] = []
-        self._agent_obs_space = observation_box(self.config)
-        self._opponent_obs_space = observation_box(self.config, "opponents") if self._opponents else None
+        # One observation space per team, shared by its members (PettingZoo wants the same
+        # object every time), and one action space per member.
+        boxes = {team: observation_box(self.config, team) for team in names}
+        self._observation_spaces = {name: boxes[team] for name, team, _ in self._members}
         self._action_spaces = {name: action_box() for name in self.possible_agents}
+        self._teams = Teams(self.config, tuple(names))
         self._draws = ProblemDraws(1)
         self._episode: tuple[int, int] = (0, 0)
         self.trails = Trails()
 
-    # -- spaces (cached: PettingZoo wants the same object every time) ---------------------
-    @functools.cache  # noqa: B019 - one entry per agent name, as PettingZoo recommends
     def observation_space(self, agent: str) -> spaces.Box:
-        if agent in self._team:
-            return self._agent_obs_space
-        if agent in self._opponents:
-            assert self._opponent_obs_space is not None
-            return self._opponent_obs_space
-        raise KeyError(f"unknown agent {agent!r}: expected one of {', '.join(self.possible_agents)}")
+        return self._space(self._observation_spaces, agent)
 
     def action_space(self, agent: str) -> spaces.Box:
-        try:
-            return self._action_spaces[agent]
-        except KeyError:
-            raise KeyError(
-                f"unknown agent {agent!r}: expected one of {', '.join(self.possible_agents)}"
-            ) from None
+        return self._space(self._action_spaces, agent)
 
     # -- PettingZoo API ---------------------------------------------------------------------
     def reset(
@@ -141,63 +137,39 @@ class RoboSoccerParallelEnv(ParallelEnv):
         wanted = {k: v for k, v in (options or {}).items() if k == "problem"}
         problem_seed, problem = self._draws.draw(0, seed, wanted)
         self.trails.restart(self.world.reset(problem_seed, [problem]))
+        self._teams.restart(self.world.state)
         self._episode = (problem_seed, problem)
-        self.agents = list(self.possible_agents)
+        self.agents = self._in_play()
         info = {"seed": problem_seed, "problem": problem}
         return self._observations(self.agents), {name: dict(info) for name in self.agents}
 
-    def step(
-        self, actions: dict[str, np.ndarray]
-    ) -> tuple[
-        dict[str, np.ndarray],
-        dict[str, float],
-        dict[str, bool],
-        dict[str, bool],
-        dict[str, dict[str, Any]],
-    ]:
-        state = self.world.state
-        if state is None or not self.agents:
+    def step(self, actions: dict[str, np.ndarray]) -> _StepReturn:
+        if self.world.state is None or not self.agents:
             raise RuntimeError("call reset() before step(): no agent is in play")
         unknown = set(actions) - set(self.possible_agents)
         if unknown:
             raise KeyError(
                 f"unknown agents {sorted(unknown)}: expected some of {', '.join(self.possible_agents)}"
             )
-        opponents = self._joint(actions, self._opponents) if self._opponents else None
-        before = state
-        events = self.world.step(self._joint(actions, self._team), obstacle_actions=opponents)
-        state = self.world.state
-        self.trails.record(state)
         live = list(self.agents)
-        done = member_done(state)[0]
-        truncate = bool(state.t[0] >= self.config.horizon)
+        step = self._teams.step(self.world, self._joint(actions))
+        self.trails.record(self.world.state)
         seed, problem = self._episode
-        rewards: dict[str, float] = {}
-        terminations: dict[str, bool] = {}
-        infos: dict[str, dict[str, Any]] = {}
-        for a, name in enumerate(self._team):
-            if name in live:
-                rewards[name] = float(events.reward[0, a])
-                terminations[name] = bool(done[a])
-                infos[name] = {
-                    "targets_reached": int(events.reached[0, a]),
-                    "collisions": int(events.collided[0, a]),
-                    "clearance": float(events.clearance[0, a]),
-                    "seed": seed,
-                    "problem": problem,
-                }
-        if self._opponents:
-            pursuit, contact = pursuit_rewards(self.config, before, state, events.in_play)
-            opponents_done = member_done(state, "opponents")[0]
-            for o, name in enumerate(self._opponents):
-                if name in live:
-                    rewards[name] = float(pursuit[0, o])
-                    terminations[name] = bool(opponents_done[o])
-                    infos[name] = {"contact": int(contact[0, o]), "seed": seed, "problem": problem}
-        truncations = {name: truncate and not terminations[name] for name in live}
-        observations = self._observations(live)
-        self.agents = [name for name in live if not (terminations[name] or truncations[name])]
-        return observations, rewards, terminations, truncations, infos
+        columns = {  # per team, as lists: cheaper to index than numpy's scalars
+            team: (
+                *(array[0].tolist() for array in (part.live, part.rewards, part.terminated, part.truncated)),
+                member_infos(part, **part.measures, seed=seed, problem=problem),
+            )
+            for team, part in step.members.items()
+        }
+        rewards, terminations, truncations, infos = {}, {}, {}, {}
+        for name, team, m in self._members:
+            in_play, reward, terminated, truncated, info = columns[team]
+            if in_play[m]:
+                rewards[name], terminations[name], truncations[name] = reward[m], terminated[m], truncated[m]
+                infos[name] = info[m]
+        self.agents = self._in_play()
+        return self._observations(live), rewards, terminations, truncations, infos
 
     def render(self) -> np.ndarray | None:
         return render_with_trails(self)
@@ -207,32 +179,33 @@ class RoboSoccerParallelEnv(ParallelEnv):
 
     def state(self) -> np.ndarray:
         """The global state: every agent's observation, then every opponent's, flattened."""
-        return np.concatenate([self._observations(self.possible_agents)[n] for n in self.possible_agents])
+        return np.concatenate(list(self._observations(self.possible_agents).values()))
 
     # -- helpers ------------------------------------------------------------------------------
-    def _joint(self, actions: dict[str, np.ndarray], names: list[str]) -> np.ndarray:
-        """(1, n, 2) the actions of the named team: a member in play without an action holds
+    def _space(self, table: dict[str, spaces.Box], agent: str) -> spaces.Box:
+        try:
+            return table[agent]
+        except KeyError:
+            expected = ", ".join(self.possible_agents)
+            raise KeyError(f"unknown agent {agent!r}: expected one of {expected}") from None
+
+    def _in_play(self) -> list[str]:
+        live = {team: in_play[0].tolist() for team, in_play in self._teams.live.items()}
+        return [name for name, team, m in self._members if live[team][m]]
+
+    def _joint(self, actions: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+        """(1, n, 2) the actions of every team: a member in play without an action holds
         still, one out of play is ignored."""
-        joint = np.zeros((1, len(names), 2))
-        for i, name in enumerate(names):
-            if name in actions and name in self.agents:
-                joint[0, i] = np.asarray(actions[name], dtype=np.float64).reshape(2)
+        joint = {team: np.zeros((1, live.shape[1], 2)) for team, live in self._teams.live.items()}
+        in_play = set(self.agents)
+        for name, team, m in self._members:
+            if name in actions and name in in_play:
+                joint[team][0, m] = np.asarray(actions[name], dtype=np.float64).reshape(2)
         return joint
 
     def _observations(self, names: list[str]) -> dict[str, np.ndarray]:
-        state = self.world.state
-        assert state is not None
-        out: dict[str, np.ndarray] = {}
-        team = observe_team(self.world)[0]
-        for a, name in enumerate(self._team):
-            if name in names:
-                out[name] = team[a]
-        if self._opponents:
-            opponents = observe_team(self.world, "opponents")[0]
-            for o, name in enumerate(self._opponents):
-                if name in names:
-                    out[name] = opponents[o]
-        return out
+        teams = {team: observe_team(self.world, team)[0] for team in self._teams.controlled}
+        return {name: teams[team][m] for name, team, m in self._members if name in names}
 
 
 def make_supersuit_vec_env(
