@@ -133,7 +133,7 @@ def scaling_(
         typer.Option(
             "--base",
             parser=domain_option,
-            metavar="|".join(BUILTIN_DOMAINS) + "|PATH",
+            metavar="|".join(BUILTIN_DOMAINS) + "|PATH|ENV_ID",
             help="The domain the grid's cells are built from (all but the counts).",
         ),
     ] = "agile",  # type: ignore[assignment]

@@ -27,7 +27,8 @@ PLANNER_SEED_MAX = 2**64 - 1
 
 
 def domain_option(value: str) -> DomainConfig:
-    """Typer parser for ``--domain``: a built-in name or a path to a YAML file."""
+    """Typer parser for ``--domain``: a built-in name, a path to a YAML file or a registered
+    env id (:func:`~sb3_robosoccer.sim.domains.load_domain`)."""
     try:
         return load_domain(value)
     except DomainError as exc:
@@ -40,8 +41,8 @@ DomainOpt = Annotated[
         "--domain",
         "-d",
         parser=domain_option,
-        metavar="|".join(BUILTIN_DOMAINS) + "|PATH",
-        help="A built-in domain or the path to a domain YAML file.",
+        metavar="|".join(BUILTIN_DOMAINS) + "|PATH|ENV_ID",
+        help="A built-in domain, the path to a domain YAML file or a registered env id (RoboSoccerLarge-v0).",
     ),
 ]
 
@@ -177,7 +178,7 @@ def domain_list(value: str) -> list[str]:
     """Parse ``simple,dynamic,PATH``: each a built-in domain or a YAML file (checked here)."""
     names = [v.strip() for v in value.split(",") if v.strip()]
     for name in names:
-        domain_option(name)  # validates: a built-in name or a YAML path
+        domain_option(name)  # validates: a built-in name, a YAML path or an env id
     if not names:
         raise typer.BadParameter("expected comma-separated domains")
     return names
