@@ -3,21 +3,22 @@
 # (sb3_robosoccer/data/default_model.zip), after scripts/make_default_model.py changed it.
 # Run from the repository root with the package installed; about an hour on two cores.
 #
-#   bash scripts/regenerate_embedded.sh [STEP ...]   # steps: compare quality scaling headroom pursuit bench
+#   bash scripts/regenerate_embedded.sh [STEP ...]   # steps: compare quality scaling headroom pursuit bench tables
 #
 # quality needs runs/previous_default/model.zip (a copy of tests/data/mlp_relative_simple.zip,
 # the previous embedded model) and runs/q_crowd_mlp/model.zip (the crowd-trained 10-closest
-# MLP, trained by the command in docs/experiments.md, "Entity policies again, with the per-state update"); the
+# MLP, trained by the command in results/quality/README.md, "Entity policies again, with the per-state update"); the
 # script copies the first and skips the second's column (and scaling its paired grid) if it is missing.
-# The numbers in README.md, docs/experiments.md and docs/performance.md that quote these
-# files are edited by hand from them afterwards.
+# The last step, tables, renders every Markdown table of results/ from its CSV files
+# (scripts/results_tables.py); the README and the documentation pages include those tables,
+# so nothing is edited by hand (tests/test_results_tables.py checks that they match).
 set -euo pipefail
 steps=("$@")
-[ ${#steps[@]} -gt 0 ] || steps=(compare quality scaling headroom pursuit bench)
-known=" compare quality scaling headroom pursuit bench "
+[ ${#steps[@]} -gt 0 ] || steps=(compare quality scaling headroom pursuit bench tables)
+known=" compare quality scaling headroom pursuit bench tables "
 for step in "${steps[@]}"; do
     if [[ "$known" != *" $step "* ]]; then
-        echo "error: unknown step '$step' (compare quality scaling headroom pursuit bench)" >&2
+        echo "error: unknown step '$step' (compare quality scaling headroom pursuit bench tables)" >&2
         exit 2
     fi
 done
@@ -64,6 +65,9 @@ for step in "${steps[@]}"; do
         taskset -c 0 python benchmarks/bench_eval.py --out results/bench/eval.csv
         taskset -c 0 python benchmarks/bench_extractors.py --out results/bench/extractors.csv
         robosoccer bench --sections planners --out results/bench
+        ;;
+    tables)
+        python scripts/results_tables.py
         ;;
     esac
 done

@@ -91,6 +91,13 @@ def compare(runs: Path, out: Path) -> None:
     out.mkdir(parents=True, exist_ok=True)
     write_csv(episodes, out / "episodes.csv")
     write_csv(paired, out / "paired_summary.csv")
+    table = compare_table(episodes, paired)
+    (out / "table.md").write_text(table, encoding="utf-8")
+    print(table, end="")
+
+
+def compare_table(episodes: pd.DataFrame, paired: pd.DataFrame) -> str:
+    """``compare/table.md`` from its ``episodes.csv`` and ``paired_summary.csv``."""
     means = (
         episodes.groupby(["trained_on", "domain", "policy"], sort=False)[list(METRICS)]
         .mean()
@@ -108,8 +115,7 @@ def compare(runs: Path, out: Path) -> None:
             f"{m[('score', 'baseline')]:.1f} | {row.mean:+.1f} ({row.ci95_low:+.1f} .. {row.ci95_high:+.1f}) "
             f"| {row.better} |"
         )
-    (out / "table.md").write_text("\n".join(lines) + "\n", encoding="utf-8")
-    print("\n".join(lines))
+    return "\n".join(lines) + "\n"
 
 
 def pursuit(pursuers: Path, out: Path) -> None:
@@ -135,6 +141,13 @@ def pursuit(pursuers: Path, out: Path) -> None:
     out.mkdir(parents=True, exist_ok=True)
     write_csv(episodes, out / "episodes.csv")
     write_csv(paired, out / "paired_summary.csv")
+    table = pursuit_table(episodes, paired)
+    (out / "table.md").write_text(table, encoding="utf-8")
+    print(table, end="")
+
+
+def pursuit_table(episodes: pd.DataFrame, paired: pd.DataFrame) -> str:
+    """``pursuit/table.md`` from its ``episodes.csv`` and ``paired_summary.csv``."""
     means = episodes.groupby(["opponents", "policy"], sort=False)[list(METRICS)].mean()
     lines = [
         "| opponents | policy | score | targets reached | collisions |",
@@ -148,8 +161,7 @@ def pursuit(pursuers: Path, out: Path) -> None:
             f"| {row.comparison}, {row.opponents} | {row.metric} | {row.mean:+.2f} "
             f"({row.ci95_low:+.2f} .. {row.ci95_high:+.2f}) | {row.better} |"
         )
-    (out / "table.md").write_text("\n".join(lines) + "\n", encoding="utf-8")
-    print("\n".join(lines))
+    return "\n".join(lines) + "\n"
 
 
 def main() -> None:

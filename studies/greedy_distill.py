@@ -27,7 +27,7 @@ seeds (default seed 0, 50 problems per domain).
     python studies/greedy_distill.py --obs entities --loss classify --out /tmp/distill.csv
 
 Not a test and not a shipped learner: a prototype whose numbers are in
-``docs/experiments.md``. One torch and (set ``NUMBA_NUM_THREADS=1``) one numba thread.
+``results/quality/README.md``. One torch and (set ``NUMBA_NUM_THREADS=1``) one numba thread.
 """
 
 from __future__ import annotations

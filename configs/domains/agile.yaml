@@ -3,7 +3,7 @@
 # late and turn with a limited rate, interceptors that lead their agent, and patrols
 # that loop through fixed points. Planning pays here (see the README's headroom table):
 # the numbers were chosen so that the true-model MPC beats the straight line by at
-# least 10 points and 20 % (docs/experiments.md, "Choosing the beyond-paper domains").
+# least 10 points and 20 % (results/quality/README.md, "Choosing the beyond-paper domains").
 # Lengths in metres, speeds in metres per 0.1 s step, angles in degrees (turn rate)
 # and radians (noise).
 name: agile

@@ -1,7 +1,7 @@
 # DAgger from the MPC reference (sb3_robosoccer.dagger): the MPC labels the controlled
 # agent's action from the true world state while the policy, mixed with the MPC early on
 # (beta = 0.5 ** update), drives 128 agile worlds; an MLP on the relative observations
-# is fitted to the aggregated labels. docs/experiments.md ("Candidates for a new default
+# is fitted to the aggregated labels. results/quality/README.md ("Candidates for a new default
 # model") has what it reaches: distilling the oracle from snapshots loses most of its gain.
 algorithm: dagger
 domain: agile

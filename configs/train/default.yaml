@@ -1,4 +1,4 @@
-# The setting that learns (docs/experiments.md has the experiments behind it):
+# The setting that learns (results/quality/README.md has the experiments behind it):
 # BatchMeanREINFORCE in branch mode with radial action handling, advantages
 # normalized per state across the K samples, egocentric (relative) observations, and
 # 16 worlds x 200 decisions per update (300 updates, about a minute on one core).

@@ -309,7 +309,7 @@ class BatchMeanREINFORCE(ActorOnlyAlgorithm):
     def sample_actions(self, obs: th.Tensor) -> th.Tensor:
         """K raw samples of the policy in every state, drawn at once.
 
-        :param obs: (n, *obs_shape) observations
+        :param obs: ``(n, *obs_shape)`` observations
         :return: (n, K, act_dim)
         """
         distribution = self.policy.get_distribution(obs).distribution  # torch Normal, batch (n, act_dim)
@@ -322,7 +322,7 @@ class BatchMeanREINFORCE(ActorOnlyAlgorithm):
         one Gaussian (the (K, n, act_dim) samples broadcast over the (n, act_dim)
         distribution, the log-density summed over the action axis only).
 
-        :param obs: (n, *obs_shape)
+        :param obs: ``(n, *obs_shape)``
         :param actions: (n, K, act_dim)
         :return: (n, K)
         """

@@ -2,7 +2,7 @@
 # candidates is held for 5 steps and then the straight line, scored over 20 steps with
 # the score-aligned reward (10 per target, -1 per step in collision, +1 per step length
 # of progress) discounted by 0.97, as MPCPolicy's held headings are
-# (candidates, horizon 20, hold 5, gamma 0.97). docs/experiments.md has the results.
+# (candidates, horizon 20, hold 5, gamma 0.97). results/quality/README.md has the results.
 algorithm: batch_mean_reinforce
 domain: agile
 domain_overrides:
