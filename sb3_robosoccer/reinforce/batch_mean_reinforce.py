@@ -43,51 +43,20 @@ def batch_mean_loss(log_prob: th.Tensor, advantages: th.Tensor) -> th.Tensor:
 
 
 class BatchMeanREINFORCE(ActorOnlyAlgorithm):
-    """Batch-mean advantage REINFORCE (the paper's learner, ``SPEC.md`` "Learning").
+    """Batch-mean advantage REINFORCE: the paper's learner, an actor-only on-policy algorithm.
 
-    **Branch mode** (``advantage="branch"``, the paper). At every decision, in every env,
-    K actions are sampled at once from the policy's Gaussian in the current state, each
-    is scored from that same state without committing (the env's
-    ``score_actions(actions (K, act_dim)) -> (K,)``, reached through
-    ``env_method`` per env, or one call of a VecEnv's own batched
-    ``score_actions(actions (n_envs, K, act_dim)) -> (n_envs, K)`` when it has one), and
-    the advantage of each sample is its reward minus the mean of the K rewards of its
-    state (optionally divided by their standard deviation + 1e-8). The loss is
-    ``-mean(A * log pi(a | s))`` over the K samples of all ``n_steps x n_envs`` states
-    of the update, one gradient step per update. The env then continues with one of the
-    K actions, chosen uniformly at random by a generator seeded with ``seed``. The
-    log-probabilities are those of the raw samples; ``action_clipping`` only decides
-    what the env receives.
-
-    **Episode mode** (``advantage="episode"``). Every update takes one batch: every env
-    is reset to a new start state, which is saved (``env_method("get_state")``); then K
-    rollouts are run from it, each to the end of its episode, the env restored
-    (``env.reset()`` so wrappers such as ``Monitor`` start a clean episode, then
-    ``env_method("set_state", ...)``) before each of rollouts 2..K. The advantage of a
-    step is its discounted return (``gamma``, no bootstrap at truncation) minus the mean
-    of the returns of the K rollouts at the same time step, over the rollouts that
-    lasted that long (a step only one rollout reached gets 0). One gradient step per
-    batch. The envs step together: an env whose rollout ended keeps being stepped (its
-    steps are discarded, neither learned from nor logged) until every env's rollout
-    has ended. ``n_steps`` is unused in this mode. Suited to the score-aligned reward
-    (``reward.mode: score``) rather than the paper's (``SPEC.md``).
-
-    **Training steps and ``total_timesteps``.** ``num_timesteps`` grows by ``n_envs``
-    per env step, as in SB3. In branch mode an update takes ``n_steps`` decisions of
-    every env, so ``gradient updates = total_timesteps / (n_steps * n_envs)``
-    (rounded up). The paper's "4000 training steps" (one Adam step per decision, one
-    env) is ``n_steps=1`` and ``total_timesteps = 4000 * n_envs``: 4000 with one env,
-    32000 with 8 (each update then averages over 8 states). The K scored samples are
-    not counted as timesteps. In episode mode an update costs
-    ``K * (longest rollout among the envs) * n_envs`` timesteps.
-
-    **Paper settings and what learns.** The defaults are the paper's (``SPEC.md``):
-    K = 8, gamma = 0.99, Adam at 8e-3 with weight decay 1e-4, one update per decision,
-    samples clipped per component to the Box. Taken literally they do not learn on this
-    world (the mean leaves the Box, every sample clips to a corner, the K rewards tie
-    and the gradient vanishes). What learns: ``action_clipping="radial"``,
-    ``normalize_advantage=True`` and ``learning_rate=1e-3`` (with the ``relative``
-    observation mode of the domain).
+    Branch mode (``advantage="branch"``, the paper): in every state K actions are sampled
+    from the policy's Gaussian and scored from that same state without stepping (the env's
+    ``score_actions``); each sample's advantage is its reward minus the mean of the K
+    rewards of its state, the loss ``-mean(A * log pi(a | s))`` over every sample of the
+    ``n_steps x n_envs`` states of an update, one gradient step per update, and the env
+    continues with one of the K at random. Episode mode (``advantage="episode"``): K
+    rollouts from one saved start state (the env's ``get_state`` / ``set_state``), the
+    advantage of a step its discounted return minus the mean of the K returns at that
+    time step. ``num_timesteps`` counts env steps as in SB3 (the K scored samples are not
+    counted), so an update in branch mode is ``n_steps * n_envs`` timesteps. The defaults
+    are the paper's; the documentation's learners page describes both modes in full and
+    the settings that learn.
 
     :param policy: the policy model (``"MlpPolicy"``: see
         :mod:`sb3_robosoccer.reinforce.policies`; its value head is unused)
