@@ -67,3 +67,26 @@ def test_a_stale_copy_in_the_readme_is_caught(tmp_path, monkeypatch):
         readme.read_text(encoding="utf-8") == "x\n<!-- include: t.md -->\n| new |\n<!-- end include -->\ny\n"
     )
     assert results_tables.stale() == []
+
+
+def test_the_environment_table_has_the_domains_counts():
+    import gymnasium as gym
+
+    from sb3_robosoccer import load_domain
+
+    pages = [ROOT / "README.md", ROOT / "docs" / "domains.md"]
+    for page in pages:
+        rows = re.findall(
+            r"^\| `(RoboSoccer\w*-v0)`[^|]*\| (\w+) \| (\d+) \| (\d+) \| (\d+) \|",
+            page.read_text("utf-8"),
+            re.M,
+        )
+        assert len(rows) == 6, page.name
+        for env_id, name, agents, targets, obstacles in rows:
+            domain = load_domain(name)
+            assert gym.spec(env_id).kwargs.get("domain", "simple") == name
+            assert (domain.n_agents, domain.n_targets, domain.n_obstacles) == (
+                int(agents),
+                int(targets),
+                int(obstacles),
+            )

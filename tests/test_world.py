@@ -65,8 +65,8 @@ def test_the_one_target_per_step_rule_is_written_down():
     import sb3_robosoccer.envs.robosoccer_env as env_module
     import sb3_robosoccer.sim.world as world_module
 
-    readme = (Path(__file__).resolve().parents[1] / "README.md").read_text(encoding="utf-8")
-    for text in (world_module.__doc__, env_module.RoboSoccerEnv.__doc__, readme):
+    page = (Path(__file__).resolve().parents[1] / "docs" / "world.md").read_text(encoding="utf-8")
+    for text in (world_module.__doc__, env_module.RoboSoccerEnv.__doc__, page):
         flat = " ".join(text.split())
         assert "at most one target per step" in flat and "counts on a later step" in flat
 
