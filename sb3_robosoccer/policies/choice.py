@@ -208,6 +208,11 @@ class HeadingChoicePolicy(BasePolicy):
     #: the domain it runs on (:func:`~sb3_robosoccer.agents.adapters.domain_for_model`).
     any_entity_slots = True
 
+    @property
+    def n_moves(self) -> int:
+        """How many moves it chooses among: the straight line and the H headings."""
+        return self.headings + 1
+
     def obs_to_tensor(self, observation: Any) -> tuple[PyTorchObs, bool]:
         """SB3's, and also ``(n, 13 + 13 S)`` batches of any slot count ``S >= 1`` (the
         network is the same for every entity); anything else goes to SB3's shape check."""

@@ -16,6 +16,7 @@ from stable_baselines3.common.utils import obs_as_tensor, safe_mean
 from stable_baselines3.common.vec_env import VecEnv
 
 from sb3_robosoccer.common.actor_only import ActorOnlyAlgorithm, radial_clip, radial_predict
+from sb3_robosoccer.policies.choice import HeadingChoicePolicy
 from sb3_robosoccer.reinforce.buffers import (
     BatchMeanSamples,
     BranchRolloutBuffer,
@@ -30,6 +31,10 @@ SelfBatchMeanREINFORCE = TypeVar("SelfBatchMeanREINFORCE", bound="BatchMeanREINF
 ADVANTAGES = ("branch", "episode")
 ACTION_CLIPPINGS = ("component", "radial")
 BRANCH_CONTINUATIONS = ("hold", "baseline")
+#: What a policy of finite moves is scored on: every move, or K moves drawn from it.
+MOVE_CANDIDATES = ("all", "sample")
+#: K when not given and the policy is a Gaussian (or draws its moves): the paper's.
+DEFAULT_SAMPLES = 8
 
 
 def batch_mean_loss(log_prob: th.Tensor, advantages: th.Tensor) -> th.Tensor:
@@ -141,7 +146,10 @@ class BatchMeanREINFORCE(ActorOnlyAlgorithm):
     :param _init_setup_model: whether to build the network at construction
     """
 
-    policy_aliases: ClassVar[dict[str, type[BasePolicy]]] = {"MlpPolicy": MlpPolicy}
+    policy_aliases: ClassVar[dict[str, type[BasePolicy]]] = {
+        "MlpPolicy": MlpPolicy,
+        "HeadingChoicePolicy": HeadingChoicePolicy,
+    }
     policy: BatchMeanPolicy
     rollout_buffer: BranchRolloutBuffer | EpisodeRolloutBuffer  # type: ignore[assignment]
 
@@ -151,7 +159,7 @@ class BatchMeanREINFORCE(ActorOnlyAlgorithm):
         env: GymEnv | str,
         learning_rate: float | Schedule = 8e-3,
         n_steps: int = 1,
-        n_action_samples: int = 8,
+        n_action_samples: int | None = None,
         gamma: float = 0.99,
         advantage: Literal["branch", "episode"] = "branch",
         normalize_advantage: bool = False,
@@ -159,6 +167,7 @@ class BatchMeanREINFORCE(ActorOnlyAlgorithm):
         branch_horizon: int = 1,
         branch_continuation: Literal["hold", "baseline"] = "hold",
         branch_hold: int = 1,
+        move_candidates: Literal["all", "sample"] | None = None,
         ent_coef: float = 0.0,
         max_grad_norm: float | None = None,
         stats_window_size: int = 100,
@@ -173,8 +182,10 @@ class BatchMeanREINFORCE(ActorOnlyAlgorithm):
             raise ValueError(f"advantage must be one of {ADVANTAGES}, got {advantage!r}")
         if action_clipping not in ACTION_CLIPPINGS:
             raise ValueError(f"action_clipping must be one of {ACTION_CLIPPINGS}, got {action_clipping!r}")
-        if int(n_action_samples) < 2:
+        if n_action_samples is not None and int(n_action_samples) < 2:
             raise ValueError(f"n_action_samples (K) must be at least 2, got {n_action_samples}")
+        if move_candidates is not None and move_candidates not in MOVE_CANDIDATES:
+            raise ValueError(f"move_candidates must be one of {MOVE_CANDIDATES}, got {move_candidates!r}")
         if int(n_steps) < 1:
             raise ValueError(f"n_steps must be at least 1, got {n_steps}")
         if int(branch_horizon) < 1:
@@ -202,7 +213,10 @@ class BatchMeanREINFORCE(ActorOnlyAlgorithm):
             seed=seed,
             device=device,
         )
-        self.n_action_samples = int(n_action_samples)
+        # Resolved in _setup_model, once the policy tells whether it chooses among moves.
+        self._n_action_samples_given = None if n_action_samples is None else int(n_action_samples)
+        self.n_action_samples = DEFAULT_SAMPLES if n_action_samples is None else int(n_action_samples)
+        self.move_candidates = move_candidates
         self.advantage = advantage
         self.normalize_advantage = normalize_advantage
         self.action_clipping = action_clipping
@@ -232,6 +246,8 @@ class BatchMeanREINFORCE(ActorOnlyAlgorithm):
         self.set_random_seed(self.seed)
         if self.env is not None:
             self._check_env(self.env)
+        self._build_policy()
+        self._resolve_moves()
         if self.advantage == "branch":
             self.rollout_buffer = BranchRolloutBuffer(
                 self.n_steps,
@@ -250,8 +266,40 @@ class BatchMeanREINFORCE(ActorOnlyAlgorithm):
                 gamma=self.gamma,
                 device=self.device,
             )
-        self._build_policy()
         self._maybe_recommend_cpu(mlp_class_name=BatchMeanPolicy.__name__)
+
+    @property
+    def finite_moves(self) -> bool:
+        """Whether the policy chooses among a finite set of moves (``moves``, ``logits``, ``n_moves``)."""
+        policy = getattr(self, "policy", None)
+        return callable(getattr(policy, "moves", None)) and callable(getattr(policy, "logits", None))
+
+    def _resolve_moves(self) -> None:
+        """K and the candidates of the policy now built: every move of a policy of finite
+        moves (``move_candidates="all"``, the default), or K drawn ones."""
+        if not self.finite_moves:
+            if self.move_candidates is not None:
+                raise ValueError(
+                    "move_candidates goes with a policy that chooses among a finite set of moves "
+                    f"(HeadingChoicePolicy), not {type(self.policy).__name__}"
+                )
+            return
+        if self.advantage != "branch":
+            raise ValueError(
+                f"{type(self.policy).__name__} is trained in branch mode (advantage='branch'): "
+                "every move is scored from the same state"
+            )
+        self.move_candidates = self.move_candidates or "all"
+        n_moves = int(self.policy.n_moves)  # type: ignore[union-attr]
+        given = getattr(self, "_n_action_samples_given", self.n_action_samples)
+        if self.move_candidates == "all":
+            if given is not None and given != n_moves:
+                raise ValueError(
+                    f"move_candidates='all' scores every one of the policy's {n_moves} moves: leave "
+                    f"n_action_samples unset (or {n_moves}), got {given}; or draw K moves with "
+                    "move_candidates='sample'"
+                )
+            self.n_action_samples = n_moves
 
     def set_random_seed(self, seed: int | None = None) -> None:
         """Seed Python, numpy, torch, the env, and the choice of the continuing action."""
@@ -315,6 +363,35 @@ class BatchMeanREINFORCE(ActorOnlyAlgorithm):
         distribution = self.policy.get_distribution(obs).distribution  # torch Normal, batch (n, act_dim)
         return distribution.sample((self.n_action_samples,)).transpose(0, 1)
 
+    def sample_moves(self, obs: th.Tensor) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The K candidate moves of a policy of finite moves in every state.
+
+        ``move_candidates="all"``: every move, in the policy's order; ``"sample"``: K moves
+        drawn from ``softmax(logits)`` (with replacement).
+
+        :param obs: (n, *obs_shape) observations
+        :return: ``(actions (n, K, act_dim), choices (n, K), probabilities (n, M))``
+        """
+        logits = self.policy.logits(obs)  # type: ignore[operator]
+        moves = self.policy.moves(obs)  # type: ignore[operator]
+        n, K = logits.shape[0], self.n_action_samples
+        if self.move_candidates == "all":
+            choices = th.arange(K, device=logits.device).expand(n, K)
+        else:
+            choices = th.distributions.Categorical(logits=logits).sample((K,)).transpose(0, 1)
+        actions = moves[th.arange(n, device=logits.device)[:, None], choices]
+        probabilities = th.softmax(logits.double(), -1)
+        return actions.cpu().numpy(), choices.cpu().numpy(), probabilities.cpu().numpy()
+
+    def _choose_continuing(self, probabilities: np.ndarray | None, n_envs: int) -> np.ndarray:
+        """Which of the K candidates every env plays on: one drawn from the policy (uniform
+        over K samples of it; by its probabilities when every move is a candidate)."""
+        if probabilities is None or self.move_candidates != "all":
+            return self._choice_rng.integers(self.n_action_samples, size=n_envs)
+        cumulative = np.cumsum(probabilities, axis=-1)
+        draws = self._choice_rng.random(n_envs)[:, None] * cumulative[:, -1:]
+        return np.minimum((draws >= cumulative).sum(-1), probabilities.shape[-1] - 1)
+
     def log_prob_of_samples(self, obs: th.Tensor, actions: th.Tensor) -> th.Tensor:
         """``log pi(actions[s, k] | obs[s])`` of K samples per state.
 
@@ -340,11 +417,31 @@ class BatchMeanREINFORCE(ActorOnlyAlgorithm):
             batch_mean_loss(log_prob, advantages) - ent_coef * mean(entropy)``; every
             state's G samples share one evaluation of the policy
         """
+        if samples.choices is not None:
+            return self._moves_loss(samples)
         distribution = self.policy.get_distribution(samples.observations)
         log_prob = self._grouped_log_prob(distribution, samples.actions)
         entropy = distribution.entropy()
         assert entropy is not None  # a Gaussian has one
         loss = batch_mean_loss(log_prob, samples.advantages) - self.ent_coef * entropy.mean()
+        return loss, log_prob, entropy
+
+    def _moves_loss(self, samples: BatchMeanSamples) -> tuple[th.Tensor, th.Tensor, th.Tensor]:
+        """The loss of a policy of finite moves (class docstring, "Policies of finite moves").
+
+        K drawn moves: the paper's ``-mean(A log pi(k | s))``. Every move: the same
+        estimator's expectation over the policy's draw, ``-(1/S) sum_s sum_k pi(k | s) A_sk
+        log pi(k | s)``, with ``pi`` held constant (the exact gradient of the expected
+        advantage of one decision).
+        """
+        assert samples.choices is not None
+        log_pi = th.log_softmax(self.policy.logits(samples.observations), -1)  # type: ignore[operator]
+        log_prob = log_pi.gather(1, samples.choices)
+        entropy = -(log_pi.exp() * log_pi).sum(-1)
+        advantages = samples.advantages
+        if self.move_candidates == "all":
+            advantages = advantages * log_prob.detach().exp() * advantages.shape[1]
+        loss = batch_mean_loss(log_prob, advantages) - self.ent_coef * entropy.mean()
         return loss, log_prob, entropy
 
     def _env_actions(self, actions: np.ndarray) -> np.ndarray:
@@ -419,13 +516,17 @@ class BatchMeanREINFORCE(ActorOnlyAlgorithm):
         rows = np.arange(n_envs)
         n_steps = 0
         while n_steps < n_rollout_steps:
+            choices = probabilities = None
             with th.no_grad():
                 obs_tensor = obs_as_tensor(self._last_obs, self.device)  # type: ignore[arg-type]
-                samples = self.sample_actions(obs_tensor).cpu().numpy()  # (n_envs, K, act_dim)
+                if self.finite_moves:
+                    samples, choices, probabilities = self.sample_moves(obs_tensor)
+                else:
+                    samples = self.sample_actions(obs_tensor).cpu().numpy()  # (n_envs, K, act_dim)
             candidates = self._env_actions(samples)
             # Drawn before scoring, so that an env that scores with the teammates' actions
             # as they will be played (the team VecEnv) can be told which they are.
-            chosen = self._choice_rng.integers(K, size=n_envs)
+            chosen = self._choose_continuing(probabilities, n_envs)
             rewards = self.score_candidates(env, candidates, chosen)
             actions = candidates[rows, chosen]
 
@@ -436,7 +537,7 @@ class BatchMeanREINFORCE(ActorOnlyAlgorithm):
                 return False
             self._update_info_buffer(infos, dones)
             self._update_episode_metrics(infos, dones, np.ones(n_envs, dtype=bool))
-            buffer.add(self._last_obs, samples, rewards)  # type: ignore[arg-type]
+            buffer.add(self._last_obs, samples, rewards, choices)  # type: ignore[arg-type]
             n_steps += 1
             self._last_obs = new_obs  # type: ignore[assignment]
             self._last_episode_starts = dones

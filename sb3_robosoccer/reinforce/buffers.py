@@ -41,11 +41,14 @@ class BatchMeanSamples(NamedTuple):
     :param observations: (S, *obs_shape)
     :param actions: (S, G, act_dim) the raw (unclipped) samples of the policy in each state
     :param advantages: (S, G)
+    :param choices: (S, G) the indices of the moves, for a policy that chooses among a
+        finite set of moves (``None`` for a Gaussian policy)
     """
 
     observations: th.Tensor
     actions: th.Tensor
     advantages: th.Tensor
+    choices: th.Tensor | None = None
 
 
 def batch_mean_advantages(rewards: np.ndarray, normalize: bool = False) -> np.ndarray:
@@ -142,24 +145,32 @@ class BranchRolloutBuffer:
         self.actions = np.zeros((S, E, K, self.action_dim), dtype=np.float32)
         self.rewards = np.zeros((S, E, K), dtype=np.float64)
         self.advantages = np.zeros((S, E, K), dtype=np.float64)
+        self.choices: np.ndarray | None = None
         self.pos = 0
 
     @property
     def full(self) -> bool:
         return self.pos == self.n_steps
 
-    def add(self, obs: np.ndarray, actions: np.ndarray, rewards: np.ndarray) -> None:
+    def add(
+        self, obs: np.ndarray, actions: np.ndarray, rewards: np.ndarray, choices: np.ndarray | None = None
+    ) -> None:
         """Record one decision of every env.
 
         :param obs: (n_envs, *obs_shape) the state the K actions were sampled in
         :param actions: (n_envs, K, act_dim) the raw samples
         :param rewards: (n_envs, K) their rewards
+        :param choices: (n_envs, K) the indices of the moves (a policy of finite moves)
         """
         if self.full:
             raise RuntimeError("the buffer is full: call reset() first")
         self.observations[self.pos] = np.asarray(obs).reshape(self.n_envs, *self.obs_shape)
         self.actions[self.pos] = np.asarray(actions).reshape(self.n_envs, self.n_action_samples, -1)
         self.rewards[self.pos] = rewards
+        if choices is not None:
+            if self.choices is None:
+                self.choices = np.zeros(self.rewards.shape, dtype=np.int64)
+            self.choices[self.pos] = choices
         self.pos += 1
 
     def compute_advantages(self, normalize: bool = False) -> None:
@@ -174,6 +185,9 @@ class BranchRolloutBuffer:
             observations=to(self.observations[: self.pos].reshape(-1, *self.obs_shape)),
             actions=to(self.actions[: self.pos].reshape(-1, K, self.action_dim)),
             advantages=to(self.advantages[: self.pos].reshape(-1, K)),
+            choices=None
+            if self.choices is None
+            else th.as_tensor(self.choices[: self.pos].reshape(-1, K), device=self.device),
         )
 
     def _to_torch(self, array: np.ndarray) -> th.Tensor:

@@ -1,0 +1,181 @@
+"""BatchMeanREINFORCE on a policy of finite moves (HeadingChoicePolicy): every move, or K
+drawn ones, scored from the same state; the paper's batch-mean advantage over them."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch as th
+import yaml
+from stable_baselines3.common.utils import obs_as_tensor
+
+from sb3_robosoccer.envs.vec_env import make_vec_env
+from sb3_robosoccer.policies import HeadingChoicePolicy
+from sb3_robosoccer.reinforce import BatchMeanREINFORCE
+from sb3_robosoccer.reinforce.buffers import BatchMeanSamples, batch_mean_advantages
+from sb3_robosoccer.sim.domains import load_domain
+from sb3_robosoccer.training.run import parse_train_config, train
+
+SMALL = {"headings": 4, "net_arch": [16], "own_arch": [8]}
+
+
+def _env(n_envs=4, domain="agile", seed=0):
+    config = load_domain(domain).replace(observation={"mode": "entities"}, reward={"mode": "score"})
+    return make_vec_env(config, n_envs=n_envs, seed=seed, monitor=False)
+
+
+def _model(env=None, **kwargs):
+    args = dict(n_steps=2, seed=0, device="cpu", learning_rate=1e-3, policy_kwargs=SMALL)
+    return BatchMeanREINFORCE("HeadingChoicePolicy", env or _env(), **(args | kwargs))
+
+
+def test_every_move_is_a_candidate_by_default_and_k_is_their_count():
+    model = _model()
+    assert isinstance(model.policy, HeadingChoicePolicy) and model.finite_moves
+    assert model.move_candidates == "all" and model.n_action_samples == model.policy.n_moves == 5
+    obs = obs_as_tensor(model.env.reset(), "cpu")
+    with th.no_grad():
+        actions, choices, probabilities = model.sample_moves(obs)
+        moves = model.policy.moves(obs).numpy()
+    assert np.array_equal(choices, np.tile(np.arange(5), (4, 1)))
+    assert np.array_equal(actions, moves)  # the policy's own moves, in order
+    np.testing.assert_allclose(probabilities.sum(-1), 1.0)
+
+
+def test_drawn_moves_come_from_the_policy_and_their_log_prob_is_its_softmax():
+    model = _model(move_candidates="sample", n_action_samples=3)
+    assert model.n_action_samples == 3
+    obs = obs_as_tensor(model.env.reset(), "cpu")
+    with th.no_grad():
+        actions, choices, _ = model.sample_moves(obs)
+        moves = model.policy.moves(obs).numpy()
+        log_pi = th.log_softmax(model.policy.logits(obs), -1)
+    assert choices.shape == (4, 3) and choices.min() >= 0 and choices.max() < 5
+    assert np.array_equal(actions, moves[np.arange(4)[:, None], choices])
+    advantages = th.as_tensor(np.random.default_rng(0).normal(size=(4, 3)), dtype=th.float32)
+    samples = BatchMeanSamples(obs, th.as_tensor(actions), advantages, th.as_tensor(choices))
+    loss, log_prob, _ = model.compute_loss(samples)
+    expected = log_pi.gather(1, th.as_tensor(choices))
+    th.testing.assert_close(log_prob, expected)
+    th.testing.assert_close(loss, -(advantages * expected).mean())
+
+
+def test_the_all_moves_loss_is_the_exact_gradient_of_the_expected_advantage():
+    model = _model()
+    obs = obs_as_tensor(model.env.reset(), "cpu")
+    advantages = th.as_tensor(np.random.default_rng(1).normal(size=(4, 5)), dtype=th.float32)
+    choices = th.arange(5).expand(4, 5)
+    samples = BatchMeanSamples(obs, th.zeros(4, 5, 2), advantages, choices)
+    model.policy.zero_grad()
+    model.compute_loss(samples)[0].backward()
+    ours = [p.grad.clone() for p in model.policy.parameters() if p.grad is not None]
+    # d/dtheta of -(1/S) sum_s sum_k pi(k | s) A_sk: the expectation of the paper's
+    # estimator over the policy's own draw of a move
+    model.policy.zero_grad()
+    pi = th.softmax(model.policy.logits(obs), -1)
+    (-(pi * advantages).sum(-1).mean()).backward()
+    exact = [p.grad.clone() for p in model.policy.parameters() if p.grad is not None]
+    assert len(ours) == len(exact) > 0
+    for a, b in zip(ours, exact, strict=True):
+        th.testing.assert_close(a, b, rtol=1e-4, atol=1e-6)
+
+
+def test_a_gradient_step_raises_the_expected_advantage_of_its_batch():
+    model = _model(learning_rate=1e-2)
+    obs = obs_as_tensor(model.env.reset(), "cpu")
+    with th.no_grad():
+        actions, choices, _ = model.sample_moves(obs)
+    rewards = model.score_candidates(model.env, actions)
+    advantages = th.as_tensor(batch_mean_advantages(rewards, normalize=True), dtype=th.float32)
+    assert rewards.std(-1).max() > 0  # the moves do score differently in these states
+    samples = BatchMeanSamples(obs, th.as_tensor(actions), advantages, th.as_tensor(choices))
+
+    def expected() -> float:
+        with th.no_grad():
+            return float((th.softmax(model.policy.logits(obs), -1) * advantages).sum(-1).mean())
+
+    before = expected()
+    loss = model.compute_loss(samples)[0]
+    model.policy.optimizer.zero_grad()
+    loss.backward()
+    model.policy.optimizer.step()
+    assert expected() > before
+
+
+def test_the_env_continues_with_a_move_drawn_by_the_policys_probabilities():
+    model = _model()
+    probabilities = np.tile([0.7, 0.0, 0.2, 0.1, 0.0], (20000, 1))
+    chosen = model._choose_continuing(probabilities, 20000)
+    frequency = np.bincount(chosen, minlength=5) / 20000
+    np.testing.assert_allclose(frequency, probabilities[0], atol=0.015)
+    assert frequency[1] == frequency[4] == 0.0
+
+
+def test_training_is_reproducible_and_saves_loads_and_predicts(tmp_path):
+    model = _model(branch_horizon=3, branch_continuation="baseline", normalize_advantage=True)
+    model.learn(4 * 2 * 3)
+    again = _model(branch_horizon=3, branch_continuation="baseline", normalize_advantage=True)
+    again.learn(4 * 2 * 3)
+    for a, b in zip(model.policy.parameters(), again.policy.parameters(), strict=True):
+        assert th.equal(a, b)
+    fresh = _model()
+    pairs = zip(model.policy.parameters(), fresh.policy.parameters(), strict=True)
+    assert any(not th.equal(a, b) for a, b in pairs)
+    model.save(tmp_path / "m.zip")
+    loaded = BatchMeanREINFORCE.load(tmp_path / "m.zip", device="cpu")
+    assert isinstance(loaded.policy, HeadingChoicePolicy)
+    assert (loaded.move_candidates, loaded.n_action_samples, loaded.branch_horizon) == ("all", 5, 3)
+    obs = model.env.reset()
+    ours, theirs = model.predict(obs, deterministic=True)[0], loaded.predict(obs, deterministic=True)[0]
+    assert np.array_equal(ours, theirs)
+
+
+def test_a_train_config_trains_it_and_resumes_bit_exactly(tmp_path):
+    config = {
+        "algorithm": "batch_mean_reinforce",
+        "domain": "agile",
+        "domain_overrides": {"observation": {"mode": "entities"}, "reward": {"mode": "score"}},
+        "n_envs": 3,
+        "training_steps": 4,
+        "checkpoint_every": 2,
+        "seed": 5,
+        "torch_threads": 1,
+        "policy": "HeadingChoicePolicy",
+        "hyperparams": {"n_steps": 2, "branch_horizon": 2, "learning_rate": 1e-3},
+        "policy_kwargs": SMALL,
+    }
+    full = train(parse_train_config(config, "moves"), tmp_path / "full")
+    assert full.training_steps == 4
+    part = tmp_path / "part"
+    train(parse_train_config(config, "moves"), part)
+    for p in [part / "model.zip", *part.glob("checkpoints/step_000004*")]:
+        p.unlink()
+    train(None, part, resume=True)
+    a = BatchMeanREINFORCE.load(tmp_path / "full" / "model.zip", device="cpu")
+    b = BatchMeanREINFORCE.load(part / "model.zip", device="cpu")
+    for x, y in zip(a.policy.parameters(), b.policy.parameters(), strict=True):
+        assert th.equal(x, y)
+
+
+def test_the_shipped_config_is_valid():
+    path = Path(__file__).parents[1] / "configs" / "train" / "heading_reinforce.yaml"
+    config = parse_train_config(yaml.safe_load(path.read_text()), "heading_reinforce")
+    assert config.policy == "HeadingChoicePolicy" and config.hyperparams["move_candidates"] == "all"
+
+
+@pytest.mark.parametrize(
+    "kwargs, policy, match",
+    [
+        ({"move_candidates": "sample"}, "MlpPolicy", "move_candidates goes with a policy"),
+        ({"n_action_samples": 3}, "HeadingChoicePolicy", "leave n_action_samples unset"),
+        ({"move_candidates": "every"}, "HeadingChoicePolicy", "move_candidates must be one of"),
+        ({"advantage": "episode"}, "HeadingChoicePolicy", "branch mode"),
+    ],
+)
+def test_bad_arguments_are_one_clear_error(kwargs, policy, match):
+    env = _env() if policy != "MlpPolicy" else make_vec_env("simple", n_envs=2, seed=0, monitor=False)
+    policy_kwargs = SMALL if policy == "HeadingChoicePolicy" else None
+    with pytest.raises(ValueError, match=match):
+        BatchMeanREINFORCE(policy, env, device="cpu", policy_kwargs=policy_kwargs, **kwargs)
