@@ -64,6 +64,19 @@ class BatchMeanREINFORCE(ActorOnlyAlgorithm):
     log-probabilities are those of the raw samples; ``action_clipping`` only decides
     what the env receives.
 
+    **Policies of finite moves** (``"HeadingChoicePolicy"``, any policy with ``moves(obs)
+    -> (n, M, act_dim)``, ``logits(obs) -> (n, M)`` and ``n_moves``). Branch mode over its
+    categorical ``pi(k | s) = softmax(logits(s))_k``. With ``move_candidates="all"`` (the
+    default) every one of the M moves is a candidate (K = M), each scored from the same
+    state as above (one step, or ``branch_horizon`` steps with ``branch_continuation``),
+    ``A_sk = R_sk - mean_j R_sj`` (optionally / std), and the loss is the expectation of
+    the paper's estimator over the policy's own draw of a move,
+    ``-(1/S) sum_s sum_k sg(pi(k | s)) A_sk log pi(k | s)``, whose gradient is exactly
+    ``-grad (1/S) sum_s sum_k pi(k | s) A_sk`` (``sg``: no gradient); the env continues
+    with a move drawn from ``pi``. With ``move_candidates="sample"`` K moves are drawn
+    from ``pi`` (with replacement) and the loss is the paper's ``-mean(A log pi(k | s))``.
+    No expert labels and no shield: collisions are in the reward.
+
     **Episode mode** (``advantage="episode"``). Every update takes one batch: every env
     is reset to a new start state, which is saved (``env_method("get_state")``); then K
     rollouts are run from it, each to the end of its episode, the env restored
@@ -104,7 +117,8 @@ class BatchMeanREINFORCE(ActorOnlyAlgorithm):
     :param n_steps: branch mode, decisions of every env per gradient update (1: the
         paper's one update per decision)
     :param n_action_samples: K, the actions sampled per state (branch) or the rollouts
-        per start state (episode); at least 2
+        per start state (episode); at least 2; ``None``: the paper's 8, or every move of a
+        policy of finite moves (``move_candidates="all"``)
     :param gamma: discount factor of the returns (episode mode; branch mode uses one-step
         rewards)
     :param advantage: ``"branch"`` (one-step rewards of K actions from every state, the
@@ -127,6 +141,8 @@ class BatchMeanREINFORCE(ActorOnlyAlgorithm):
     :param branch_continuation: what the controlled agent does after the candidate's
         steps: ``"hold"`` repeats the candidate action, ``"baseline"`` goes straight at
         its current target
+    :param move_candidates: a policy of finite moves only: ``"all"`` (every move, the
+        default) or ``"sample"`` (K moves drawn from the policy); see above
     :param branch_hold: experimental (no shipped config uses it; a study config did):
         the steps the candidate is played before ``branch_continuation``
         (1 to ``branch_horizon``): with ``"baseline"``, a heading held for a few steps
