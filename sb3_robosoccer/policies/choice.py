@@ -26,7 +26,8 @@ by cross-entropy onto the move nearest the expert's label
 (:class:`~sb3_robosoccer.planners.greedy.GreedyPolicy` over the same headings) every
 label is exactly one of the moves. :class:`~sb3_robosoccer.reinforce.BatchMeanREINFORCE`
 trains it from reward alone, as a categorical policy over its moves (every move scored
-from the same state). It has no value function and no Gaussian, so PPO does not train it. ``save``/``load``/``predict`` are SB3's; the fast
+from the same state). It has no value function and no Gaussian, so PPO does not train it.
+``save``/``load``/``predict`` are SB3's; the fast
 numpy path (:class:`~sb3_robosoccer.agents.inference.FastPolicy`) does not cover it, and team
 evaluation uses ``predict``, which runs in blocks of :data:`INFERENCE_ENTITIES` entity slots.
 
