@@ -179,3 +179,40 @@ def test_bad_arguments_are_one_clear_error(kwargs, policy, match):
     policy_kwargs = SMALL if policy == "HeadingChoicePolicy" else None
     with pytest.raises(ValueError, match=match):
         BatchMeanREINFORCE(policy, env, device="cpu", policy_kwargs=policy_kwargs, **kwargs)
+
+
+def test_a_policy_continuation_scores_the_return_under_the_policys_own_play():
+    """h steps of branch copies continued by a policy: the candidate, then the policy's
+    actions on the copies' observations; equal to stepping a copy of the world by hand."""
+    from sb3_robosoccer.envs.core import observe_controlled, score_controlled, step_controlled
+    from sb3_robosoccer.sim.world import World
+
+    env = _env(n_envs=3)
+    env.reset()
+    world = env.world
+    actions = np.random.default_rng(0).uniform(-1, 1, (3, 2, 2))
+
+    def turn(obs):  # a deterministic policy of the observation: the target's direction, rotated
+        return (
+            np.stack([-obs[:, 1], obs[:, 0]], -1) / np.maximum(1e-9, np.hypot(obs[:, 0], obs[:, 1]))[:, None]
+        )
+
+    scores = score_controlled(world, actions, horizon=3, gamma=0.9, continuation=turn)
+    for k in range(2):
+        copy = World(world.config)
+        copy.set_state(world.get_state())
+        total, live, discount = np.zeros(3), np.ones(3, dtype=bool), 1.0
+        for i in range(3):
+            act = actions[:, k] if i == 0 else turn(observe_controlled(copy))
+            events, terminated, truncated = step_controlled(copy, act)
+            total += np.where(live, discount * events.reward[:, 0], 0.0)
+            live &= ~(terminated | truncated)
+            discount *= 0.9
+        np.testing.assert_allclose(scores[:, k], total)
+
+
+def test_branch_continuation_policy_trains():
+    model = _model(branch_horizon=3, branch_continuation="policy")
+    before = [p.clone() for p in model.policy.parameters()]
+    model.learn(4 * 2 * 2)
+    assert any(not th.equal(a, b) for a, b in zip(before, model.policy.parameters(), strict=True))

@@ -339,7 +339,7 @@ def score_controlled(
     actions: np.ndarray,
     horizon: int = 1,
     gamma: float = 1.0,
-    continuation: str = "hold",
+    continuation: str | Callable[[np.ndarray], np.ndarray] = "hold",
     hold: int = 1,
 ) -> np.ndarray:
     """(B, K) scores of agent 0 for K candidate actions (B, K, 2), teammates on the baseline.
@@ -347,13 +347,19 @@ def score_controlled(
     With ``horizon`` 1 the score is the step's reward. With h > 1 it is the discounted sum
     ``sum_i gamma^i r_i`` of agent 0's rewards over h steps of a copy of every world per
     candidate: the candidate action for the first ``hold`` steps, then ``continuation``
-    (``"hold"``: the same action again, ``"baseline"``: straight at its current target),
-    as the MPC reference's held headings (:class:`~sb3_robosoccer.planners.MPCPolicy`);
-    a copy stops counting once its episode ends. Nothing is committed.
+    (``"hold"``: the same action again, ``"baseline"``: straight at its current target,
+    as the MPC reference's held headings, :class:`~sb3_robosoccer.planners.MPCPolicy`; or
+    a policy, a callable from agent 0's observations (B K, D) in the copies to its
+    actions (B K, 2)); a copy stops counting once its episode ends. Nothing is committed.
     """
-    if horizon < 1 or continuation not in ("hold", "baseline") or not 1 <= hold <= horizon:
+    policy = continuation if callable(continuation) else None
+    if (
+        horizon < 1
+        or (policy is None and continuation not in ("hold", "baseline"))
+        or not 1 <= hold <= horizon
+    ):
         raise ValueError(
-            "horizon must be >= 1, continuation hold or baseline and hold in [1, horizon], "
+            "horizon must be >= 1, continuation hold, baseline or a policy and hold in [1, horizon], "
             f"got {horizon}, {continuation!r}, {hold}"
         )
     B, K = actions.shape[:2]
@@ -368,11 +374,15 @@ def score_controlled(
     state = world.state.repeat(K)
     held = np.asarray(actions, dtype=np.float64).reshape(B * K, 2)
     total, live, discount = np.zeros(B * K), np.ones(B * K, dtype=bool), 1.0
+    entities = None
     for i in range(horizon):
         joint = baseline_actions(state)
         if i < hold or continuation == "hold":
             joint[:, 0] = held
-        state, events, _ = transition(
+        elif policy is not None:
+            observed = observe(world.config, state, entities, agents=slice(0, 1))[:, 0]
+            joint[:, 0] = np.asarray(policy(observed), dtype=np.float64).reshape(B * K, 2)
+        state, events, entities = transition(
             world.config,
             state,
             joint,

@@ -30,7 +30,7 @@ SelfBatchMeanREINFORCE = TypeVar("SelfBatchMeanREINFORCE", bound="BatchMeanREINF
 
 ADVANTAGES = ("branch", "episode")
 ACTION_CLIPPINGS = ("component", "radial")
-BRANCH_CONTINUATIONS = ("hold", "baseline")
+BRANCH_CONTINUATIONS = ("hold", "baseline", "policy")
 #: What a policy of finite moves is scored on: every move, or K moves drawn from it.
 MOVE_CANDIDATES = ("all", "sample")
 #: K when not given and the policy is a Gaussian (or draws its moves): the paper's.
@@ -140,7 +140,9 @@ class BatchMeanREINFORCE(ActorOnlyAlgorithm):
         horizon=h, gamma=..., continuation=...)``)
     :param branch_continuation: what the controlled agent does after the candidate's
         steps: ``"hold"`` repeats the candidate action, ``"baseline"`` goes straight at
-        its current target
+        its current target, ``"policy"`` acts with the current policy (its actions drawn
+        as in the rollout, on the env's own observations: no VecNormalize), so a
+        candidate's score is its return under the policy's own future play
     :param move_candidates: a policy of finite moves only: ``"all"`` (every move, the
         default) or ``"sample"`` (K moves drawn from the policy); see above
     :param branch_hold: experimental (no shipped config uses it; a study config did):
@@ -181,7 +183,7 @@ class BatchMeanREINFORCE(ActorOnlyAlgorithm):
         normalize_advantage: bool = False,
         action_clipping: Literal["component", "radial"] = "component",
         branch_horizon: int = 1,
-        branch_continuation: Literal["hold", "baseline"] = "hold",
+        branch_continuation: Literal["hold", "baseline", "policy"] = "hold",
         branch_hold: int = 1,
         move_candidates: Literal["all", "sample"] | None = None,
         ent_coef: float = 0.0,
@@ -487,7 +489,10 @@ class BatchMeanREINFORCE(ActorOnlyAlgorithm):
                     "branch_horizon > 1 needs a VecEnv whose score_actions takes horizon, gamma and "
                     "continuation (sb3_robosoccer.make_vec_env)"
                 )
-            multi = dict(horizon=self.branch_horizon, gamma=self.gamma, continuation=self.branch_continuation)
+            continuation: Any = self.branch_continuation
+            if continuation == "policy":
+                continuation = self._policy_continuation
+            multi = dict(horizon=self.branch_horizon, gamma=self.gamma, continuation=continuation)
             if self.branch_hold > 1:  # only then: VecEnvs without the keyword keep working
                 multi["hold"] = self.branch_hold
         if callable(batched) and chosen is not None and getattr(env, "scores_with_chosen", False):
@@ -504,6 +509,15 @@ class BatchMeanREINFORCE(ActorOnlyAlgorithm):
         if rewards.shape != actions.shape[:2]:
             raise ValueError(f"score_actions returned shape {rewards.shape}, expected {actions.shape[:2]}")
         return rewards
+
+    def _policy_continuation(self, obs: np.ndarray) -> np.ndarray:
+        """``branch_continuation="policy"``: the current policy's actions (drawn from it, as
+        the env would be played on) for the controlled agent's observations in the branch
+        copies; the env's own observations, unnormalized."""
+        with th.no_grad():
+            tensor = th.as_tensor(np.asarray(obs, dtype=np.float32), device=self.device)
+            actions = self.policy._predict(tensor, deterministic=False)
+        return self._env_actions(actions.cpu().numpy())
 
     # -- rollouts ----------------------------------------------------------------------
     def collect_rollouts(
