@@ -24,8 +24,10 @@ It is trained by :class:`~sb3_robosoccer.dagger.DAgger` (``policy: HeadingChoice
 by cross-entropy onto the move nearest the expert's label
 (:meth:`HeadingChoicePolicy.imitation_loss`); with ``expert: greedy``
 (:class:`~sb3_robosoccer.planners.greedy.GreedyPolicy` over the same headings) every
-label is exactly one of the moves. It has no value function and no Gaussian, so PPO and
-BatchMeanREINFORCE do not train it. ``save``/``load``/``predict`` are SB3's; the fast
+label is exactly one of the moves. :class:`~sb3_robosoccer.reinforce.BatchMeanREINFORCE`
+trains it from reward alone, as a categorical policy over its moves (every move scored
+from the same state). It has no value function and no Gaussian, so PPO does not train it.
+``save``/``load``/``predict`` are SB3's; the fast
 numpy path (:class:`~sb3_robosoccer.agents.inference.FastPolicy`) does not cover it, and team
 evaluation uses ``predict``, which runs in blocks of :data:`INFERENCE_ENTITIES` entity slots.
 
@@ -207,6 +209,11 @@ class HeadingChoicePolicy(BasePolicy):
     #: slots of 13), not only its observation space's: evaluation shows it every entity of
     #: the domain it runs on (:func:`~sb3_robosoccer.agents.adapters.domain_for_model`).
     any_entity_slots = True
+
+    @property
+    def n_moves(self) -> int:
+        """How many moves it chooses among: the straight line and the H headings."""
+        return self.headings + 1
 
     def obs_to_tensor(self, observation: Any) -> tuple[PyTorchObs, bool]:
         """SB3's, and also ``(n, 13 + 13 S)`` batches of any slot count ``S >= 1`` (the
