@@ -52,7 +52,7 @@ import threading
 import time
 import zipfile
 from collections.abc import Callable, Sequence
-from concurrent.futures import ThreadPoolExecutor
+from concurrent.futures import ThreadPoolExecutor, as_completed
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -803,7 +803,6 @@ def row29_failed_trial() -> Case:
 
         trials = pd.read_csv(out / "trials.csv") if (out / "trials.csv").exists() else None
         failed = 0 if trials is None else int((trials["status"] != "ok").sum())
-        attempts = first.err.count("obs_huge")
         ok = first.rc == 1 and failed == 1
         why = f"rc {first.rc}, {failed} failed trial(s) in trials.csv; stderr: {short(first.err_lines()[-1])}"
         results.append(Result("first run", CLEAN if ok else DEFECT, why, first.wall))
@@ -811,7 +810,7 @@ def row29_failed_trial() -> Case:
         ran = re.search(r"ran (\d+) trials", rerun.out)
         ok = rerun.rc == 1 and ran is not None and ran.group(1) == "1" and "Traceback" not in rerun.text
         why = f"rc {rerun.rc}, ran {ran.group(1) if ran else '?'} trial(s) (expected: only the failed one)"
-        results.append(Result("rerun", CLEAN if ok else DEFECT, why + f"; {attempts} mentions", rerun.wall))
+        results.append(Result("rerun", CLEAN if ok else DEFECT, why, rerun.wall))
         return results
 
     return Case(29, "sweep grid {domain: [simple, y/obs_huge.yaml]}, retries 1, rerun", fn, count=2)
@@ -2157,6 +2156,16 @@ def main(argv: Sequence[str] | None = None) -> int:
     lock = threading.Lock()
     start = time.monotonic()
 
+    command = "python benchmarks/audit_replay.py " + " ".join(sys.argv[1:] if argv is None else argv)
+    kept: list[Done] = []
+    earlier: list[str] = []
+    if args.merge:
+        replayed = {row for c in cases + [d.case for d in skipped] for row in (c.row, *c.also)}
+        kept, earlier = earlier_results(args.results, replayed)
+
+    def write(note: str) -> tuple[int, int, int, int]:
+        return write_reports(done + kept, args.results, [*earlier, f"{command.strip()}  # {note}"])
+
     def report(d: Done) -> None:
         with lock:
             done.append(d)
@@ -2164,28 +2173,24 @@ def main(argv: Sequence[str] | None = None) -> int:
                 counter[0] += 1
                 print(
                     f"[{counter[0]:3d}/{total}] row {r.row or d.case.row:2d} {r.case}: {r.verdict}: "
-                    f"{short(r.reason, 150)}"
-                    f" ({r.seconds:.0f} s)",
+                    f"{short(r.reason, 150)} ({r.seconds:.0f} s)",
                     flush=True,
                 )
+            # the reports so far, so that a run cut short still leaves its results
+            write(
+                f"in progress: {counter[0]} of {total} inputs after {(time.monotonic() - start) / 60:.1f} min"
+            )
 
     indexed = list(enumerate(cases))
     with ThreadPoolExecutor(max_workers=args.jobs) as pool:
         futures = [pool.submit(run_case, c, i, work, fixtures) for i, c in indexed if not c.solo]
-        for future in futures:
+        for future in as_completed(futures):
             report(future.result())
     for i, c in indexed:
         if c.solo:
             report(run_case(c, i, work, fixtures))
     wall = time.monotonic() - start
-    command = "python benchmarks/audit_replay.py " + " ".join(sys.argv[1:] if argv is None else argv)
-    commands = [f"{command.strip()}  # {wall / 60:.1f} min"]
-    if args.merge:
-        replayed = {row for c in cases + [d.case for d in skipped] for row in (c.row, *c.also)}
-        kept, earlier = earlier_results(args.results, replayed)
-        done += kept
-        commands = earlier + commands
-    tried, clean, defect, skip = write_reports(done, args.results, commands)
+    tried, clean, defect, skip = write(f"{wall / 60:.1f} min")
     print(
         f"\n{tried} tried, {clean} clean, {defect} defects, {skip} skipped in {wall / 60:.1f} min;"
         f" wrote {args.results / 'replay.csv'}, {args.results / 'cases.csv'}, {args.results / 'README.md'}"
@@ -2193,7 +2198,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     for d in sorted(done, key=lambda d: d.case.row):
         for r in d.results:
             if r.verdict == DEFECT:
-                print(f"  defect row {d.case.row} {r.case}: {short(r.reason, 200)}")
+                print(f"  defect row {r.row or d.case.row} {r.case}: {short(r.reason, 200)}")
     if args.work is None and not args.keep:
         shutil.rmtree(work, ignore_errors=True)
     return 0
