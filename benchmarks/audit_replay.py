@@ -1309,7 +1309,8 @@ def interrupted_eval(
 
     def once(ctx: Context, t: float, k: int) -> Result:
         out = ctx.dir / "out" / "int" / f"{name}_{k}"
-        base = ["--seeds", "10", "--problems", "3"] if "--problems" not in args else ["--seeds", "10"]
+        base = [] if "--problems" in args else ["--problems", "3"]
+        base += [] if "--seeds" in args else ["--seeds", "10"]
         r = ctx.start("eval", *args, *base, "--out", str(out.relative_to(ctx.dir)), "--no-progress")
         time.sleep(t)
         if not r.alive():
@@ -1729,19 +1730,25 @@ def row61_train_kill_resume() -> Case:
             import pandas as pd
 
             progress = pd.read_csv(run_dir / "progress.csv")
-            column = next((c for c in progress.columns if c.endswith("iterations")), None)
-            same = whole.rc == 0 and _weights(run_dir) == _weights(ctx.dir / "out" / "whole")
+            reference = pd.read_csv(ctx.dir / "out" / "whole" / "progress.csv") if whole.rc == 0 else None
             problems = []
-            if progress.duplicated().any():
-                problems.append("progress.csv repeats a row")
-            if column and not progress[column].is_monotonic_increasing:
-                problems.append(f"{column} restarts")
-            if column and progress[column].duplicated().any():
-                problems.append(f"{column} repeats")
-            if not same:
-                problems.append("weights differ from an uninterrupted run")
+            if reference is None:
+                problems.append(f"the uninterrupted run failed: {judge_runs(whole)[1]}")
+            else:
+                column = "time/iterations"
+                if set(progress.columns) != set(reference.columns):
+                    problems.append("progress.csv has other columns than an uninterrupted run's")
+                elif column in progress and list(progress[column]) != list(reference[column]):
+                    problems.append(
+                        f"{column} {short(str(list(progress[column])), 80)} differs from an uninterrupted "
+                        f"run's {short(str(list(reference[column])), 80)}"
+                    )
+                if _weights(run_dir) != _weights(ctx.dir / "out" / "whole"):
+                    problems.append("weights differ from an uninterrupted run")
             verdict = DEFECT if problems else CLEAN
-            reason = "; ".join(problems) or "resumed; progress.csv consistent; weights identical"
+            reason = "; ".join(problems) or (
+                "resumed; progress.csv rows as an uninterrupted run's; weights identical"
+            )
         return [Result("SIGKILL + --resume", verdict, reason, resumed.wall + whole.wall)]
 
     return Case(61, "train 3000 steps, SIGKILL after 2 checkpoints, --resume", fn, solo=True)
@@ -1803,7 +1810,8 @@ def row62_train_faults() -> Case:
                 verdict, reason = judge_runs(p, [copy / "model.zip"])
                 reason = "resumed from the checkpoint before: " + reason
             else:
-                verdict, reason = judge_error(p, None, None, needs=[last[-1].name])
+                # the checkpoint is the pair step_N.zip + step_N.state.pkl: naming either will do
+                verdict, reason = judge_error(p, None, None, needs=[last[-1].name.split(".")[0]])
             results.append(Result(f"truncated checkpoint {suffix}", verdict, reason, p.wall))
         r = ctx.start(*args, "--out", "out/sigint")
         wait_for(lambda: (ctx.dir / "out/sigint/checkpoints").exists() or not r.alive(), RUN_TIMEOUT, 0.1)
@@ -1819,12 +1827,14 @@ def row62_train_faults() -> Case:
         return results
 
     return Case(
-        62, "train SIGKILL at 3/5/6 s; truncated .zip / .pkl; SIGINT + resume", fn, count=5, solo=True
+        62, "train SIGKILL at 3/5/6 s; truncated .zip / .pkl; SIGINT + resume", fn, count=6, solo=True
     )
 
 
 def row63_eval_sigint() -> list[Case]:
-    big = ["--domain", "large", "--policy", "baseline", "--problems", "3000"]
+    # the embedded model on 3 x 3000 problems of the large domain: still running at 14 s
+    # (the baseline finishes 3000 problems in a few seconds)
+    big = ["--domain", "large", "--policy", "model", "--seeds", "10,11,12", "--problems", "3000"]
     cases = [
         interrupted_eval(63, "sigint_9_14", big, (9, 14)),
         interrupted_eval(63, "sigint_11_traj", [*big, "--trajectories"], 11),

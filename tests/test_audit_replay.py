@@ -50,7 +50,7 @@ def test_every_audit_row_has_its_inputs(replay):
         for row in case.also:
             counts[row] = counts.get(row, 0) + 1
     assert sorted(counts) == list(range(1, 67))
-    assert (counts[1], counts[25], counts[44], counts[51], counts[54]) == (8, 21, 23, 22, 25)
+    assert (counts[1], counts[25], counts[44], counts[51], counts[54], counts[62]) == (8, 21, 23, 22, 25, 6)
 
 
 def test_two_rows_replayed_through_the_script(replay, tmp_path, capsys):
