@@ -908,8 +908,8 @@ def row32_not_a_sweep_folder() -> Case:
 # -- Ray and the network -------------------------------------------------------------------------
 
 
-def ray_installed() -> bool:
-    return run([sys.executable, "-c", "import ray"], ROOT, 120, memory=False).rc == 0
+def ray_installed(folder: Path) -> bool:
+    return run([sys.executable, "-c", "import ray"], folder, 120, memory=False).rc == 0
 
 
 class SlowTCP:
@@ -2138,10 +2138,12 @@ def main(argv: Sequence[str] | None = None) -> int:
             )
         print(f"{sum(c.count for c in cases)} inputs in {len(cases)} cases")
         return 0
+    work = args.work or Path(tempfile.mkdtemp(prefix="audit_replay_"))
+    work.mkdir(parents=True, exist_ok=True)
     skipped: list[Done] = []
     if args.skip_ray:
         why = "left out (--skip-ray)"
-    elif any(c.ray for c in cases) and not ray_installed():
+    elif any(c.ray for c in cases) and not ray_installed(work):
         why = "Ray is not installed (pip install -e '.[distributed]')"
     else:
         why = ""
@@ -2151,8 +2153,6 @@ def main(argv: Sequence[str] | None = None) -> int:
             results = [Result(f"{c.name} #{i + 1}", SKIPPED, why, row=rows_of[i]) for i in range(c.count)]
             skipped.append(Done(c, results))
         cases = [c for c in cases if not c.ray]
-    work = args.work or Path(tempfile.mkdtemp(prefix="audit_replay_"))
-    work.mkdir(parents=True, exist_ok=True)
     fixtures = Fixtures(work)
     total = sum(c.count for c in cases)
     print(
