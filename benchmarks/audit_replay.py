@@ -1248,7 +1248,6 @@ def rows_planners() -> list[Case]:
         for n, o in options.items()
     ]
     for name, policy, option in [
-        ("on_baseline", "baseline", "candidates=5"),
         ("orca_horizon_0", "orca", "time_horizon=0"),
         ("orca_horizon_m1", "orca", "time_horizon=-1"),
         ("orca_chasers", "orca", "chasers=maybe"),
@@ -1257,6 +1256,10 @@ def rows_planners() -> list[Case]:
     ]:
         args = ["--domain", "dynamic", "--policy", policy, "--planner-option", option]
         cases.append(planner_case(44, name, args, "error", rcs=(2,), hint=True))
+    # --planner-option without a planner is a flag given without the flag it goes with: exit
+    # status 1, naming it, as every such pair of flags (docs/cli.md, "Bad input")
+    args = ["--domain", "dynamic", "--policy", "baseline", "--planner-option", "candidates=5"]
+    cases.append(planner_case(44, "on_baseline", args, "error", rcs=(1,)))
     cases.append(
         planner_case(45, "candidates_1e6", [*mpc, "--planner-option", "candidates=1000000"], "error")
     )

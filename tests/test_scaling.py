@@ -229,3 +229,12 @@ def test_cli_bad_inputs_are_one_line_errors(tmp_path, args, message):
     assert result.exit_code != 0
     assert message in result.output and len(result.output.strip().splitlines()) == 1, result.output
     assert not (tmp_path / "bad" / "scaling.csv").exists()
+
+
+def test_a_cell_too_large_for_the_memory_is_skipped_with_the_reason():
+    from sb3_robosoccer.experiments.scaling import scaling_grid
+
+    cells = scaling_grid("agile", [1, 100000], [5], [], seeds=[10], problems=2)
+    assert [c.domain.name for c in cells] == ["agile_a1_o5", "agile_a100000_o5"]
+    assert cells[0].skipped == "" and (cells[1].domain.n_agents, cells[1].domain.n_obstacles) == (100000, 5)
+    assert "GB of memory" in cells[1].skipped

@@ -181,18 +181,29 @@ def scaling_grid(
             f"cells, more than the {SCALING_MAX_CELLS:,} a scaling grid may have; give fewer counts"
         )
     base = load_domain(base_domain)
-    cells = [
-        ScalingCell(base.replace(n_agents=a, n_obstacles=o, name=f"{base.name}_a{a}_o{o}"))
-        for a in agents
-        for o in opponents
-    ]
+    cells = [_grid_cell(base, a, o) for a in agents for o in opponents]
     cells += [ScalingCell(load_domain(d), in_grid=False) for d in extra]
     names = [c.domain.name for c in cells]
     if len(set(names)) != len(names):
         raise ValueError(f"two cells share a domain name: {', '.join(names)}")
     if seeds is not None:
-        cells = [dataclasses.replace(c, skipped=_generation_error(c.domain, seeds, problems)) for c in cells]
+        cells = [
+            dataclasses.replace(c, skipped=c.skipped or _generation_error(c.domain, seeds, problems))
+            for c in cells
+        ]
     return cells
+
+
+def _grid_cell(base: DomainConfig, agents: int, opponents: int) -> ScalingCell:
+    """The grid's cell of these counts; one whose domain is refused (a world too large for
+    the memory) keeps its counts and is skipped with the reason, as one whose problems
+    cannot be placed."""
+    name = f"{base.name}_a{agents}_o{opponents}"
+    try:
+        return ScalingCell(base.replace(n_agents=agents, n_obstacles=opponents, name=name))
+    except DomainError as exc:
+        unbuilt = dataclasses.replace(base, n_agents=agents, n_obstacles=opponents, name=name)
+        return ScalingCell(unbuilt, skipped=str(exc))
 
 
 def _file_label(text: str) -> str:
