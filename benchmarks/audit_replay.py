@@ -1412,12 +1412,13 @@ def scaling_grid_ctrl_c() -> Case:
         )
         time.sleep(30)
         if not r.alive():
+            # 40,000 cells are more than a scaling grid may have: refused up front in one
+            # line, with nothing written, is what a bounded grid should give
             p = r.wait(1)
-            return [
-                Result(
-                    "200x200", DEFECT if p.rc == 0 else SKIPPED, f"ended before Ctrl-C (rc {p.rc})", p.wall
-                )
-            ]
+            if p.rc == 0:
+                return [Result("200x200", DEFECT, "finished before Ctrl-C (rc 0)", p.wall)]
+            verdict, reason = judge_error(p, None, tree(out), rcs=(1, 2))
+            return [Result("200x200", verdict, "refused before Ctrl-C: " + reason, p.wall)]
         r.signal(signal.SIGINT)
         p = r.wait(120)
         verdict, reason = judge_error(p, None, tree(out), rcs=(130,))
