@@ -1,39 +1,22 @@
 """Print a Markdown table of a summary.csv (means over every seed): the README's tables.
 
 python scripts/results_table.py results/paper/summary.csv
+
+The table is :func:`results_tables.summary_table`'s, the one ``results_tables.py`` writes.
 """
 
 from __future__ import annotations
 
 import sys
+from pathlib import Path
 
-import pandas as pd
+sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-METRICS = {
-    "targets_reached": "targets reached",
-    "collisions": "collisions",
-    "score": "score",
-    "success": "success",
-}
+from results_tables import summary_table  # noqa: E402
 
 
 def main(path: str) -> int:
-    summary = pd.read_csv(path, dtype={"seed": str})
-    pooled = summary.seed.isna() | (summary.seed == "all")  # "all": files written before the typed seed
-    overall = summary[pooled & summary.metric.isin(METRICS)].copy()
-    order = {d: i for i, d in enumerate(["simple", "dynamic", "large"])}
-    overall["_d"] = overall.domain.map(order).fillna(len(order))
-    overall["_p"] = overall.policy.eq("baseline")
-    overall = overall.sort_values(["_d", "_p", "policy"], kind="stable")
-    print("| domain | policy | " + " | ".join(METRICS.values()) + " |")
-    print("|---|---|" + "---:|" * len(METRICS))
-    for (domain, policy), group in overall.groupby(["domain", "policy"], sort=False):
-        cells = []
-        for metric in METRICS:
-            row = group[group.metric == metric].iloc[0]
-            half = (row.ci95_high - row.ci95_low) / 2
-            cells.append(f"{row['mean']:.2f} ± {half:.2f}" if half == half else f"{row['mean']:.2f}")
-        print(f"| {domain} | {policy} | " + " | ".join(cells) + " |")
+    print(summary_table(Path(path)), end="")
     return 0
 
 

@@ -29,7 +29,7 @@ from sb3_robosoccer.cli.options import (
     progress_bar,
 )
 from sb3_robosoccer.common.fileio import check_folder
-from sb3_robosoccer.evaluation.report import EVAL_FILES, Report, timing_lines, tracker_line
+from sb3_robosoccer.evaluation.report import EVAL_FILES, Report, report_files, timing_lines, tracker_line
 from sb3_robosoccer.sim.domains import DomainConfig, load_domain
 
 __all__ = ["choose_policy", "compare_baseline", "eval_", "render"]
@@ -240,8 +240,7 @@ def eval_(
     if stochastic and policy is not PolicyKind.model and policy is not PolicyKind.untrained:
         raise CliError("--stochastic goes with --policy model or untrained")
     out = out or Path("results") / "eval" / domain.name
-    names = ["episodes.csv", "summary.csv", "timing.csv"] + (["trajectories.csv"] if trajectories else [])
-    with output_folder(out, names, known=EVAL_FILES, force=force) as folder:
+    with output_folder(out, report_files(trajectories), known=EVAL_FILES, force=force) as folder:
         chosen = choose_policy(
             policy,
             model,
@@ -287,8 +286,7 @@ def compare_baseline(
     if policy is PolicyKind.baseline:
         raise CliError("--policy baseline: the baseline is what the policy is compared with; choose another")
     out = out or Path("results") / "compare" / domain.name
-    names = ["episodes.csv", "paired.csv", "summary.csv", "timing.csv"]
-    with output_folder(out, names, known=EVAL_FILES, force=force) as folder:
+    with output_folder(out, report_files(paired=True), known=EVAL_FILES, force=force) as folder:
         trained = choose_policy(
             policy,
             model,

@@ -9,7 +9,7 @@ written with :meth:`Report.write` and shown (by the CLI, or a notebook) from
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -27,6 +27,7 @@ from sb3_robosoccer.evaluation.runner import run_policies
 
 __all__ = [
     "EVAL_FILES",
+    "report_files",
     "Report",
     "comparison_report",
     "evaluation_report",
@@ -39,6 +40,13 @@ __all__ = [
 EVAL_FILES = ["episodes.csv", "paired.csv", "summary.csv", "timing.csv", "trajectories.csv"]
 
 Progress = Callable[[int, int], None]
+
+
+def report_files(trajectories: bool = False, paired: bool = False) -> list[str]:
+    """The files of an evaluation (``paired``: beside a reference, as compare-baseline)."""
+    if paired:
+        return ["episodes.csv", "paired.csv", "summary.csv", "timing.csv"]
+    return ["episodes.csv", "summary.csv", "timing.csv"] + (["trajectories.csv"] if trajectories else [])
 
 
 def fmt(value: float) -> str:
@@ -68,14 +76,11 @@ class Report:
     paired: pd.DataFrame | None = None
     differences: pd.DataFrame | None = None
     reference: str | None = None
-    files: list[str] = field(init=False)
 
-    def __post_init__(self) -> None:
-        if self.reference is None:
-            self.files = ["episodes.csv", "summary.csv", "timing.csv"]
-            self.files += ["trajectories.csv"] if self.trajectories is not None else []
-        else:
-            self.files = ["episodes.csv", "paired.csv", "summary.csv", "timing.csv"]
+    @property
+    def files(self) -> list[str]:
+        """The names of the files :meth:`write` writes (:func:`report_files`)."""
+        return report_files(self.trajectories is not None, self.reference is not None)
 
     def tables(self) -> dict[str, pd.DataFrame]:
         """Each file's table, in :attr:`files` order."""

@@ -191,9 +191,8 @@ class BatchMeanREINFORCE(ActorOnlyAlgorithm):
             seed=seed,
             device=device,
         )
-        # Resolved in _setup_model, once the policy tells whether it chooses among moves.
-        self._n_action_samples_given = None if n_action_samples is None else int(n_action_samples)
-        self.n_action_samples = DEFAULT_SAMPLES if n_action_samples is None else int(n_action_samples)
+        # None is resolved in _setup_model, once the policy tells whether it chooses among moves.
+        self.n_action_samples: int | None = None if n_action_samples is None else int(n_action_samples)
         self.move_candidates = move_candidates
         self.advantage = advantage
         self.normalize_advantage = normalize_advantage
@@ -261,6 +260,7 @@ class BatchMeanREINFORCE(ActorOnlyAlgorithm):
                     "move_candidates goes with a policy that chooses among a finite set of moves "
                     f"(HeadingChoicePolicy), not {type(self.policy).__name__}"
                 )
+            self.n_action_samples = self.n_action_samples or DEFAULT_SAMPLES
             return
         if self.advantage != "branch":
             raise ValueError(
@@ -269,15 +269,16 @@ class BatchMeanREINFORCE(ActorOnlyAlgorithm):
             )
         self.move_candidates = self.move_candidates or "all"
         n_moves = int(self.policy.n_moves)  # type: ignore[union-attr]
-        given = getattr(self, "_n_action_samples_given", self.n_action_samples)
-        if self.move_candidates == "all":
-            if given is not None and given != n_moves:
-                raise ValueError(
-                    f"move_candidates='all' scores every one of the policy's {n_moves} moves: leave "
-                    f"n_action_samples unset (or {n_moves}), got {given}; or draw K moves with "
-                    "move_candidates='sample'"
-                )
-            self.n_action_samples = n_moves
+        if self.move_candidates == "sample":
+            self.n_action_samples = self.n_action_samples or DEFAULT_SAMPLES
+            return
+        if self.n_action_samples not in (None, n_moves):
+            raise ValueError(
+                f"move_candidates='all' scores every one of the policy's {n_moves} moves: leave "
+                f"n_action_samples unset (or {n_moves}), got {self.n_action_samples}; or draw K moves "
+                "with move_candidates='sample'"
+            )
+        self.n_action_samples = n_moves
 
     def set_random_seed(self, seed: int | None = None) -> None:
         """Seed Python, numpy, torch, the env, and the choice of the continuing action."""
