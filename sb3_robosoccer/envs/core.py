@@ -54,6 +54,7 @@ from sb3_robosoccer.sim.world import (
     World,
     WorldState,
     pursuit_rewards,
+    score_branches,
     score_first_agent,
     transition,
 )
@@ -84,6 +85,7 @@ __all__ = [
     "opponent_actions",
     "render_with_trails",
     "score_controlled",
+    "score_copies",
     "step_controlled",
     "step_infos",
     "team_results",
@@ -328,6 +330,11 @@ def score_controlled(
     as the MPC reference's held headings, :class:`~sb3_robosoccer.planners.MPCPolicy`; or
     a policy, a callable from agent 0's observations (B K, D) in the copies to its
     actions (B K, 2)); a copy stops counting once its episode ends. Nothing is committed.
+
+    The held and baseline continuations share one roll of the world among the copies
+    (:func:`~sb3_robosoccer.sim.world.score_branches`, unless the opponents are external);
+    a policy continuation steps the copies (:func:`score_copies`). Both give the same
+    numbers as stepping the copies.
     """
     policy = continuation if callable(continuation) else None
     if (
@@ -339,7 +346,6 @@ def score_controlled(
             "horizon must be >= 1, continuation hold, baseline or a policy and hold in [1, horizon], "
             f"got {horizon}, {continuation!r}, {hold}"
         )
-    B, K = actions.shape[:2]
     if horizon == 1:  # one move of the world, K evaluations of agent 0: score_first_agent
         return score_first_agent(
             world.config,
@@ -348,6 +354,25 @@ def score_controlled(
             baseline_actions(world.state),
             opponent_actions(world.config, world.state),
         )
+    if policy is None and world.config.obstacle_control != "external":  # one shared roll
+        return score_branches(world.config, world.state, actions, horizon, gamma, continuation, hold)
+    return score_copies(world, actions, horizon, gamma, continuation, hold)
+
+
+def score_copies(
+    world: World,
+    actions: np.ndarray,
+    horizon: int,
+    gamma: float = 1.0,
+    continuation: str | Callable[[np.ndarray], np.ndarray] = "hold",
+    hold: int = 1,
+) -> np.ndarray:
+    """:func:`score_controlled` by brute force: h :func:`~sb3_robosoccer.sim.world.transition` s
+    of a copy of every world per candidate (B K worlds). The route for a policy
+    continuation and for external opponents, and the reference that
+    :func:`~sb3_robosoccer.sim.world.score_branches` matches bit for bit."""
+    policy = continuation if callable(continuation) else None
+    B, K = actions.shape[:2]
     state = world.state.repeat(K)
     held = np.asarray(actions, dtype=np.float64).reshape(B * K, 2)
     total, live, discount = np.zeros(B * K), np.ones(B * K, dtype=bool), 1.0

@@ -66,6 +66,8 @@ __all__ = [
     "observe_worlds_parallel",
     "over_worlds",
     "place_discs",
+    "score_branches_worlds",
+    "score_branches_worlds_parallel",
     "score_first_worlds",
     "score_first_worlds_parallel",
     "step_worlds",
@@ -309,6 +311,105 @@ def _move_external(
 
 
 @njit(cache=True, inline="always")
+def _move_obstacle(
+    b: int,
+    o: int,
+    agent_pos: np.ndarray,
+    agent_history: np.ndarray,
+    in_play: np.ndarray,
+    obstacle_pos: np.ndarray,
+    obstacle_kind: np.ndarray,
+    obstacle_chases: np.ndarray,
+    obstacle_step: np.ndarray,
+    obstacle_vel: np.ndarray,
+    waypoints: np.ndarray,
+    waypoint: np.ndarray,
+    delay: int,
+    turn: float,
+    turn_cos: float,
+    turn_sin: float,
+    turn_reach: float,
+    noise: float,
+    lead: float,
+    length: float,
+    width: float,
+    seed: int,
+    problem: int,
+    t: int,
+    obstacle_actions: np.ndarray,
+    new_obstacle_pos: np.ndarray,
+    new_obstacle_vel: np.ndarray,
+    new_waypoint: np.ndarray,
+) -> None:
+    """Opponent ``o`` of world ``b`` by its motion (:func:`_move_obstacles`)."""
+    P = waypoints.shape[2]
+    ox, oy = obstacle_pos[b, o, 0], obstacle_pos[b, o, 1]
+    kind = obstacle_kind[b, o]
+    step = obstacle_step[b, o]
+    new_waypoint[b, o] = waypoint[b, o]
+    if kind == MOTION_EXTERNAL:
+        _move_external(b, o, in_play, obstacle_pos, obstacle_chases, step, obstacle_actions, length,
+                       width, new_obstacle_pos, new_obstacle_vel)  # fmt: skip
+        return
+    moving = kind != MOTION_STATIC
+    ax, ay = ox, oy
+    if kind == MOTION_CHASE or kind == MOTION_INTERCEPT:
+        c = obstacle_chases[b, o]
+        moving = in_play[c]
+        if delay == 0:
+            ax, ay = agent_pos[b, c, 0], agent_pos[b, c, 1]
+        else:
+            ax, ay = agent_history[b, delay - 1, c, 0], agent_history[b, delay - 1, c, 1]
+        if kind == MOTION_INTERCEPT:
+            # Constant-velocity lead: the aim point's last displacement, for the
+            # time the interceptor needs to get there (at most ``lead`` steps).
+            vx = ax - agent_history[b, delay, c, 0]
+            vy = ay - agent_history[b, delay, c, 1]
+            d0 = math.sqrt((ax - ox) ** 2 + (ay - oy) ** 2)
+            tau = min(d0 / step, lead) if step > 0 else 0.0
+            ax, ay = ax + vx * tau, ay + vy * tau
+    elif kind == MOTION_PATROL:
+        # Toward the current point; one within reach (a step, or with a turn rate the
+        # radius of the tightest turn) is reached this step: the next one is next.
+        w = waypoint[b, o]
+        ax, ay = waypoints[b, o, w, 0], waypoints[b, o, w, 1]
+        reach = max(step, step * turn_reach)
+        if math.sqrt((ax - ox) ** 2 + (ay - oy) ** 2) <= reach:
+            new_waypoint[b, o] = (w + 1) % P
+    nx, ny = ox, oy
+    if moving:
+        dx, dy = ax - ox, ay - oy
+        d = math.sqrt(dx * dx + dy * dy)
+        if d > 0:
+            if turn < 0 and noise == 0:
+                frac = min(step, d) / d
+                nx, ny = ox + dx * frac, oy + dy * frac
+            else:
+                ux, uy = dx / d, dy / d
+                if noise > 0:  # turn the heading by a normal angle
+                    eps = noise * _normal(seed, problem, t, STREAM_OBSTACLE_HEADING, o, 0)
+                    ce, se = math.cos(eps), math.sin(eps)
+                    ux, uy = ux * ce - uy * se, ux * se + uy * ce
+                px, py = obstacle_vel[b, o, 0], obstacle_vel[b, o, 1]
+                pn = math.sqrt(px * px + py * py)  # 0 also for a subnormal displacement
+                if turn >= 0 and pn > 0:
+                    # More than ``turn`` from the last heading: turn by ``turn``, toward it.
+                    qx, qy = px / pn, py / pn
+                    if qx * ux + qy * uy < turn_cos:
+                        sign = 1.0 if qx * uy - qy * ux >= 0 else -1.0
+                        ux = qx * turn_cos - sign * qy * turn_sin
+                        uy = sign * qx * turn_sin + qy * turn_cos
+                L = min(step, d)
+                nx, ny = ox + L * ux, oy + L * uy
+            nx = min(max(nx, 0.0), length)
+            ny = min(max(ny, 0.0), width)
+    new_obstacle_pos[b, o, 0] = nx
+    new_obstacle_pos[b, o, 1] = ny
+    new_obstacle_vel[b, o, 0] = nx - ox
+    new_obstacle_vel[b, o, 1] = ny - oy
+
+
+@njit(cache=True, inline="always")
 def _move_obstacles(
     b: int,
     agent_pos: np.ndarray,
@@ -347,73 +448,13 @@ def _move_obstacles(
     mover steps ``min(step, d) / d`` of the way to its aim point: the paper's chase,
     bit for bit.
     """
-    O = obstacle_kind.shape[1]
-    P = waypoints.shape[2]
-    for o in range(O):
-        ox, oy = obstacle_pos[b, o, 0], obstacle_pos[b, o, 1]
-        kind = obstacle_kind[b, o]
-        step = obstacle_step[b, o]
-        new_waypoint[b, o] = waypoint[b, o]
-        if kind == MOTION_EXTERNAL:
-            _move_external(b, o, in_play, obstacle_pos, obstacle_chases, step, obstacle_actions, length,
-                           width, new_obstacle_pos, new_obstacle_vel)  # fmt: skip
-            continue
-        moving = kind != MOTION_STATIC
-        ax, ay = ox, oy
-        if kind == MOTION_CHASE or kind == MOTION_INTERCEPT:
-            c = obstacle_chases[b, o]
-            moving = in_play[c]
-            if delay == 0:
-                ax, ay = agent_pos[b, c, 0], agent_pos[b, c, 1]
-            else:
-                ax, ay = agent_history[b, delay - 1, c, 0], agent_history[b, delay - 1, c, 1]
-            if kind == MOTION_INTERCEPT:
-                # Constant-velocity lead: the aim point's last displacement, for the
-                # time the interceptor needs to get there (at most ``lead`` steps).
-                vx = ax - agent_history[b, delay, c, 0]
-                vy = ay - agent_history[b, delay, c, 1]
-                d0 = math.sqrt((ax - ox) ** 2 + (ay - oy) ** 2)
-                tau = min(d0 / step, lead) if step > 0 else 0.0
-                ax, ay = ax + vx * tau, ay + vy * tau
-        elif kind == MOTION_PATROL:
-            # Toward the current point; one within reach (a step, or with a turn rate the
-            # radius of the tightest turn) is reached this step: the next one is next.
-            w = waypoint[b, o]
-            ax, ay = waypoints[b, o, w, 0], waypoints[b, o, w, 1]
-            reach = max(step, step * turn_reach)
-            if math.sqrt((ax - ox) ** 2 + (ay - oy) ** 2) <= reach:
-                new_waypoint[b, o] = (w + 1) % P
-        nx, ny = ox, oy
-        if moving:
-            dx, dy = ax - ox, ay - oy
-            d = math.sqrt(dx * dx + dy * dy)
-            if d > 0:
-                if turn < 0 and noise == 0:
-                    frac = min(step, d) / d
-                    nx, ny = ox + dx * frac, oy + dy * frac
-                else:
-                    ux, uy = dx / d, dy / d
-                    if noise > 0:  # turn the heading by a normal angle
-                        eps = noise * _normal(seed, problem, t, STREAM_OBSTACLE_HEADING, o, 0)
-                        ce, se = math.cos(eps), math.sin(eps)
-                        ux, uy = ux * ce - uy * se, ux * se + uy * ce
-                    px, py = obstacle_vel[b, o, 0], obstacle_vel[b, o, 1]
-                    pn = math.sqrt(px * px + py * py)  # 0 also for a subnormal displacement
-                    if turn >= 0 and pn > 0:
-                        # More than ``turn`` from the last heading: turn by ``turn``, toward it.
-                        qx, qy = px / pn, py / pn
-                        if qx * ux + qy * uy < turn_cos:
-                            sign = 1.0 if qx * uy - qy * ux >= 0 else -1.0
-                            ux = qx * turn_cos - sign * qy * turn_sin
-                            uy = sign * qx * turn_sin + qy * turn_cos
-                    L = min(step, d)
-                    nx, ny = ox + L * ux, oy + L * uy
-                nx = min(max(nx, 0.0), length)
-                ny = min(max(ny, 0.0), width)
-        new_obstacle_pos[b, o, 0] = nx
-        new_obstacle_pos[b, o, 1] = ny
-        new_obstacle_vel[b, o, 0] = nx - ox
-        new_obstacle_vel[b, o, 1] = ny - oy
+    for o in range(obstacle_kind.shape[1]):
+        _move_obstacle(
+            b, o, agent_pos, agent_history, in_play, obstacle_pos, obstacle_kind, obstacle_chases,
+            obstacle_step, obstacle_vel, waypoints, waypoint, delay, turn, turn_cos, turn_sin,
+            turn_reach, noise, lead, length, width, seed, problem, t, obstacle_actions,
+            new_obstacle_pos, new_obstacle_vel, new_waypoint,
+        )  # fmt: skip
 
 
 @njit(cache=True, inline="always")
@@ -460,7 +501,8 @@ def _agent_events(
 ) -> tuple[float, bool, bool, float, int]:
     """The events of agent ``a`` of world ``b`` once it has moved to ``(x, y)``, the other
     entities at their new positions (``ent_pos``): fills ``dist[b, a]`` and, if
-    ``observed``, the buffers of its N closest; returns (clearance, in collision, reached
+    ``observed`` and ``n`` > 0, the buffers of its ``n`` closest (a caller that reads only
+    the score reward passes 0: it does not depend on them); returns (clearance, in collision, reached
     its current target, reward (NaN if not observed), how many closest)."""
     E = ent_pos.shape[1]
     ra = agent_radius[b, a]
@@ -483,7 +525,7 @@ def _agent_events(
     got = in_play[a] and tx * tx + ty * ty <= reach * reach
     if not observed:
         return gap_min, hit, got, np.nan, 0
-    count = _select(dist, b, a, O, A, M, t, in_play, best_d, best_i, n)
+    count = _select(dist, b, a, O, A, M, t, in_play, best_d, best_i, n) if n > 0 else 0
     if not in_play[a]:
         return gap_min, hit, got, 0.0, count
     d_target = math.sqrt(tx * tx + ty * ty)
@@ -747,7 +789,7 @@ def _score_first_world(
     A = agent_radius.shape[1]
     O = obstacle_radius.shape[1]
     M = target_pos.shape[1]
-    n = min(n_closest, O + A + M)
+    n = min(n_closest, O + A + M) if reward_mode == REWARD_PAPER else 0  # the score reward reads none
     in_play, current, best_d, best_i = in_play_s[b], current_s[b], best_d_s[b], best_i_s[b]
     _in_play_and_current(b, agent_progress, agent_targets, M, in_play, current)
     for a in range(1, A):
@@ -798,6 +840,240 @@ def score_first_worlds_parallel(*args) -> None:  # noqa: ANN002
     """:func:`score_first_worlds` over numba's threads: the same numbers."""
     for b in prange(args[0].shape[0]):
         _score_first_world(b, *args)
+
+
+#: ``score_branches_worlds``' continuations after the held steps: the candidate again, or
+#: straight at agent 0's current target (:func:`sb3_robosoccer.envs.core.score_controlled`).
+CONTINUE_HOLD = 0
+CONTINUE_BASELINE = 1
+
+
+@njit(cache=True)
+def _score_branches_world(
+    b: int,
+    agent_pos: np.ndarray,
+    agent_radius: np.ndarray,
+    agent_speed: np.ndarray,
+    agent_targets: np.ndarray,
+    agent_progress: np.ndarray,
+    obstacle_pos: np.ndarray,
+    obstacle_radius: np.ndarray,
+    obstacle_chases: np.ndarray,
+    target_pos: np.ndarray,
+    agent_history: np.ndarray,
+    obstacle_kind: np.ndarray,
+    obstacle_step: np.ndarray,
+    obstacle_vel: np.ndarray,
+    waypoints: np.ndarray,
+    waypoint: np.ndarray,
+    seeds: np.ndarray,
+    problems: np.ndarray,
+    steps: np.ndarray,
+    delay: int,
+    turn: float,
+    turn_cos: float,
+    turn_sin: float,
+    turn_reach: float,
+    noise: float,
+    lead: float,
+    length: float,
+    width: float,
+    target_radius: float,
+    reward_mode: int,
+    n_closest: int,
+    alpha: float,
+    beta1: float,
+    beta2: float,
+    target_bonus: float,
+    collision_penalty: float,
+    progress_weight: float,
+    candidates: np.ndarray,
+    horizon: int,
+    hold: int,
+    continuation: int,
+    gamma: float,
+    max_steps: int,
+    scores: np.ndarray,
+) -> None:
+    """World ``b`` of :func:`score_branches_worlds`: agent 0's discounted returns over
+    ``horizon`` steps of K branches, branch ``k`` playing ``candidates[b, k]`` for ``hold``
+    steps and then ``continuation``, its teammates straight at their targets.
+
+    Nothing a teammate, a patrol or an opponent chasing a teammate does depends on agent
+    0: those roll once, shared by every branch (the one-world arrays below, ``b`` = 0 in
+    the helpers). A branch carries only agent 0 (position, history, progress) and the
+    opponents chasing it, which aim at its own history (up to step ``delay`` they aim
+    where it was before the branch, and the shared roll moves them); its reward is agent
+    0's events (:func:`_agent_events`) against the shared entities with its chasers in place. The
+    arithmetic is that of :func:`_step_world`, in the same order: the same returns as h
+    steps of a copy of the world per branch, bit for bit. A branch stops counting once
+    its episode ends (every agent done, or ``max_steps``)."""
+    A = agent_radius.shape[1]
+    O = obstacle_radius.shape[1]
+    M = target_pos.shape[1]
+    E = O + A + M
+    H = agent_history.shape[1]
+    K = candidates.shape[1]
+    n = min(n_closest, E)
+    n_select = n if reward_mode == REWARD_PAPER else 0  # the score reward reads no selection
+    radius, speed, targets = agent_radius[b : b + 1], agent_speed[b : b + 1], target_pos[b : b + 1]
+    assigned = agent_targets[b : b + 1]
+    kind, chases, ostep = obstacle_kind[b : b + 1], obstacle_chases[b : b + 1], obstacle_step[b : b + 1]
+    oradius, wps = obstacle_radius[b : b + 1], waypoints[b : b + 1]
+    no_actions = np.zeros((1, O, 2))  # read only for external opponents, which have no branches here
+    # The shared roll.
+    pos, new_pos = agent_pos[b : b + 1].copy(), np.empty((1, A, 2))
+    hist, new_hist = agent_history[b : b + 1].copy(), np.empty((1, H, A, 2))
+    prog = agent_progress[b : b + 1].copy()
+    opos, new_opos = obstacle_pos[b : b + 1].copy(), np.empty((1, O, 2))
+    ovel, new_ovel = obstacle_vel[b : b + 1].copy(), np.empty((1, O, 2))
+    wp, new_wp = waypoint[b : b + 1].copy(), np.empty((1, O), dtype=np.int64)
+    ent_pos, ent_radius, dist = np.empty((1, E, 2)), np.empty((1, E)), np.empty((1, A, E))
+    in_play, current = np.empty(A, dtype=np.bool_), np.empty(A, dtype=np.int64)
+    best_d, best_i = np.empty(max(n, 1)), np.empty(max(n, 1), dtype=np.int64)
+    got_mates = np.zeros(A, dtype=np.bool_)
+    # The opponents chasing agent 0, and the branches.
+    mine = np.zeros(O, dtype=np.bool_)
+    for o in range(O):
+        mine[o] = (kind[0, o] == MOTION_CHASE or kind[0, o] == MOTION_INTERCEPT) and chases[0, o] == 0
+    own = np.nonzero(mine)[0]
+    c_pos, c_hist = np.empty((K, 2)), np.empty((K, H, 2))
+    c_prog = np.full(K, agent_progress[b, 0])
+    c_opos, c_ovel = np.empty((K, own.size, 2)), np.empty((K, own.size, 2))
+    parted = np.zeros(K, dtype=np.bool_)  # a branch whose chasers left the shared roll's
+    for k in range(K):
+        c_pos[k, 0], c_pos[k, 1] = agent_pos[b, 0, 0], agent_pos[b, 0, 1]
+        for h in range(H):
+            c_hist[k, h, 0], c_hist[k, h, 1] = agent_history[b, h, 0, 0], agent_history[b, h, 0, 1]
+    total, live = np.zeros(K), np.ones(K, dtype=np.bool_)
+    # One branch's view: agent 0's state before the move, its chasers, its entities.
+    l_pos, l_hist = pos.copy(), hist.copy()
+    l_in, l_cur = np.empty(A, dtype=np.bool_), np.empty(A, dtype=np.int64)
+    l_opos, l_ovel = opos.copy(), ovel.copy()
+    l_nopos, l_novel, l_nwp = np.empty((1, O, 2)), np.empty((1, O, 2)), np.empty((1, O), dtype=np.int64)
+    discount = 1.0
+    for i in range(horizon):
+        t = steps[b] + i
+        _in_play_and_current(0, prog, assigned, M, in_play, current)
+        # Teammates: straight at their current targets (baselines.baseline_actions).
+        new_pos[0, 0, 0], new_pos[0, 0, 1] = pos[0, 0, 0], pos[0, 0, 1]  # agent 0: in the branches
+        for a in range(1, A):
+            vx = targets[0, current[a], 0] - pos[0, a, 0]
+            vy = targets[0, current[a], 1] - pos[0, a, 1]
+            norm = math.sqrt(vx * vx + vy * vy)
+            ux, uy = (vx / norm, vy / norm) if norm > 0 else (0.0, 0.0)
+            new_pos[0, a, 0], new_pos[0, a, 1] = _moved(
+                pos[0, a, 0], pos[0, a, 1], ux, uy, speed[0, a] if in_play[a] else 0.0, length, width
+            )
+        for a in range(A):
+            for h in range(H - 1, 0, -1):
+                new_hist[0, h, a, 0] = hist[0, h - 1, a, 0]
+                new_hist[0, h, a, 1] = hist[0, h - 1, a, 1]
+            new_hist[0, 0, a, 0] = pos[0, a, 0]
+            new_hist[0, 0, a, 1] = pos[0, a, 1]
+        for o in range(O):  # agent 0's chasers too: the branches' own until they part (below)
+            _move_obstacle(
+                0, o, pos, hist, in_play, opos, kind, chases, ostep, ovel, wps, wp, delay, turn,
+                turn_cos, turn_sin, turn_reach, noise, lead, length, width, seeds[b], problems[b], t,
+                no_actions, new_opos, new_ovel, new_wp,
+            )  # fmt: skip
+        _write_entities(0, new_opos, oradius, new_pos, radius, targets, target_radius, ent_pos, ent_radius)
+        mates_done = True
+        for a in range(1, A):
+            got_mates[a] = _agent_events(
+                0, a, new_pos[0, a, 0], new_pos[0, a, 1], pos, radius, speed, targets, ent_pos, ent_radius,
+                dist, in_play, current, O, A, M, n, False, target_radius, reward_mode, alpha, beta1,
+                beta2, target_bonus, collision_penalty, progress_weight, best_d, best_i,
+            )[2]  # fmt: skip
+            mates_done = mates_done and prog[0, a] + (1 if got_mates[a] else 0) >= M
+        truncated = t + 1 >= max_steps
+        # Each branch: agent 0's move, its chasers', its events. Up to step ``delay`` its
+        # chasers aim where agent 0 was before the branch: they are the shared roll's (whose
+        # agent 0 stays where the branch began); after it, the branch moves them itself. (Once
+        # agent 0 is done in a branch its chasers stop, but its reward is 0 whatever they do.)
+        for a in range(A):
+            l_in[a], l_cur[a] = in_play[a], current[a]
+        for k in range(K):
+            if not live[k]:
+                continue
+            p0 = c_prog[k]
+            l_in[0] = p0 < M
+            l_cur[0] = assigned[0, 0, min(p0, M - 1)]
+            x0, y0 = c_pos[k, 0], c_pos[k, 1]
+            if i < hold or continuation == CONTINUE_HOLD:
+                ux, uy = candidates[b, k, 0], candidates[b, k, 1]
+            else:
+                vx, vy = targets[0, l_cur[0], 0] - x0, targets[0, l_cur[0], 1] - y0
+                norm = math.sqrt(vx * vx + vy * vy)
+                ux, uy = (vx / norm, vy / norm) if norm > 0 else (0.0, 0.0)
+            x, y = _moved(x0, y0, ux, uy, speed[0, 0] if l_in[0] else 0.0, length, width)
+            l_pos[0, 0, 0], l_pos[0, 0, 1] = x0, y0
+            if not parted[k] and i > delay:
+                parted[k] = True
+                for j in range(own.size):
+                    o = own[j]
+                    c_opos[k, j, 0], c_opos[k, j, 1] = opos[0, o, 0], opos[0, o, 1]
+                    c_ovel[k, j, 0], c_ovel[k, j, 1] = ovel[0, o, 0], ovel[0, o, 1]
+            if parted[k]:
+                for h in range(H):
+                    l_hist[0, h, 0, 0], l_hist[0, h, 0, 1] = c_hist[k, h, 0], c_hist[k, h, 1]
+                for j in range(own.size):
+                    o = own[j]
+                    l_opos[0, o, 0], l_opos[0, o, 1] = c_opos[k, j, 0], c_opos[k, j, 1]
+                    l_ovel[0, o, 0], l_ovel[0, o, 1] = c_ovel[k, j, 0], c_ovel[k, j, 1]
+                    _move_obstacle(
+                        0, o, l_pos, l_hist, l_in, l_opos, kind, chases, ostep, l_ovel, wps, wp, delay,
+                        turn, turn_cos, turn_sin, turn_reach, noise, lead, length, width, seeds[b],
+                        problems[b], t, no_actions, l_nopos, l_novel, l_nwp,
+                    )  # fmt: skip
+                    ent_pos[0, o, 0], ent_pos[0, o, 1] = l_nopos[0, o, 0], l_nopos[0, o, 1]
+                    c_opos[k, j, 0], c_opos[k, j, 1] = l_nopos[0, o, 0], l_nopos[0, o, 1]
+                    c_ovel[k, j, 0], c_ovel[k, j, 1] = l_novel[0, o, 0], l_novel[0, o, 1]
+            _, _, got, r, _ = _agent_events(
+                0, 0, x, y, l_pos, radius, speed, targets, ent_pos, ent_radius, dist, l_in, l_cur, O, A, M,
+                n_select, True, target_radius, reward_mode, alpha, beta1, beta2, target_bonus,
+                collision_penalty, progress_weight, best_d, best_i,
+            )  # fmt: skip
+            if parted[k]:  # the shared chasers back, for the next branch
+                for j in range(own.size):
+                    o = own[j]
+                    ent_pos[0, o, 0], ent_pos[0, o, 1] = new_opos[0, o, 0], new_opos[0, o, 1]
+            total[k] += discount * r
+            for h in range(H - 1, 0, -1):
+                c_hist[k, h, 0], c_hist[k, h, 1] = c_hist[k, h - 1, 0], c_hist[k, h - 1, 1]
+            c_hist[k, 0, 0], c_hist[k, 0, 1] = x0, y0
+            c_pos[k, 0], c_pos[k, 1] = x, y
+            if got:
+                c_prog[k] = p0 + 1
+            if (mates_done and c_prog[k] >= M) or truncated:
+                live[k] = False
+        # The shared roll moves on.
+        pos, new_pos = new_pos, pos
+        hist, new_hist = new_hist, hist
+        opos, new_opos = new_opos, opos
+        ovel, new_ovel = new_ovel, ovel
+        wp, new_wp = new_wp, wp
+        for a in range(1, A):
+            if got_mates[a]:
+                prog[0, a] += 1
+        discount *= gamma
+    for k in range(K):
+        scores[b, k] = total[k]
+
+
+@njit(cache=True)
+def score_branches_worlds(*args) -> None:  # noqa: ANN002 - the arguments of _score_branches_world after b
+    """Agent 0's h-step returns of K branches in every world, nothing committed
+    (:func:`sb3_robosoccer.sim.world.score_branches`)."""
+    for b in range(args[0].shape[0]):
+        _score_branches_world(b, *args)
+
+
+@njit(cache=True, parallel=True)
+def score_branches_worlds_parallel(*args) -> None:  # noqa: ANN002
+    """:func:`score_branches_worlds` over numba's threads: the same numbers."""
+    for b in prange(args[0].shape[0]):
+        _score_branches_world(b, *args)
 
 
 @njit(cache=True, inline="always")

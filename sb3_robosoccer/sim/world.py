@@ -90,6 +90,7 @@ __all__ = [
     "entity_distances",
     "gather",
     "pursuit_rewards",
+    "score_branches",
     "score_first_agent",
     "transition",
 ]
@@ -454,6 +455,60 @@ def score_first_agent(
         np.empty((B, A), dtype=np.int64),
         np.empty((B, n)),
         np.empty((B, n), dtype=np.int64),
+    )
+    return scores
+
+
+def score_branches(
+    config: DomainConfig,
+    state: WorldState,
+    candidates: np.ndarray,
+    horizon: int,
+    gamma: float = 1.0,
+    continuation: str = "hold",
+    hold: int = 1,
+) -> np.ndarray:
+    """(B, K) agent 0's discounted returns ``sum_i gamma^i r_i`` over ``horizon`` steps for
+    each of its K ``candidates`` (B, K, 2): the candidate for ``hold`` steps, then
+    ``continuation`` (``"hold"``: the candidate again; ``"baseline"``: straight at its
+    current target), its teammates straight at theirs; a branch stops counting once its
+    episode ends. Nothing is committed.
+
+    The same numbers as h :func:`transition` s of K copies of every world
+    (:func:`sb3_robosoccer.envs.core.score_controlled`), at about the cost of one roll of
+    the world plus agent 0's own events per branch: only agent 0 and the opponents chasing
+    it differ between the copies, so everything else moves once
+    (:func:`sb3_robosoccer.sim.kernels.score_branches_worlds`).
+
+    :raises ValueError: the domain's opponents are external (their actions depend on each
+        copy's state), a candidate is NaN or infinite, or an argument is out of range
+    """
+    if config.obstacle_control == "external":
+        raise ValueError(f"domain {config.name!r} has external opponents: score its branches as copies")
+    modes = {"hold": kernels.CONTINUE_HOLD, "baseline": kernels.CONTINUE_BASELINE}
+    if horizon < 1 or continuation not in modes or not 1 <= hold <= horizon:
+        raise ValueError(
+            "horizon must be >= 1, continuation hold or baseline and hold in [1, horizon], "
+            f"got {horizon}, {continuation!r}, {hold}"
+        )
+    candidates = np.ascontiguousarray(candidates, dtype=np.float64)
+    B = state.n_worlds
+    if candidates.ndim != 3 or candidates.shape[0] != B or candidates.shape[2] != 2:
+        raise ValueError(f"candidates must have shape ({B}, K, 2), got {candidates.shape}")
+    if not np.isfinite(candidates).all():
+        raise ValueError("actions must be finite: got NaN or infinite values")
+    history = _history(state.agent_history, config.obstacle_delay + 1)
+    scores = np.empty(candidates.shape[:2])
+    kernels.over_worlds(kernels.score_branches_worlds, kernels.score_branches_worlds_parallel, B)(
+        *_state_inputs(config, state, history),
+        *_rule_inputs(config),
+        candidates,
+        int(horizon),
+        int(hold),
+        modes[continuation],
+        float(gamma),
+        int(config.horizon),
+        scores,
     )
     return scores
 

@@ -1,0 +1,109 @@
+"""score_branches (one shared roll of the world) against stepping a copy of every world per branch."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from sb3_robosoccer.envs.core import score_controlled, score_copies
+from sb3_robosoccer.sim.baselines import baseline_actions
+from sb3_robosoccer.sim.domains import load_domain
+from sb3_robosoccer.sim.world import World, score_branches, transition
+
+DOMAINS = ["simple", "dynamic", "large", "agile", "crowd", "agile_partial"]
+BRANCHES = [(2, "hold", 1), (4, "baseline", 2), (6, "baseline", 1), (3, "hold", 3)]
+
+
+def _world(domain: str, reward: str, delay: int | None, seed: int) -> World:
+    """A world of 24 problems some steps in, with states near every end a branch can meet:
+    agents on their last target or done, agent 0 within reach of its target, and the
+    episode's last steps."""
+    rng = np.random.default_rng(seed)
+    config = load_domain(domain).replace(reward={"mode": reward})
+    if delay is not None:
+        config = config.replace(obstacle_delay=delay)
+    world = World(config)
+    world.reset(seed, np.arange(24))
+    for _ in range(int(rng.integers(1, 20))):
+        noise = rng.normal(0, 0.5, (24, config.n_agents, 2))
+        world.state, _, _ = transition(config, world.state, baseline_actions(world.state) + noise)
+    state = world.state
+    M = state.agent_targets.shape[-1]
+    progress = state.agent_progress.copy()
+    progress[::3] = M - 1  # every agent on its last target
+    progress[1::5, 1:] = M  # teammates done
+    progress[2::7] = M  # all done but agent 0 ...
+    progress[2::7, 0] = M - 1  # ... which is on its last target
+    t = state.t.copy()
+    t[::4] = config.horizon - 2
+    pos = state.agent_pos.copy()
+    near = np.arange(0, 24, 2)  # agent 0 a third of a step from its current target
+    rows = np.arange(24)
+    target = state.target_pos[rows, state.agent_targets[rows, 0, np.minimum(progress[:, 0], M - 1)]]
+    pos[near, 0] = target[near] + state.agent_speed[near, 0, None] / 3
+    world.state = dataclasses.replace(state, agent_progress=progress, t=t, agent_pos=pos)
+    return world
+
+
+@pytest.mark.parametrize("domain", DOMAINS)
+@pytest.mark.parametrize("reward", ["score", "paper"])
+def test_the_shared_roll_gives_the_copies_numbers_bit_for_bit(domain, reward):
+    for delay, seed in [(None, 1), (0, 2), (1, 3), (5, 4)]:
+        world = _world(domain, reward, delay, seed)
+        candidates = np.random.default_rng(seed).normal(0, 1, (24, 5, 2))
+        for horizon, continuation, hold in BRANCHES:
+            full = score_copies(world, candidates, horizon, 0.9, continuation, hold)
+            fast = score_branches(world.config, world.state, candidates, horizon, 0.9, continuation, hold)
+            np.testing.assert_array_equal(fast, full, err_msg=f"delay {delay}, {horizon} {continuation} {hold}")
+
+
+def test_the_branches_meet_the_ends_they_are_built_for():
+    """The states of the test above include branches that end early (so the bit-for-bit
+    match covers finishing, truncation and a finished agent's stopped chasers)."""
+    world = _world("agile", "score", None, 1)
+    candidates = np.random.default_rng(1).normal(0, 1, (24, 5, 2))
+    state = world.state.repeat(5)
+    joint = baseline_actions(state)
+    joint[:, 0] = candidates.reshape(-1, 2)
+    _, events, _ = transition(world.config, state, joint, observed=slice(0, 1))
+    assert events.reached[:, 0].any() and events.truncated.sum() == 0
+    ends = np.zeros(24 * 5, dtype=bool)
+    for _ in range(3):
+        state, events, _ = transition(world.config, state, baseline_actions(state), observed=slice(0, 1))
+        ends |= events.terminated | events.truncated
+    assert ends.any() and not ends.all()
+
+
+def test_score_controlled_takes_the_shared_roll_and_steps_copies_for_a_policy(monkeypatch):
+    from sb3_robosoccer.envs import core
+
+    world = _world("dynamic", "score", None, 5)
+    candidates = np.random.default_rng(5).normal(0, 1, (24, 3, 2))
+    called = []
+    monkeypatch.setattr(core, "score_copies", lambda *a, **k: called.append(a) or np.zeros((24, 3)))
+    score_controlled(world, candidates, 3, 0.9, "baseline", 1)
+    assert not called
+    score_controlled(world, candidates, 3, 0.9, lambda obs: np.zeros((len(obs), 2)), 1)
+    assert len(called) == 1
+
+
+def test_score_branches_refuses_what_it_cannot_share():
+    world = World(load_domain("dynamic").replace(obstacle_control="external"))
+    world.reset(0, np.arange(2))
+    with pytest.raises(ValueError, match="external opponents"):
+        score_branches(world.config, world.state, np.zeros((2, 3, 2)), 3)
+    world = World("dynamic")
+    world.reset(0, np.arange(2))
+    for kwargs, match in [
+        (dict(horizon=0), "horizon"),
+        (dict(horizon=3, continuation="policy"), "continuation"),
+        (dict(horizon=3, hold=4), "hold"),
+    ]:
+        with pytest.raises(ValueError, match=match):
+            score_branches(world.config, world.state, np.zeros((2, 3, 2)), **kwargs)
+    with pytest.raises(ValueError, match="shape"):
+        score_branches(world.config, world.state, np.zeros((3, 3, 2)), 3)
+    with pytest.raises(ValueError, match="finite"):
+        score_branches(world.config, world.state, np.full((2, 3, 2), np.nan), 3)
