@@ -83,6 +83,25 @@ def test_the_all_moves_loss_is_the_exact_gradient_of_the_expected_advantage():
         th.testing.assert_close(a, b, rtol=1e-4, atol=1e-6)
 
 
+def test_uniform_move_weights_give_every_logit_its_moves_advantage():
+    """move_weights="uniform": the paper's -mean(A log pi) over the moves themselves; the
+    gradient on logit k of state s is -A_sk / (S K) however sharp the policy is."""
+    model = _model(move_weights="uniform")
+    obs = obs_as_tensor(model.env.reset(), "cpu")
+    advantages = th.as_tensor(batch_mean_advantages(np.random.default_rng(2).normal(size=(4, 5))))
+    advantages = advantages.float()
+    samples = BatchMeanSamples(obs, th.zeros(4, 5, 2), advantages, th.arange(5).expand(4, 5))
+    logits = model.policy.logits(obs).detach().requires_grad_(True)
+    model.policy.logits = lambda _obs: logits * 1e3  # a policy sharpened to one move per state
+    loss, _, _ = model.compute_loss(samples)
+    loss.backward()
+    th.testing.assert_close(logits.grad, -1e3 * advantages / 20, rtol=1e-4, atol=1e-6)
+    with pytest.raises(ValueError, match="move_weights must be one of"):
+        _model(move_weights="even")
+    with pytest.raises(ValueError, match="move_weights goes with move_candidates='all'"):
+        _model(move_weights="uniform", move_candidates="sample", n_action_samples=3)
+
+
 def test_a_gradient_step_raises_the_expected_advantage_of_its_batch():
     model = _model(learning_rate=1e-2)
     obs = obs_as_tensor(model.env.reset(), "cpu")

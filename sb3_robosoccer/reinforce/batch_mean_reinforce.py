@@ -33,6 +33,8 @@ ACTION_CLIPPINGS = ("component", "radial")
 BRANCH_CONTINUATIONS = ("hold", "baseline", "policy")
 #: What a policy of finite moves is scored on: every move, or K moves drawn from it.
 MOVE_CANDIDATES = ("all", "sample")
+#: How ``move_candidates="all"`` weighs the moves of a state (class docstring).
+MOVE_WEIGHTS = ("policy", "uniform")
 #: K when not given and the policy is a Gaussian (or draws its moves): the paper's.
 DEFAULT_SAMPLES = 8
 
@@ -63,7 +65,8 @@ class BatchMeanREINFORCE(ActorOnlyAlgorithm):
     finite moves (``"HeadingChoicePolicy"``: ``moves``, ``logits``, ``n_moves``) is
     trained in branch mode as a categorical policy: every move is a candidate
     (``move_candidates="all"``, the loss the expectation of the paper's estimator over the
-    policy's draw of a move) or K are drawn from it (``"sample"``). The defaults are the
+    policy's draw of a move; with ``move_weights="uniform"`` every move counted once) or
+    K are drawn from it (``"sample"``). The defaults are the
     paper's; the documentation's learners page describes the modes in full, with their
     equations, and the settings that learn.
 
@@ -105,6 +108,12 @@ class BatchMeanREINFORCE(ActorOnlyAlgorithm):
         candidate's score is its return under the policy's own future play
     :param move_candidates: a policy of finite moves only: ``"all"`` (every move, the
         default) or ``"sample"`` (K moves drawn from the policy); see above
+    :param move_weights: with ``move_candidates="all"``: ``"policy"`` (the default) weighs
+        each move's term by its probability, the exact gradient of the expected
+        advantage, which fades for the moves a sharpened policy no longer plays;
+        ``"uniform"`` counts every move once, the paper's ``-mean(A log pi)`` over the
+        moves themselves: each logit's gradient is its move's advantage (over the moves'
+        count), whatever the policy, the step of softmax policy mirror descent
     :param branch_hold: experimental (no shipped config uses it; a study config did):
         the steps the candidate is played before ``branch_continuation``
         (1 to ``branch_horizon``): with ``"baseline"``, a heading held for a few steps
@@ -146,6 +155,7 @@ class BatchMeanREINFORCE(ActorOnlyAlgorithm):
         branch_continuation: Literal["hold", "baseline", "policy"] = "hold",
         branch_hold: int = 1,
         move_candidates: Literal["all", "sample"] | None = None,
+        move_weights: Literal["policy", "uniform"] = "policy",
         ent_coef: float = 0.0,
         max_grad_norm: float | None = None,
         stats_window_size: int = 100,
@@ -164,6 +174,10 @@ class BatchMeanREINFORCE(ActorOnlyAlgorithm):
             raise ValueError(f"n_action_samples (K) must be at least 2, got {n_action_samples}")
         if move_candidates is not None and move_candidates not in MOVE_CANDIDATES:
             raise ValueError(f"move_candidates must be one of {MOVE_CANDIDATES}, got {move_candidates!r}")
+        if move_weights not in MOVE_WEIGHTS:
+            raise ValueError(f"move_weights must be one of {MOVE_WEIGHTS}, got {move_weights!r}")
+        if move_weights != "policy" and move_candidates == "sample":
+            raise ValueError("move_weights goes with move_candidates='all' (drawn moves weigh themselves)")
         if int(n_steps) < 1:
             raise ValueError(f"n_steps must be at least 1, got {n_steps}")
         if int(branch_horizon) < 1:
@@ -194,6 +208,7 @@ class BatchMeanREINFORCE(ActorOnlyAlgorithm):
         # None is resolved in _setup_model, once the policy tells whether it chooses among moves.
         self.n_action_samples: int | None = None if n_action_samples is None else int(n_action_samples)
         self.move_candidates = move_candidates
+        self.move_weights = move_weights
         self.advantage = advantage
         self.normalize_advantage = normalize_advantage
         self.action_clipping = action_clipping
@@ -411,14 +426,15 @@ class BatchMeanREINFORCE(ActorOnlyAlgorithm):
         K drawn moves: the paper's ``-mean(A log pi(k | s))``. Every move: the same
         estimator's expectation over the policy's draw, ``-(1/S) sum_s sum_k pi(k | s) A_sk
         log pi(k | s)``, with ``pi`` held constant (the exact gradient of the expected
-        advantage of one decision).
+        advantage of one decision); with ``move_weights="uniform"`` every move's term
+        counts once, ``-(1/S) sum_s (1/K) sum_k A_sk log pi(k | s)``.
         """
         assert samples.choices is not None
         log_pi = th.log_softmax(self.policy.logits(samples.observations), -1)  # type: ignore[operator]
         log_prob = log_pi.gather(1, samples.choices)
         entropy = -(log_pi.exp() * log_pi).sum(-1)
         advantages = samples.advantages
-        if self.move_candidates == "all":
+        if self.move_candidates == "all" and self.move_weights == "policy":
             advantages = advantages * log_prob.detach().exp() * advantages.shape[1]
         loss = batch_mean_loss(log_prob, advantages) - self.ent_coef * entropy.mean()
         return loss, log_prob, entropy
