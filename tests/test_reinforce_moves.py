@@ -102,6 +102,43 @@ def test_uniform_move_weights_give_every_logit_its_moves_advantage():
         _model(move_weights="uniform", move_candidates="sample", n_action_samples=3)
 
 
+def test_softmax_move_weights_are_the_cross_entropy_to_the_tempered_advantages():
+    model = _model(move_weights="softmax", move_temperature=0.5)
+    obs = obs_as_tensor(model.env.reset(), "cpu")
+    advantages = th.as_tensor(batch_mean_advantages(np.random.default_rng(3).normal(size=(4, 5)))).float()
+    samples = BatchMeanSamples(obs, th.zeros(4, 5, 2), advantages, th.arange(5).expand(4, 5))
+    loss, _, _ = model.compute_loss(samples)
+    with th.no_grad():
+        log_pi = th.log_softmax(model.policy.logits(obs), -1)
+    target = th.softmax(advantages / 0.5, 1)
+    th.testing.assert_close(loss, -(target * log_pi).sum(1).mean())
+    # a policy sharpened onto the worst move still gets the full pull toward the target
+    logits = model.policy.logits(obs).detach()
+    worst = advantages.argmin(1)
+    sharp = th.full_like(logits, -30.0).scatter(1, worst[:, None], 30.0).requires_grad_(True)
+    model.policy.logits = lambda _obs: sharp
+    model.compute_loss(samples)[0].backward()
+    th.testing.assert_close(sharp.grad, (th.softmax(sharp, 1) - target).detach() / 4, rtol=1e-4, atol=1e-6)
+    with pytest.raises(ValueError, match="move_temperature must be positive"):
+        _model(move_weights="softmax", move_temperature=0.0)
+
+
+def test_epochs_and_minibatches_take_one_step_per_batch_of_each_pass(monkeypatch):
+    model = _model(n_epochs=3, batch_size=3)  # 4 envs x 2 steps = 8 states: batches of 3, 3, 2
+    sizes = []
+    compute = model.compute_loss
+    monkeypatch.setattr(model, "compute_loss", lambda b: sizes.append(len(b.observations)) or compute(b))
+    steps = []
+    step = model.policy.optimizer.step
+    monkeypatch.setattr(model.policy.optimizer, "step", lambda *a, **k: steps.append(1) or step(*a, **k))
+    model.learn(8)
+    assert sizes == [3, 3, 2] * 3 and len(steps) == 9 and model._n_updates == 1
+    with pytest.raises(ValueError, match="n_epochs must be at least 1"):
+        _model(n_epochs=0)
+    with pytest.raises(ValueError, match="batch_size must be at least 1"):
+        _model(batch_size=0)
+
+
 def test_a_gradient_step_raises_the_expected_advantage_of_its_batch():
     model = _model(learning_rate=1e-2)
     obs = obs_as_tensor(model.env.reset(), "cpu")
@@ -152,7 +189,12 @@ def test_training_is_reproducible_and_saves_loads_and_predicts(tmp_path):
     assert np.array_equal(ours, theirs)
 
 
-def test_a_train_config_trains_it_and_resumes_bit_exactly(tmp_path):
+@pytest.mark.parametrize(
+    "extra",
+    [{}, {"move_weights": "softmax", "move_temperature": 0.2, "n_epochs": 2, "batch_size": 2}],
+    ids=["paper", "softmax-minibatches"],
+)
+def test_a_train_config_trains_it_and_resumes_bit_exactly(tmp_path, extra):
     config = {
         "algorithm": "batch_mean_reinforce",
         "domain": "agile",
@@ -163,7 +205,7 @@ def test_a_train_config_trains_it_and_resumes_bit_exactly(tmp_path):
         "seed": 5,
         "torch_threads": 1,
         "policy": "HeadingChoicePolicy",
-        "hyperparams": {"n_steps": 2, "branch_horizon": 2, "learning_rate": 1e-3},
+        "hyperparams": {"n_steps": 2, "branch_horizon": 2, "learning_rate": 1e-3} | extra,
         "policy_kwargs": SMALL,
     }
     full = train(parse_train_config(config, "moves"), tmp_path / "full")

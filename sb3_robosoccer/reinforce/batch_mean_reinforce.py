@@ -34,7 +34,7 @@ BRANCH_CONTINUATIONS = ("hold", "baseline", "policy")
 #: What a policy of finite moves is scored on: every move, or K moves drawn from it.
 MOVE_CANDIDATES = ("all", "sample")
 #: How ``move_candidates="all"`` weighs the moves of a state (class docstring).
-MOVE_WEIGHTS = ("policy", "uniform")
+MOVE_WEIGHTS = ("policy", "uniform", "softmax")
 #: K when not given and the policy is a Gaussian (or draws its moves): the paper's.
 DEFAULT_SAMPLES = 8
 
@@ -113,7 +113,17 @@ class BatchMeanREINFORCE(ActorOnlyAlgorithm):
         advantage, which fades for the moves a sharpened policy no longer plays;
         ``"uniform"`` counts every move once, the paper's ``-mean(A log pi)`` over the
         moves themselves: each logit's gradient is its move's advantage (over the moves'
-        count), whatever the policy, the step of softmax policy mirror descent
+        count), whatever the policy, the step of softmax policy mirror descent;
+        ``"softmax"`` is not the paper's loss but the cross-entropy to
+        ``softmax(A / move_temperature)``, the policy that maximises the expected
+        advantage plus ``move_temperature`` times its entropy (the target of MPO and
+        AWR, over every move): bounded, and it does not fade for moves the policy no
+        longer plays (the learners page says why it exists)
+    :param move_temperature: ``move_weights="softmax"``: the temperature, in the units of
+        the advantages (per-state standard deviations with ``normalize_advantage``)
+    :param n_epochs: passes over an update's samples (1: the paper's one gradient step)
+    :param batch_size: branch mode, states per gradient step within a pass, drawn in a
+        random order from torch's generator (``None``: all of them, one step per pass)
     :param branch_hold: experimental (no shipped config uses it; a study config did):
         the steps the candidate is played before ``branch_continuation``
         (1 to ``branch_horizon``): with ``"baseline"``, a heading held for a few steps
@@ -155,7 +165,10 @@ class BatchMeanREINFORCE(ActorOnlyAlgorithm):
         branch_continuation: Literal["hold", "baseline", "policy"] = "hold",
         branch_hold: int = 1,
         move_candidates: Literal["all", "sample"] | None = None,
-        move_weights: Literal["policy", "uniform"] = "policy",
+        move_weights: Literal["policy", "uniform", "softmax"] = "policy",
+        move_temperature: float = 1.0,
+        n_epochs: int = 1,
+        batch_size: int | None = None,
         ent_coef: float = 0.0,
         max_grad_norm: float | None = None,
         stats_window_size: int = 100,
@@ -176,6 +189,14 @@ class BatchMeanREINFORCE(ActorOnlyAlgorithm):
             raise ValueError(f"move_candidates must be one of {MOVE_CANDIDATES}, got {move_candidates!r}")
         if move_weights not in MOVE_WEIGHTS:
             raise ValueError(f"move_weights must be one of {MOVE_WEIGHTS}, got {move_weights!r}")
+        if int(n_epochs) < 1:
+            raise ValueError(f"n_epochs must be at least 1, got {n_epochs}")
+        if batch_size is not None and (int(batch_size) < 1 or advantage != "branch"):
+            raise ValueError(
+                f"batch_size must be at least 1, and goes with advantage='branch', got {batch_size}"
+            )
+        if not float(move_temperature) > 0:
+            raise ValueError(f"move_temperature must be positive, got {move_temperature}")
         if move_weights != "policy" and move_candidates == "sample":
             raise ValueError("move_weights goes with move_candidates='all' (drawn moves weigh themselves)")
         if int(n_steps) < 1:
@@ -209,6 +230,9 @@ class BatchMeanREINFORCE(ActorOnlyAlgorithm):
         self.n_action_samples: int | None = None if n_action_samples is None else int(n_action_samples)
         self.move_candidates = move_candidates
         self.move_weights = move_weights
+        self.move_temperature = float(move_temperature)
+        self.n_epochs = int(n_epochs)
+        self.batch_size = None if batch_size is None else int(batch_size)
         self.advantage = advantage
         self.normalize_advantage = normalize_advantage
         self.action_clipping = action_clipping
@@ -427,7 +451,9 @@ class BatchMeanREINFORCE(ActorOnlyAlgorithm):
         estimator's expectation over the policy's draw, ``-(1/S) sum_s sum_k pi(k | s) A_sk
         log pi(k | s)``, with ``pi`` held constant (the exact gradient of the expected
         advantage of one decision); with ``move_weights="uniform"`` every move's term
-        counts once, ``-(1/S) sum_s (1/K) sum_k A_sk log pi(k | s)``.
+        counts once, ``-(1/S) sum_s (1/K) sum_k A_sk log pi(k | s)``; with ``"softmax"``
+        the cross-entropy to the tempered advantages' softmax, ``-(1/S) sum_s sum_k
+        softmax(A_s / T)_k log pi(k | s)``.
         """
         assert samples.choices is not None
         log_pi = th.log_softmax(self.policy.logits(samples.observations), -1)  # type: ignore[operator]
@@ -436,6 +462,8 @@ class BatchMeanREINFORCE(ActorOnlyAlgorithm):
         advantages = samples.advantages
         if self.move_candidates == "all" and self.move_weights == "policy":
             advantages = advantages * log_prob.detach().exp() * advantages.shape[1]
+        elif self.move_candidates == "all" and self.move_weights == "softmax":
+            advantages = th.softmax(advantages / self.move_temperature, 1) * advantages.shape[1]
         loss = batch_mean_loss(log_prob, advantages) - self.ent_coef * entropy.mean()
         return loss, log_prob, entropy
 
@@ -617,20 +645,24 @@ class BatchMeanREINFORCE(ActorOnlyAlgorithm):
 
     # -- training ----------------------------------------------------------------------
     def train(self) -> None:
-        """One gradient step on the buffer's K x states rows (branch) or K rollouts (episode)."""
+        """Gradient steps on the buffer's K x states rows (branch) or K rollouts (episode):
+        one per pass (``n_epochs``), or one per ``batch_size`` states of each pass."""
         self.policy.set_training_mode(True)
         self._update_learning_rate(self.policy.optimizer)
         samples = self.rollout_buffer.get()
-        loss, _, entropy = self.compute_loss(samples)
-
-        self.policy.optimizer.zero_grad()
-        loss.backward()
-        if self.max_grad_norm is not None:
-            th.nn.utils.clip_grad_norm_(self.policy.parameters(), self.max_grad_norm)
-        self.policy.optimizer.step()
+        losses = []
+        for _ in range(self.n_epochs):
+            for batch in self._batches(samples):
+                loss, _, entropy = self.compute_loss(batch)
+                self.policy.optimizer.zero_grad()
+                loss.backward()
+                if self.max_grad_norm is not None:
+                    th.nn.utils.clip_grad_norm_(self.policy.parameters(), self.max_grad_norm)
+                self.policy.optimizer.step()
+                losses.append(loss.item())
         self._n_updates += 1
 
-        self.logger.record("train/loss", loss.item())
+        self.logger.record("train/loss", float(np.mean(losses)))
         self.logger.record("train/advantage_std", samples.advantages.std(unbiased=False).item())
         self.logger.record("train/entropy", entropy.mean().item())
         self.logger.record("train/n_updates", self._n_updates, exclude="tensorboard")
@@ -638,6 +670,17 @@ class BatchMeanREINFORCE(ActorOnlyAlgorithm):
             self.logger.record("train/reward_mean", float(self.rollout_buffer.rewards.mean()))
         if hasattr(self.policy, "log_std"):
             self.logger.record("train/std", th.exp(self.policy.log_std).mean().item())
+
+    def _batches(self, samples: BatchMeanSamples) -> list[BatchMeanSamples]:
+        """The samples whole, or their states in ``batch_size`` groups in a random order."""
+        n = samples.observations.shape[0]
+        if self.batch_size is None or self.batch_size >= n:
+            return [samples]
+        order = th.randperm(n)
+        return [
+            BatchMeanSamples(*(None if t is None else t[order[i : i + self.batch_size]] for t in samples))
+            for i in range(0, n, self.batch_size)
+        ]
 
     def dump_logs(self, iteration: int = 0) -> None:
         """SB3's logs plus the mean targets reached and collisions of the last episodes."""
