@@ -31,20 +31,23 @@ def test_rows_pair_every_model_with_the_baseline_and_the_first(tmp_path):
         ["simple", "first"], ["simple", "mlp"], ["agile", "first"], ["agile", "mlp"]
     ]  # fmt: skip
     assert sorted(set(episodes.policy)) == ["baseline", "first", "mlp", "mpc"]
-    assert set(episodes[episodes.policy == "mpc"].domain) == {"agile"}  # beyond the paper only
+    assert set(episodes[episodes.policy == "mpc"].domain) == {"simple", "agile"}  # every domain
     assert (rows.seeds == 0).all() and (rows.problems == 2).all()
     for row in rows.itertuples():
         cell = episodes[episodes.domain == row.domain]
         diff = paired_differences(cell, row.policy, "baseline").score
         assert len(diff) == 2 and row.minus_baseline == pytest.approx(diff.mean(), abs=1e-6)
     simple, agile = rows[rows.domain == "simple"], rows[rows.domain == "agile"]
-    assert simple.target_a_met.notna().all() and simple.mpc.isna().all()
-    mpc = episodes[(episodes.domain == "agile") & (episodes.policy == "mpc")].score.mean()
-    base = agile.baseline.iloc[0]
-    assert agile.mpc.tolist() == pytest.approx([mpc, mpc], abs=1e-6)
-    assert agile.mpc_gain_captured.tolist() == pytest.approx(
-        list(agile.minus_baseline / (mpc - base)), abs=1e-5
-    )
+    assert simple.target_a_met.notna().all() and simple.target_b_met.isna().all()
+    assert agile.target_a_met.isna().all() and agile.target_b_met.notna().all()
+    for cell in (simple, agile):  # the share of the MPC's gain in every domain
+        domain = cell.domain.iloc[0]
+        mpc = episodes[(episodes.domain == domain) & (episodes.policy == "mpc")].score.mean()
+        base = cell.baseline.iloc[0]
+        assert cell.mpc.tolist() == pytest.approx([mpc, mpc], abs=1e-6)
+        assert cell.mpc_gain_captured.tolist() == pytest.approx(
+            list(cell.minus_baseline / (mpc - base)), abs=1e-5
+        )
     assert rows.minus_first.isna().tolist() == [True, False, True, False]
     assert (rows.minus_first.dropna() == 0).all()  # the same weights: every episode tied
 

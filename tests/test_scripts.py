@@ -83,3 +83,28 @@ def test_make_default_model_sums_the_wall_time_over_resumes():
     run_wall_time = _script("make_default_model").run_wall_time
     assert run_wall_time([12.0, 30.0, 41.5]) == 41.5  # one uninterrupted run
     assert run_wall_time([12.0, 30.0, 6.0, 20.0, 3.0]) == 53.0  # resumed twice
+
+
+def test_learner_curves_share_the_mpc_gain_per_checkpoint(tmp_path, monkeypatch):
+    curves = _script("learner_curves")
+    run = tmp_path / "run"
+    (run / "checkpoints").mkdir(parents=True)
+    for step in (0, 50, 100):
+        (run / "checkpoints" / f"step_{step:06d}.zip").write_bytes(b"")
+        (run / "checkpoints" / f"step_{step:06d}.state.pkl").write_bytes(b"")
+    pd.DataFrame({"time/iterations": [50, 100], "time/time_elapsed": [60.0, 150.0]}).to_csv(
+        run / "progress.csv", index=False
+    )
+    means = {"baseline": 10.0, "mpc": 30.0}
+    scores = {"step_000000": 10.0, "step_000050": 15.0, "step_000100": 25.0}
+    monkeypatch.setattr(
+        curves,
+        "mean_score",
+        lambda kind, model, *a: means[kind] if kind != "model" else scores[Path(model).stem],
+    )
+    table = curves.curves(run, ["agile"], [0], 3, every=2)
+    assert list(table.step) == [0, 100] and list(table.minutes) == [0.0, 2.5]
+    np.testing.assert_allclose(table.mpc_gain_captured, [0.0, 0.75])
+    table.attrs.update(seeds=[0], problems=3)
+    curves.plot(table, tmp_path / "curves.png")
+    assert (tmp_path / "curves.png").stat().st_size > 0

@@ -6,8 +6,9 @@ kept). Rows per model and domain: the score, the paired difference against the s
 line with its 95% interval, and:
 
 - (a) paper domains: whether that interval lies at or above 0 (``target_a_met``);
-- (b) beyond-paper domains: the share of the MPC's gain over the straight line the model
-  captures (``mpc_gain_captured``; ``target_b_met`` at 70 %), the MPC's means taken from
+- (b) the share of the MPC's gain over the straight line the model captures
+  (``mpc_gain_captured``, every domain the MPC's mean is known for; ``target_b_met`` at
+  70 % in the beyond-paper domains), the MPC's means taken from
   the headroom table (``results/headroom/bench_headroom.csv``: the same 300 test
   problems, so use the test seeds here only to report, never to choose) or, with
   ``with_mpc``, from running the MPC on these problems;
@@ -67,7 +68,7 @@ def quality_targets(
     :param domains: built-in domain names or domain YAML paths
     :param headroom: the headroom table (``bench_headroom.csv``), whose MPC means (b)
         uses when the problems are its own (seeds 10-12, 100 each)
-    :param with_mpc: run the MPC on these problems for (b) instead
+    :param with_mpc: run the MPC on these problems for (b) instead (every domain)
     :param on_row: called with every row as soon as it is computed
     :return: (rows: one per model and domain; episodes: one per policy, domain, seed
         and problem)
@@ -88,13 +89,13 @@ def quality_targets(
             model = None if path == "default" else path
             runs.append(_episodes("model", model, domain, seeds, problems, name))
         beyond = domain not in PAPER_DOMAINS
-        if with_mpc and beyond:
+        if with_mpc:
             runs.append(_episodes("mpc", None, domain, seeds, problems, "mpc"))
         episodes = pd.concat(runs, ignore_index=True)
         frames.append(episodes)
         base = episodes[episodes.policy == "baseline"].score.mean()
         mpc = None
-        if with_mpc and beyond:
+        if with_mpc:
             mpc = float(episodes[episodes.policy == "mpc"].score.mean())
         elif headroom is not None and seeds == list(TEST_SEEDS) and problems == TEST_PROBLEMS:
             hit = headroom[(headroom.domain == domain) & (headroom.policy == "mpc")]
@@ -107,9 +108,10 @@ def quality_targets(
                        ci95_high=d["ci95_high"])  # fmt: skip
             if domain in PAPER_DOMAINS:
                 row["target_a_met"] = bool(d["ci95_low"] >= 0)
-            elif mpc is not None:
+            if mpc is not None:
                 row["mpc"] = mpc
                 row["mpc_gain_captured"] = d["mean"] / (mpc - base)
+            if mpc is not None and beyond:
                 row["target_b_met"] = bool(row["mpc_gain_captured"] >= TARGET_B_SHARE)
             if name != names[0]:
                 v = describe(paired_differences(episodes, name, names[0]).score)
