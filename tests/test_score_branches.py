@@ -56,7 +56,8 @@ def test_the_shared_roll_gives_the_copies_numbers_bit_for_bit(domain, reward):
         for horizon, continuation, hold in BRANCHES:
             full = score_copies(world, candidates, horizon, 0.9, continuation, hold)
             fast = score_branches(world.config, world.state, candidates, horizon, 0.9, continuation, hold)
-            np.testing.assert_array_equal(fast, full, err_msg=f"delay {delay}, {horizon} {continuation} {hold}")
+            where = f"delay {delay}, {horizon} {continuation} {hold}"
+            np.testing.assert_array_equal(fast, full, err_msg=where)
 
 
 def test_the_branches_meet_the_ends_they_are_built_for():

@@ -367,8 +367,9 @@ def score_copies(
     continuation: str | Callable[[np.ndarray], np.ndarray] = "hold",
     hold: int = 1,
 ) -> np.ndarray:
-    """:func:`score_controlled` by brute force: h :func:`~sb3_robosoccer.sim.world.transition` s
-    of a copy of every world per candidate (B K worlds). The route for a policy
+    """:func:`score_controlled` by brute force: h steps
+    (:func:`~sb3_robosoccer.sim.world.transition`) of a copy of every world per candidate
+    (B K worlds). The route for a policy
     continuation and for external opponents, and the reference that
     :func:`~sb3_robosoccer.sim.world.score_branches` matches bit for bit."""
     policy = continuation if callable(continuation) else None

@@ -4,8 +4,10 @@
 hand their arrays to these kernels. A kernel walks the worlds and, inside each world,
 the agents and their obstacle entities, once: move, chase, entity distances, collisions,
 reaching, reward, the next state's entity validity and, for the observed agents, the N
-closest entities in :func:`step_worlds`; the observation features (and the selection
-where the step did not make it) in :func:`observe_worlds`; the entities of a fresh state
+closest entities in :func:`step_worlds`; agent 0's rewards of K candidate moves, one
+step (:func:`score_first_worlds`) or h steps from one shared roll of the world
+(:func:`score_branches_worlds`); the observation features (and the selection where the
+step did not make it) in :func:`observe_worlds`; the entities of a fresh state
 in :func:`entities_worlds`; problem generation's rejection sampling in
 :func:`place_discs`. The
 numpy version of the same step spent most of its time in temporaries of shape

@@ -474,7 +474,7 @@ def score_branches(
     current target), its teammates straight at theirs; a branch stops counting once its
     episode ends. Nothing is committed.
 
-    The same numbers as h :func:`transition` s of K copies of every world
+    The same numbers as h steps (:func:`transition`) of K copies of every world
     (:func:`sb3_robosoccer.envs.core.score_controlled`), at about the cost of one roll of
     the world plus agent 0's own events per branch: only agent 0 and the opponents chasing
     it differ between the copies, so everything else moves once
