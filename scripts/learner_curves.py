@@ -8,7 +8,7 @@ default: never the test seeds 10-12 while tuning); the share is
 time of a checkpoint is the run's ``time/time_elapsed`` at that update (``progress.csv``).
 
     python scripts/learner_curves.py RUN [--domains simple,dynamic,large,agile,crowd,agile_partial]
-        [--seeds 0] [--problems 20] [--every 1] [--out results/learner/curves]
+        [--seeds 0] [--problems 20] [--every 1] [--out results/learner/curves] [--replot]
 
 Writes OUT.csv (one row per checkpoint and domain) and OUT.png, each whole.
 """
@@ -58,6 +58,7 @@ def curves(run: Path, domains: list[str], seeds: list[int], problems: int, every
             base, mpc = references[domain]
             score = mean_score("model", str(path), domain, seeds, problems)
             rows.append(dict(run=run.name, step=step, minutes=minutes.get(step, float("nan")), domain=domain,
+                             seeds=",".join(map(str, seeds)), problems=problems,
                              score=score, baseline=base, mpc=mpc,
                              mpc_gain_captured=(score - base) / (mpc - base)))  # fmt: skip
             print(
@@ -71,6 +72,8 @@ def plot(table: pd.DataFrame, out: Path) -> None:
     for domain, rows in table.groupby("domain", sort=False):
         ax.plot(rows.minutes, 100 * rows.mpc_gain_captured, marker="o", ms=3, label=domain)
     ax.axhline(0, color="grey", lw=0.8)
+    low = max(-50.0, 100 * float(table.mpc_gain_captured.min()))
+    ax.set_ylim(low - 5, 100)  # an untrained checkpoint can lose thousands of percent: off the axis
     ax.set_xlabel("training time (minutes)")
     ax.set_ylabel("share of the MPC's gain (%)")
     seeds = ",".join(str(s) for s in sorted(set(table.attrs.get("seeds", []))))
@@ -92,7 +95,15 @@ def main() -> None:
     parser.add_argument("--problems", type=int, default=20)
     parser.add_argument("--every", type=int, default=1, help="every n-th checkpoint, ending with the last")
     parser.add_argument("--out", type=Path, default=Path("results/learner/curves"))
+    parser.add_argument("--replot", action="store_true", help="redraw OUT.png from OUT.csv, nothing run")
     args = parser.parse_args()
+    if args.replot:
+        table = pd.read_csv(args.out.with_suffix(".csv"))
+        table.attrs.update(
+            seeds=[int(s) for s in str(table.seeds.iloc[0]).split(",")], problems=table.problems[0]
+        )
+        plot(table, args.out.with_suffix(".png"))
+        return
     th.set_num_threads(1)
     seeds = [int(s) for s in args.seeds.split(",")]
     if set(seeds) & {10, 11, 12}:

@@ -123,6 +123,20 @@ def quality_table(path: Path) -> str:
     return "\n".join(lines) + "\n"
 
 
+def signal_table(folder: Path) -> str:
+    """``results/learner/signal.sh``: the MPC on the learner's own candidates, minus the straight line."""
+    lines = [
+        "| domain | horizon | hold | MPC minus straight line (95% CI) | collisions minus straight line |",
+        "|---|---:|---:|---:|---:|",
+    ]
+    for cell in sorted(folder.glob("*_h*_hold*/paired.csv")):
+        domain, horizon, hold = re.fullmatch(r"(\w+)_h(\d+)_hold(\d+)", cell.parent.name).groups()
+        paired = pd.read_csv(cell)
+        score, collisions = _paired_cell(paired.score), paired.collisions.mean()
+        lines.append(f"| {domain} | {horizon} | {hold} | {score} | {collisions:+.1f} |")
+    return "\n".join(lines) + "\n"
+
+
 def domain_choice_table(path: Path) -> str:
     """``scripts/choose_domains.py``: the MPC's gain over the straight line per opponent rule."""
     rows = pd.read_csv(path)
@@ -157,6 +171,19 @@ def csv_table(path: Path, columns: dict[str, tuple[str, str]]) -> str:
 
 
 B = ROOT / "results" / "bench"
+TRAINING = {
+    "config": ("config", ""),
+    "algorithm": ("algorithm", ""),
+    "n_envs": ("worlds", ",d"),
+    "env_steps_per_s": ("env-steps / s", ",.0f"),
+}
+BRANCH_LEARNER = {
+    "case": ("estimator", ""),
+    "worlds": ("worlds", ",d"),
+    "threads": ("threads", "d"),
+    "env_steps_per_s": ("env-steps / s (median)", ",.0f"),
+    "runs": ("runs", ""),
+}
 #: the benchmark CSVs of results/bench rendered column by column
 BENCH_COLUMNS: dict[str, dict[str, tuple[str, str]]] = {
     "world_step": {
@@ -199,13 +226,11 @@ BENCH_COLUMNS: dict[str, dict[str, tuple[str, str]]] = {
         "agent_steps_per_s": ("agent-steps / s", ",.0f"),
         "cost_vs_paper": ("cost against the paper's chase", ".2f"),
     },
-    "training/bench_training": {
-        "config": ("config", ""),
-        "algorithm": ("algorithm", ""),
-        "n_envs": ("worlds", ",d"),
-        "env_steps_per_s": ("env-steps / s", ",.0f"),
-    },
+    "training/bench_training": TRAINING,
+    "training_copies/bench_training": TRAINING,
     "bench_protocol": {"what": ("what", ""), "wall_s": ("wall s", ".1f")},
+    "branch_learner": BRANCH_LEARNER,
+    "branch_learner_copies": BRANCH_LEARNER,
 }
 
 
@@ -247,6 +272,10 @@ TABLES: dict[Path, Callable[[], str]] = {
         pd.read_csv(R / "headroom" / "bench_headroom.csv")
     ),
     R / "scaling" / "scaling.md": lambda: _scaling(R / "scaling"),
+    R / "learner" / "signal.md": lambda: signal_table(R / "learner" / "signal"),
+    R / "learner" / "tuning.md": lambda: quality_table(R / "learner" / "tuning.csv"),
+    R / "learner" / "quality.md": lambda: quality_table(R / "learner" / "quality.csv"),
+    R / "learner" / "shield.md": lambda: quality_table(R / "learner" / "shield.csv"),
     R / "team" / "compare" / "table.md": lambda: _team("compare", R / "team" / "compare"),
     R / "team" / "pursuit" / "table.md": lambda: _team("pursuit", R / "team" / "pursuit"),
     R / "bench" / "bench_env.md": lambda: _with_newline(

@@ -1,15 +1,19 @@
 # The heading policy trained from reward alone by the paper's learner: every one of its
 # 17 moves (the straight line and 16 headings) is scored from the same state over h = 4
-# steps (the move held, then the straight line), and the advantage of a move is its
-# return minus the mean over the 17 (normalised per state). No expert labels, no DAgger
-# initialisation, no shield: collisions are in the reward (reward.mode score).
+# steps (the move held 2 steps, then the straight line), and the advantage of a move is
+# its return minus the mean over the 17 (normalised per state). The policy is fitted to
+# softmax(A / 0.2) (move_weights: softmax; docs/learners.md says why not the policy
+# gradient itself), 8 passes of 1024-state minibatches per update. No expert labels, no
+# DAgger initialisation, no shield: collisions are in the reward (reward.mode score).
+# Stops after 30 minutes of training (max_wall_time_s) if the updates are not done.
 algorithm: batch_mean_reinforce
 domains: {agile: 2, dynamic: 1, large: 1}
 domain_overrides:
   observation: {mode: entities}
   reward: {mode: score}
-n_envs: 256
-training_steps: 300
+n_envs: 512
+training_steps: 1000
+max_wall_time_s: 1800
 seed: 1
 checkpoint_every: 50
 log_interval: 10
@@ -18,6 +22,10 @@ policy: HeadingChoicePolicy
 hyperparams:
   advantage: branch
   move_candidates: all
+  move_weights: softmax
+  move_temperature: 0.2
+  n_epochs: 8
+  batch_size: 1024
   n_steps: 8
   branch_horizon: 4
   branch_continuation: baseline

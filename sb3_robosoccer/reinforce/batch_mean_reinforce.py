@@ -65,8 +65,9 @@ class BatchMeanREINFORCE(ActorOnlyAlgorithm):
     finite moves (``"HeadingChoicePolicy"``: ``moves``, ``logits``, ``n_moves``) is
     trained in branch mode as a categorical policy: every move is a candidate
     (``move_candidates="all"``, the loss the expectation of the paper's estimator over the
-    policy's draw of a move; with ``move_weights="uniform"`` every move counted once) or
-    K are drawn from it (``"sample"``). The defaults are the
+    policy's draw of a move; ``move_weights`` can count every move once instead, or fit
+    the softmax of the tempered advantages) or K are drawn from it (``"sample"``);
+    ``n_epochs`` and ``batch_size`` take several gradient steps per update. The defaults are the
     paper's; the documentation's learners page describes the modes in full, with their
     equations, and the settings that learn.
 
@@ -113,7 +114,8 @@ class BatchMeanREINFORCE(ActorOnlyAlgorithm):
         advantage, which fades for the moves a sharpened policy no longer plays;
         ``"uniform"`` counts every move once, the paper's ``-mean(A log pi)`` over the
         moves themselves: each logit's gradient is its move's advantage (over the moves'
-        count), whatever the policy, the step of softmax policy mirror descent;
+        count), whatever the policy (for a tabular policy, the step of softmax policy
+        mirror descent);
         ``"softmax"`` is not the paper's loss but the cross-entropy to
         ``softmax(A / move_temperature)``, the policy that maximises the expected
         advantage plus ``move_temperature`` times its entropy (the target of MPO and

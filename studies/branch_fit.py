@@ -1,0 +1,89 @@
+"""How much of the branch learner's signal can the heading policy learn from its observation?
+
+Collects agile states (mostly the best branch played, 30% a random move) on a tuning
+seed, scores every one of the 17 moves over h = 4 steps as
+``configs/train/heading_reinforce.yaml`` does (held 2 steps, then straight), and fits a
+fresh ``HeadingChoicePolicy`` by cross-entropy to ``softmax(A / 0.2)`` of the
+normalised batch-mean advantages (minibatches of 1024). Prints, on held-out states of
+another seed, how often the straight line is the best branch, and the regret (the best
+branch's return minus the chosen move's) of the straight line and of the fitted policy.
+
+    python studies/branch_fit.py [--steps 3000] [--train-seed 1] [--test-seed 2]
+
+Not a test. The returns play out the opponents' actual heading noise, which the
+observation does not show: the regret left after fitting bounds what any learner of
+this policy can take from the signal.
+"""
+
+from __future__ import annotations
+
+import argparse
+
+import numpy as np
+import torch as th
+from stable_baselines3.common.utils import obs_as_tensor
+
+from sb3_robosoccer.envs.vec_env import make_vec_env
+from sb3_robosoccer.policies import HeadingChoicePolicy
+from sb3_robosoccer.reinforce.buffers import batch_mean_advantages
+from sb3_robosoccer.sim.domains import load_domain
+
+POLICY = {"headings": 16, "net_arch": [64, 64], "own_arch": [64]}
+BRANCHES = dict(horizon=4, gamma=0.95, continuation="baseline", hold=2)
+
+
+def collect(config, policy: HeadingChoicePolicy, seed: int, n_envs: int, steps: int):
+    """(observations, branch returns) of ``steps`` decisions of ``n_envs`` worlds."""
+    env = make_vec_env(config, n_envs=n_envs, seed=seed, monitor=False)
+    rng = np.random.default_rng(seed)
+    obs, observations, returns = env.reset(), [], []
+    for _ in range(steps):
+        with th.no_grad():
+            moves = policy.moves(obs_as_tensor(obs, "cpu")).numpy()
+        scores = env.score_actions(moves, **BRANCHES)
+        observations.append(obs.copy())
+        returns.append(scores)
+        pick = np.where(rng.random(n_envs) < 0.7, scores.argmax(-1), rng.integers(0, moves.shape[1], n_envs))
+        obs, _, _, _ = env.step(moves[np.arange(n_envs), pick])
+    return np.concatenate(observations), np.concatenate(returns)
+
+
+def regret(returns: np.ndarray, chosen: np.ndarray) -> float:
+    return float((returns.max(-1) - returns[np.arange(len(chosen)), chosen]).mean())
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--steps", type=int, default=3000, help="minibatches of the fit")
+    parser.add_argument("--train-seed", type=int, default=1)
+    parser.add_argument("--test-seed", type=int, default=2)
+    args = parser.parse_args()
+    th.set_num_threads(1)
+    th.manual_seed(0)
+    config = load_domain("agile").replace(observation={"mode": "entities"}, reward={"mode": "score"})
+    env = make_vec_env(config, n_envs=1, seed=0, monitor=False)
+    policy = HeadingChoicePolicy(env.observation_space, env.action_space, lambda _: 1e-3, **POLICY)
+    train_obs, train_returns = collect(config, policy, args.train_seed, 512, 40)
+    test_obs, test_returns = collect(config, policy, args.test_seed, 256, 40)
+    target = th.softmax(th.as_tensor(batch_mean_advantages(train_returns, True)).float() / 0.2, 1)
+    x, x_test = th.as_tensor(train_obs).float(), th.as_tensor(test_obs).float()
+    optimizer = th.optim.Adam(policy.parameters(), lr=1e-3)
+    straight = np.zeros(len(test_obs), dtype=np.int64)
+    print(f"states: {len(x)} to fit, {len(x_test)} held out")
+    print(f"held out: the straight line is the best branch in {(test_returns.argmax(-1) == 0).mean():.0%}")
+    print(f"held out: regret of the straight line {regret(test_returns, straight):.3f}")
+    for step in range(args.steps + 1):
+        batch = th.randint(0, len(x), (1024,))
+        loss = -(target[batch] * th.log_softmax(policy.logits(x[batch]), -1)).sum(-1).mean()
+        optimizer.zero_grad()
+        loss.backward()
+        optimizer.step()
+        if step % 500 == 0:
+            with th.no_grad():
+                chosen = policy.logits(x_test).argmax(-1).numpy()
+            held_out = regret(test_returns, chosen)
+            print(f"minibatch {step:>5}: loss {loss.item():.3f}, held-out regret {held_out:.3f}")
+
+
+if __name__ == "__main__":
+    main()
