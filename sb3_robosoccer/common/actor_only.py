@@ -110,3 +110,13 @@ class ActorOnlyAlgorithm(OnPolicyAlgorithm):
             self.observation_space, self.action_space, self.lr_schedule, use_sde=False, **self.policy_kwargs
         )
         self.policy = self.policy.to(self.device)
+
+    def _gradient_step(self, loss: th.Tensor) -> float:
+        """One optimizer step on ``loss`` (its gradient clipped to ``max_grad_norm`` if
+        set); returns the loss's value."""
+        self.policy.optimizer.zero_grad()
+        loss.backward()
+        if self.max_grad_norm is not None:
+            th.nn.utils.clip_grad_norm_(self.policy.parameters(), self.max_grad_norm)
+        self.policy.optimizer.step()
+        return loss.item()

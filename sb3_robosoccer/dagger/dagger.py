@@ -398,12 +398,7 @@ class DAgger(ActorOnlyAlgorithm):
                 th.as_tensor(labels[index], device=self.device),
                 None if scores is None else th.as_tensor(scores[index], device=self.device),
             )
-            self.policy.optimizer.zero_grad()
-            loss.backward()
-            if self.max_grad_norm is not None:
-                th.nn.utils.clip_grad_norm_(self.policy.parameters(), self.max_grad_norm)
-            self.policy.optimizer.step()
-            losses.append(loss.item())
+            losses.append(self._gradient_step(loss))
         self.logger.record("train/beta", self.beta)
         self.updates += 1
         self._n_updates += self.gradient_steps

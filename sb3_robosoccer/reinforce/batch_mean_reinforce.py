@@ -656,12 +656,7 @@ class BatchMeanREINFORCE(ActorOnlyAlgorithm):
         for _ in range(self.n_epochs):
             for batch in self._batches(samples):
                 loss, _, entropy = self.compute_loss(batch)
-                self.policy.optimizer.zero_grad()
-                loss.backward()
-                if self.max_grad_norm is not None:
-                    th.nn.utils.clip_grad_norm_(self.policy.parameters(), self.max_grad_norm)
-                self.policy.optimizer.step()
-                losses.append(loss.item())
+                losses.append(self._gradient_step(loss))
         self._n_updates += 1
 
         self.logger.record("train/loss", float(np.mean(losses)))

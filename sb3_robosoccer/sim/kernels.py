@@ -343,7 +343,16 @@ def _move_obstacle(
     new_obstacle_vel: np.ndarray,
     new_waypoint: np.ndarray,
 ) -> None:
-    """Opponent ``o`` of world ``b`` by its motion (:func:`_move_obstacles`)."""
+    """Opponent ``o`` of world ``b`` by its motion (the rules: :mod:`sb3_robosoccer.sim.world`):
+    its next position, velocity and patrol point into the ``new_*`` arrays.
+
+    ``turn`` is the largest heading change per step in radians (negative: unlimited;
+    ``turn_cos``, ``turn_sin`` its cosine and sine, ``turn_reach`` the radius of the
+    tightest turn per unit step, 0 when unlimited), ``noise`` the heading noise's
+    standard deviation in radians. Without either, a
+    mover steps ``min(step, d) / d`` of the way to its aim point: the paper's chase,
+    bit for bit.
+    """
     P = waypoints.shape[2]
     ox, oy = obstacle_pos[b, o, 0], obstacle_pos[b, o, 1]
     kind = obstacle_kind[b, o]
@@ -409,54 +418,6 @@ def _move_obstacle(
     new_obstacle_pos[b, o, 1] = ny
     new_obstacle_vel[b, o, 0] = nx - ox
     new_obstacle_vel[b, o, 1] = ny - oy
-
-
-@njit(cache=True, inline="always")
-def _move_obstacles(
-    b: int,
-    agent_pos: np.ndarray,
-    agent_history: np.ndarray,
-    in_play: np.ndarray,
-    obstacle_pos: np.ndarray,
-    obstacle_kind: np.ndarray,
-    obstacle_chases: np.ndarray,
-    obstacle_step: np.ndarray,
-    obstacle_vel: np.ndarray,
-    waypoints: np.ndarray,
-    waypoint: np.ndarray,
-    delay: int,
-    turn: float,
-    turn_cos: float,
-    turn_sin: float,
-    turn_reach: float,
-    noise: float,
-    lead: float,
-    length: float,
-    width: float,
-    seed: int,
-    problem: int,
-    t: int,
-    obstacle_actions: np.ndarray,
-    new_obstacle_pos: np.ndarray,
-    new_obstacle_vel: np.ndarray,
-    new_waypoint: np.ndarray,
-) -> None:
-    """World ``b``'s opponents, each by its motion (the rules: :mod:`sb3_robosoccer.sim.world`).
-
-    ``turn`` is the largest heading change per step in radians (negative: unlimited;
-    ``turn_cos``, ``turn_sin`` its cosine and sine, ``turn_reach`` the radius of the
-    tightest turn per unit step, 0 when unlimited), ``noise`` the heading noise's
-    standard deviation in radians. Without either, a
-    mover steps ``min(step, d) / d`` of the way to its aim point: the paper's chase,
-    bit for bit.
-    """
-    for o in range(obstacle_kind.shape[1]):
-        _move_obstacle(
-            b, o, agent_pos, agent_history, in_play, obstacle_pos, obstacle_kind, obstacle_chases,
-            obstacle_step, obstacle_vel, waypoints, waypoint, delay, turn, turn_cos, turn_sin,
-            turn_reach, noise, lead, length, width, seed, problem, t, obstacle_actions,
-            new_obstacle_pos, new_obstacle_vel, new_waypoint,
-        )  # fmt: skip
 
 
 @njit(cache=True, inline="always")
@@ -657,12 +618,13 @@ def _step_world(
         new_history[b, 0, a, 0] = agent_pos[b, a, 0]
         new_history[b, 0, a, 1] = agent_pos[b, a, 1]
     # Opponents: every one aims by its motion's rule at the state before the move.
-    _move_obstacles(
-        b, agent_pos, agent_history, in_play, obstacle_pos, obstacle_kind, obstacle_chases,
-        obstacle_step, obstacle_vel, waypoints, waypoint, delay, turn, turn_cos, turn_sin,
-        turn_reach, noise, lead, length, width, seeds[b], problems[b], steps[b], obstacle_actions,
-        new_obstacle_pos, new_obstacle_vel, new_waypoint,
-    )  # fmt: skip
+    for o in range(O):
+        _move_obstacle(
+            b, o, agent_pos, agent_history, in_play, obstacle_pos, obstacle_kind, obstacle_chases,
+            obstacle_step, obstacle_vel, waypoints, waypoint, delay, turn, turn_cos, turn_sin,
+            turn_reach, noise, lead, length, width, seeds[b], problems[b], steps[b],
+            obstacle_actions, new_obstacle_pos, new_obstacle_vel, new_waypoint,
+        )  # fmt: skip
     _write_entities(
         b, new_obstacle_pos, obstacle_radius, new_agent_pos, agent_radius, target_pos, target_radius,
         ent_pos, ent_radius,
@@ -702,7 +664,7 @@ def step_worlds(*args) -> None:  # noqa: ANN002 - the arguments of _step_world a
     """One step of every world (``SPEC.md``; :func:`sb3_robosoccer.sim.world.transition`).
 
     Inputs are the state's arrays, the opponents' rules (``delay`` .. ``lead``, see
-    :func:`_move_obstacles`), the (B, A, 2) actions, the (B, O, 2) actions of external
+    :func:`_move_obstacle`), the (B, A, 2) actions, the (B, O, 2) actions of external
     opponents (read only for those; any shape (B, O, 2) otherwise) and ``observed`` (A,), the
     agents whose rewards and next observations are wanted; outputs are written into the
     arrays after ``progress_weight``: the next positions, progress, agent position
@@ -801,12 +763,13 @@ def _score_first_world(
         )  # fmt: skip
     new_agent_pos[b, 0, 0] = agent_pos[b, 0, 0]  # a placeholder: agent 0's entity is never read
     new_agent_pos[b, 0, 1] = agent_pos[b, 0, 1]
-    _move_obstacles(
-        b, agent_pos, agent_history, in_play, obstacle_pos, obstacle_kind, obstacle_chases,
-        obstacle_step, obstacle_vel, waypoints, waypoint, delay, turn, turn_cos, turn_sin,
-        turn_reach, noise, lead, length, width, seeds[b], problems[b], steps[b], obstacle_actions,
-        new_obstacle_pos, new_obstacle_vel, new_waypoint,
-    )  # fmt: skip
+    for o in range(O):
+        _move_obstacle(
+            b, o, agent_pos, agent_history, in_play, obstacle_pos, obstacle_kind, obstacle_chases,
+            obstacle_step, obstacle_vel, waypoints, waypoint, delay, turn, turn_cos, turn_sin,
+            turn_reach, noise, lead, length, width, seeds[b], problems[b], steps[b],
+            obstacle_actions, new_obstacle_pos, new_obstacle_vel, new_waypoint,
+        )  # fmt: skip
     _write_entities(
         b, new_obstacle_pos, obstacle_radius, new_agent_pos, agent_radius, target_pos, target_radius,
         ent_pos, ent_radius,
@@ -842,6 +805,15 @@ def score_first_worlds_parallel(*args) -> None:  # noqa: ANN002
     """:func:`score_first_worlds` over numba's threads: the same numbers."""
     for b in prange(args[0].shape[0]):
         _score_first_world(b, *args)
+
+
+@njit(cache=True, inline="always")
+def _toward(x: float, y: float, tx: float, ty: float) -> tuple[float, float]:
+    """The unit vector from ``(x, y)`` to ``(tx, ty)``, zero there: the straight line's
+    action (:func:`sb3_robosoccer.sim.baselines.baseline_actions`, the same arithmetic)."""
+    vx, vy = tx - x, ty - y
+    norm = math.sqrt(vx * vx + vy * vy)
+    return (vx / norm, vy / norm) if norm > 0 else (0.0, 0.0)
 
 
 #: ``score_branches_worlds``' continuations after the held steps: the candidate again, or
@@ -960,10 +932,7 @@ def _score_branches_world(
         # Teammates: straight at their current targets (baselines.baseline_actions).
         new_pos[0, 0, 0], new_pos[0, 0, 1] = pos[0, 0, 0], pos[0, 0, 1]  # agent 0: in the branches
         for a in range(1, A):
-            vx = targets[0, current[a], 0] - pos[0, a, 0]
-            vy = targets[0, current[a], 1] - pos[0, a, 1]
-            norm = math.sqrt(vx * vx + vy * vy)
-            ux, uy = (vx / norm, vy / norm) if norm > 0 else (0.0, 0.0)
+            ux, uy = _toward(pos[0, a, 0], pos[0, a, 1], targets[0, current[a], 0], targets[0, current[a], 1])
             new_pos[0, a, 0], new_pos[0, a, 1] = _moved(
                 pos[0, a, 0], pos[0, a, 1], ux, uy, speed[0, a] if in_play[a] else 0.0, length, width
             )
@@ -1005,9 +974,7 @@ def _score_branches_world(
             if i < hold or continuation == CONTINUE_HOLD:
                 ux, uy = candidates[b, k, 0], candidates[b, k, 1]
             else:
-                vx, vy = targets[0, l_cur[0], 0] - x0, targets[0, l_cur[0], 1] - y0
-                norm = math.sqrt(vx * vx + vy * vy)
-                ux, uy = (vx / norm, vy / norm) if norm > 0 else (0.0, 0.0)
+                ux, uy = _toward(x0, y0, targets[0, l_cur[0], 0], targets[0, l_cur[0], 1])
             x, y = _moved(x0, y0, ux, uy, speed[0, 0] if l_in[0] else 0.0, length, width)
             l_pos[0, 0, 0], l_pos[0, 0, 1] = x0, y0
             if not parted[k] and i > delay:
