@@ -278,3 +278,20 @@ def test_branch_continuation_policy_trains():
     before = [p.clone() for p in model.policy.parameters()]
     model.learn(4 * 2 * 2)
     assert any(not th.equal(a, b) for a, b in zip(before, model.policy.parameters(), strict=True))
+
+
+def test_a_shielded_policy_is_trained_as_it_acts_through_its_shield():
+    model = _model(move_weights="softmax", policy_kwargs=SMALL | {"shield": 0.1, "shield_penalty": 3.0})
+    obs = obs_as_tensor(model.env.reset(), "cpu")
+    with th.no_grad():
+        plain, shielded = model.policy.logits(obs), model.policy.logits(obs, shielded=True)
+        _, _, probabilities = model.sample_moves(obs)
+    assert not th.equal(plain, shielded)  # a move of the first state is unsafe at margin 0.1
+    np.testing.assert_allclose(probabilities, th.softmax(shielded.double(), -1).numpy())
+    advantages = th.as_tensor(batch_mean_advantages(np.random.default_rng(4).normal(size=(4, 5)))).float()
+    samples = BatchMeanSamples(obs, th.zeros(4, 5, 2), advantages, th.arange(5).expand(4, 5))
+    loss, _, _ = model.compute_loss(samples)
+    target = th.softmax(advantages / model.move_temperature, 1)
+    th.testing.assert_close(loss, -(target * th.log_softmax(shielded, -1)).sum(1).mean())
+    with pytest.raises(ValueError, match="give the shield a shield_penalty"):
+        _model(policy_kwargs=SMALL | {"shield": 0.5})

@@ -308,6 +308,14 @@ class BatchMeanREINFORCE(ActorOnlyAlgorithm):
                 f"{type(self.policy).__name__} is trained in branch mode (advantage='branch'): "
                 "every move is scored from the same state"
             )
+        if (
+            getattr(self.policy, "shield", None) is not None
+            and getattr(self.policy, "shield_penalty", 0) is None
+        ):
+            raise ValueError(
+                "a HeadingChoicePolicy is trained as it acts, through its shield: give the shield a "
+                "shield_penalty (a shield that forbids moves leaves them no gradient)"
+            )
         self.move_candidates = self.move_candidates or "all"
         n_moves = int(self.policy.n_moves)  # type: ignore[union-attr]
         if self.move_candidates == "sample":
@@ -392,7 +400,7 @@ class BatchMeanREINFORCE(ActorOnlyAlgorithm):
         :param obs: ``(n, *obs_shape)`` observations
         :return: ``(actions (n, K, act_dim), choices (n, K), probabilities (n, M))``
         """
-        logits = self.policy.logits(obs)  # type: ignore[operator]
+        logits = self._move_logits(obs)
         moves = self.policy.moves(obs)  # type: ignore[operator]
         n, K = logits.shape[0], self.n_action_samples
         if self.move_candidates == "all":
@@ -402,6 +410,14 @@ class BatchMeanREINFORCE(ActorOnlyAlgorithm):
         actions = moves[th.arange(n, device=logits.device)[:, None], choices]
         probabilities = th.softmax(logits.double(), -1)
         return actions.cpu().numpy(), choices.cpu().numpy(), probabilities.cpu().numpy()
+
+    def _move_logits(self, obs: th.Tensor) -> th.Tensor:
+        """The scores of the moves as the policy acts: through its shield if it has one
+        (``shield_penalty`` lowers the unsafe moves' scores by a constant, so the network
+        learns what the shielded choice should be)."""
+        if getattr(self.policy, "shield", None) is not None:
+            return self.policy.logits(obs, shielded=True)  # type: ignore[operator]
+        return self.policy.logits(obs)  # type: ignore[operator]
 
     def _choose_continuing(self, probabilities: np.ndarray | None, n_envs: int) -> np.ndarray:
         """Which of the K candidates every env plays on: one drawn from the policy (uniform
@@ -458,7 +474,7 @@ class BatchMeanREINFORCE(ActorOnlyAlgorithm):
         softmax(A_s / T)_k log pi(k | s)``.
         """
         assert samples.choices is not None
-        log_pi = th.log_softmax(self.policy.logits(samples.observations), -1)  # type: ignore[operator]
+        log_pi = th.log_softmax(self._move_logits(samples.observations), -1)
         log_prob = log_pi.gather(1, samples.choices)
         entropy = -(log_pi.exp() * log_pi).sum(-1)
         advantages = samples.advantages
