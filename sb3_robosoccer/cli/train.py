@@ -67,9 +67,12 @@ def train(
     progress: Annotated[bool, typer.Option(help="Show a progress bar.")] = True,
     verbose: Annotated[bool, typer.Option(help="Also print SB3's log tables.")] = False,
 ) -> None:
-    """Train a policy (BatchMeanREINFORCE or PPO) from a YAML config into a run folder."""
+    """Train a policy (BatchMeanREINFORCE, PPO or DAgger) from a YAML config into a run
+    folder; a rounds config (a ``rounds`` key) trains pursuers and planner in turn."""
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
+    from sb3_robosoccer.common.config import read_yaml
+    from sb3_robosoccer.experiments.rounds import is_rounds_config
     from sb3_robosoccer.training.config import load_train_config
     from sb3_robosoccer.training.run import TrainingInterrupted
     from sb3_robosoccer.training.run import train as run_training
@@ -78,7 +81,19 @@ def train(
         run_dir, cfg = resume, None
         if set_ or seed is not None or steps is not None:
             raise CliError("--resume continues a run as configured: drop --set, --seed and --steps")
+        if (resume / "rounds.yaml").is_file():
+            _train_rounds(None, resume, resume=True, force=False)
+            return
     else:
+        if is_rounds_config(read_yaml(train_config_path(config))):
+            if seed is not None or steps is not None:
+                raise CliError(
+                    "--seed and --steps: a rounds config has two trainings; "
+                    "use --set planner.seed=... or --set pursuers.training_steps=..."
+                )
+            path = train_config_path(config)
+            _train_rounds(path, out or Path("runs") / path.stem, resume=False, force=force, overrides=set_)
+            return
         overrides = list(set_ or [])
         if seed is not None:
             overrides.append(f"seed={seed}")
@@ -131,6 +146,21 @@ def train(
         f"trained {result.training_steps} steps ({result.num_timesteps} env steps) in "
         f"{result.wall_time_s:.1f} s: {result.model_path}"
     )
+
+
+def _train_rounds(
+    path: Path | None, out: Path, *, resume: bool, force: bool, overrides: list[str] | None = None
+) -> None:
+    """``robosoccer train`` of a rounds config (:mod:`sb3_robosoccer.experiments.rounds`)."""
+    from sb3_robosoccer.experiments.rounds import load_rounds_config, run_rounds
+
+    config = None if path is None else load_rounds_config(path, overrides or [])
+    try:
+        files = run_rounds(config, out, resume=resume, force=force, args=invocation()[1], progress=say)
+    except KeyboardInterrupt:
+        typer.echo(f"interrupted; continue with: robosoccer train --resume {out}", err=True)
+        raise typer.Exit(130) from None
+    typer.echo(f"wrote {', '.join(str(p) for p in files.values())}")
 
 
 @app.command(short_help="Evaluate every checkpoint of runs; draw the curves.")

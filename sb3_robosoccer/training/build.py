@@ -9,6 +9,7 @@ from typing import Any
 from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.vec_env import VecEnv
 
+from sb3_robosoccer.common.config import ConfigError
 from sb3_robosoccer.envs.multi_vec_env import make_multi_vec_env
 from sb3_robosoccer.envs.team_vec_env import make_team_vec_env
 from sb3_robosoccer.envs.vec_env import make_vec_env
@@ -67,12 +68,16 @@ def build_env(config: TrainConfig) -> VecEnv:
 
 
 def build_model(config: TrainConfig, env: VecEnv, tensorboard_log: str | None = None) -> BaseAlgorithm:
-    """A fresh model of the configured algorithm on ``env`` (``lin_X`` values as :class:`LinearDecay`)."""
+    """A fresh model of the configured algorithm on ``env`` (``lin_X`` values as
+    :class:`LinearDecay`), its policy's weights from ``config.init_model`` if it names one.
+
+    :raises ConfigError: ``init_model`` is missing, corrupt, or does not fit the config
+    """
     hyperparams = {
         key: LinearDecay(linear_start(value)) if key in SCHEDULED and isinstance(value, str) else value
         for key, value in config.hyperparams.items()
     }
-    return config.algorithm_class(
+    model = config.algorithm_class(
         POLICIES.get(config.policy, config.policy),
         env,
         seed=config.seed,
@@ -81,3 +86,43 @@ def build_model(config: TrainConfig, env: VecEnv, tensorboard_log: str | None = 
         policy_kwargs=_policy_kwargs(config) or None,
         **hyperparams,
     )
+    if config.init_model is not None:
+        _load_policy_weights(model, config.init_model)
+    return model
+
+
+def _load_policy_weights(model: BaseAlgorithm, source: str) -> None:
+    """Copy the policy weights of the model file ``source`` (``"default"``: the embedded
+    model) into ``model``, whose policy must be of the same class, shapes and spaces."""
+    from sb3_robosoccer.agents.models import ModelFileError, default_model_path, load_model
+
+    path = default_model_path() if source == "default" else source
+    try:
+        loaded = load_model(path)
+    except ModelFileError as exc:
+        raise ConfigError(f"init_model: {exc}", key="init_model") from None
+
+    def misfit(what: str) -> ConfigError:
+        return ConfigError(
+            f"init_model: {source}: {what}; the config must train the model's policy", key="init_model"
+        )
+
+    mine, theirs = model.policy, loaded.policy
+    if type(mine) is not type(theirs):
+        raise misfit(f"its policy is a {type(theirs).__name__}, this config's a {type(mine).__name__}")
+    if mine.observation_space.shape != theirs.observation_space.shape:
+        raise misfit(
+            f"its observations have shape {theirs.observation_space.shape}, this config's "
+            f"{mine.observation_space.shape}"
+        )
+    if mine.action_space != theirs.action_space:
+        raise misfit(f"its actions are {theirs.action_space}, this config's {mine.action_space}")
+    ours, given = mine.state_dict(), theirs.state_dict()
+    differ = sorted(
+        k
+        for k in set(ours) | set(given)
+        if k not in ours or k not in given or ours[k].shape != given[k].shape
+    )
+    if differ:
+        raise misfit(f"its weights differ in {', '.join(differ[:3])}{' ...' if len(differ) > 3 else ''}")
+    mine.load_state_dict(given)

@@ -100,6 +100,10 @@ class TrainConfig:
         with ``team: opponents`` (``"default"``: the embedded default model), the external
         opponents' with ``team: true``; ``None``: the straight-line rules
         (:mod:`sb3_robosoccer.agents.opponents`)
+    :param init_model: start from the policy weights of this model file (``"default"``:
+        the embedded model) instead of a fresh initialisation, as rl-zoo3's
+        ``--trained-agent``: the policy class, its settings (``policy_kwargs``) and the
+        observation must be the model's; the optimizer starts fresh. ``None``: a fresh policy
     """
 
     algorithm: Literal["batch_mean_reinforce", "ppo", "dagger"] = "batch_mean_reinforce"
@@ -119,6 +123,7 @@ class TrainConfig:
     torch_threads: int = 1
     team: bool | Literal["opponents"] = False
     partner_model: str | None = None
+    init_model: str | None = None
 
     @property
     def algorithm_class(self) -> type[BaseAlgorithm]:

@@ -252,6 +252,8 @@ def _train(
         # The model first: a config that cannot build one leaves the folder as it was.
         try:
             model = build_model(config, build_env(config))
+        except ConfigError:
+            raise
         except (TypeError, ValueError, AssertionError) as exc:  # SB3 checks its arguments so
             raise ConfigError(f"cannot build the {config.algorithm} model: {exc}") from None
         # Recorded in the saved model, so evaluation can rebuild the observations.

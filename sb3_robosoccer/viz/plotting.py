@@ -1,4 +1,5 @@
-"""Figures of results: the paper's learning curves (Figures 2-4). Matplotlib, Agg only."""
+"""Figures of results: the paper's learning curves (Figures 2-4) and the adversarial
+rounds. Matplotlib, Agg only."""
 
 from __future__ import annotations
 
@@ -11,7 +12,7 @@ from matplotlib.figure import Figure
 
 from sb3_robosoccer.common.fileio import atomic_path
 
-__all__ = ["plot_curves"]
+__all__ = ["plot_curves", "plot_rounds"]
 
 _LABELS = {"collisions": "collisions per problem", "targets_reached": "targets reached", "score": "score"}
 
@@ -56,6 +57,44 @@ def plot_curves(curves: pd.DataFrame, domain: str, path: str | Path) -> Path:
     axes[0].legend(fontsize=8, loc="best")
     n = int(data.n.iloc[0])
     fig.suptitle(f"{domain} domain: mean over {n} test problems per point")
+    path = Path(path)
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, format="png")
+    return path
+
+
+#: The lines of :func:`plot_rounds`: (policy, opponents) -> label, colour, line style.
+_ROUND_LINES = {
+    ("planner", "learned"): ("planner vs the round's pursuers", "tab:blue", "-"),
+    ("planner", "straight"): ("planner vs straight-line pursuers", "tab:blue", ":"),
+    ("planner_before", "learned"): ("previous planner vs the round's pursuers", "tab:purple", "--"),
+    ("straight_line", "learned"): ("straight line vs the round's pursuers", "tab:red", "-"),
+    ("straight_line", "straight"): ("straight line vs straight-line pursuers", "tab:red", ":"),
+}
+
+
+def plot_rounds(table: pd.DataFrame, path: str | Path, title: str = "adversarial rounds") -> Path:
+    """The score of every policy against every opponent per round, with 95% intervals.
+
+    :param table: ``rounds.csv`` (:func:`sb3_robosoccer.experiments.rounds.rounds_table`)
+    """
+    fig = Figure(figsize=(7.5, 5.0), dpi=110, layout="constrained")
+    FigureCanvasAgg(fig)
+    ax = fig.subplots()
+    for (policy, opponents), (label, color, style) in _ROUND_LINES.items():
+        part = table[(table.policy == policy) & (table.opponents == opponents)].sort_values("round")
+        if part.empty:
+            continue
+        rounds = part["round"].to_numpy()
+        ax.plot(rounds, part.score, color=color, ls=style, marker="o", ms=4, label=label)
+        ax.fill_between(rounds, part.score_ci95_low, part.score_ci95_high, color=color, alpha=0.12)
+    ax.set_xlabel("round")
+    ax.set_ylabel("score per problem (mean, 95% interval)")
+    ax.set_xticks(sorted(table["round"].unique()))
+    ax.grid(alpha=0.3)
+    fig.legend(fontsize=8, loc="outside lower center", ncols=2)
+    n = int(table.n.iloc[0]) if len(table) else 0
+    ax.set_title(f"{title} ({n} test problems per point)", fontsize=10)
     path = Path(path)
     with atomic_path(path) as tmp:
         fig.savefig(tmp, format="png")
