@@ -250,6 +250,42 @@ def _team(kind: str, folder: Path) -> str:
     return render(episodes, paired)
 
 
+def rounds_table(path: Path) -> str:
+    """``results/team/rounds.csv`` (``robosoccer train --config rounds``): one row per round."""
+    table = pd.read_csv(path).set_index(["round", "policy", "opponents"])
+
+    def score(r: int, policy: str, opponents: str) -> str:
+        if (r, policy, opponents) not in table.index:
+            return "-"
+        row = table.loc[(r, policy, opponents)]
+        return f"{row.score:.1f}"
+
+    def interval(r: int, policy: str, opponents: str, column: str, low: str, high: str) -> str:
+        if (r, policy, opponents) not in table.index:
+            return "-"
+        row = table.loc[(r, policy, opponents)]
+        return f"{row[column]:+.1f} ({row[low]:+.1f} .. {row[high]:+.1f})"
+
+    lines = [
+        "| round | planner vs the round's pursuers | straight line vs them | planner - straight line "
+        "(95% CI) | previous planner vs them | planner vs straight-line pursuers | straight line vs "
+        "straight-line pursuers | planner's loss to the round's pursuers (95% CI) |",
+        "|---:|---:|---:|---:|---:|---:|---:|---:|",
+    ]
+    for r in sorted({key[0] for key in table.index}):
+        cells = [
+            score(r, "planner", "learned"),
+            score(r, "straight_line", "learned"),
+            interval(r, "planner", "learned", "score_minus_straight_line", "diff_ci95_low", "diff_ci95_high"),
+            score(r, "planner_before", "learned"),
+            score(r, "planner", "straight"),
+            score(r, "straight_line", "straight"),
+            interval(r, "planner", "learned", "loss_to_learned", "loss_ci95_low", "loss_ci95_high"),
+        ]
+        lines.append(f"| {r} | " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
 def _with_newline(text: str) -> str:
     return text if text.endswith("\n") else text + "\n"
 
@@ -278,6 +314,7 @@ TABLES: dict[Path, Callable[[], str]] = {
     R / "learner" / "shield.md": lambda: quality_table(R / "learner" / "shield.csv"),
     R / "team" / "compare" / "table.md": lambda: _team("compare", R / "team" / "compare"),
     R / "team" / "pursuit" / "table.md": lambda: _team("pursuit", R / "team" / "pursuit"),
+    R / "team" / "rounds.md": lambda: rounds_table(R / "team" / "rounds.csv"),
     R / "bench" / "bench_env.md": lambda: _with_newline(
         bench_tables.env_table(R / "bench" / "bench_env.csv")
     ),
@@ -297,8 +334,8 @@ TABLES.update(
 
 
 #: files that copy generated tables verbatim, between ``<!-- include: PATH ... -->`` and
-#: ``<!-- end include -->`` (the README: GitHub shows no includes)
-COPIES = [ROOT / "README.md"]
+#: ``<!-- end include -->`` (the READMEs: GitHub shows no includes)
+COPIES = [ROOT / "README.md", R / "team" / "README.md"]
 COPY = re.compile(r"(<!-- include: (\S+)[^\n]*-->\n)(.*?)(<!-- end include -->)", flags=re.S)
 
 
