@@ -208,4 +208,11 @@ def test_pursuers_continue_and_a_planner_starts_fresh_when_asked(tmp_path):
     assert _weights_equal(start, load_model(runs / "round1_pursuers" / "model.zip"))
     with pytest.raises(ConfigError, match="planner_start: nope.zip: no such model file"):
         run_rounds(load_rounds_config(_tiny(tmp_path), ["planner_start=nope.zip"]), tmp_path / "x")
+    # what would fail only after the first pursuers trained is refused before
+    misfit = load_rounds_config(_tiny(tmp_path), ["planner.policy_kwargs.headings=8"])
+    with pytest.raises(ConfigError, match=r"^planner: init_model: default: its weights differ in choices"):
+        run_rounds(misfit, tmp_path / "x")
+    pursuers = str(runs / "round1_pursuers" / "model.zip")
+    with pytest.raises(ConfigError, match=r"^planner_start: the model's observations have shape \(25,\)"):
+        run_rounds(load_rounds_config(_tiny(tmp_path), [f"planner_start={pursuers}"]), tmp_path / "x")
     assert not (tmp_path / "x").exists()

@@ -106,9 +106,10 @@ class RoundsConfig:
         config = load_domain(self.domain)
         return config.replace(**self.domain_overrides) if self.domain_overrides else config
 
-    def side_config(self, side: str, partner: str, init: str | None) -> TrainConfig:
+    def side_config(self, side: str, partner: str | None, init: str | None) -> TrainConfig:
         """The training config of ``side`` (``"pursuers"`` or ``"planner"``) against the
-        model file ``partner``, starting from ``init`` (``None``: fresh)."""
+        model file ``partner`` (``None``: the straight-line rules), starting from ``init``
+        (``None``: fresh)."""
         data = dict(getattr(self, side))
         data |= {
             "domain": domain_to_dict(self.domain_config()),
@@ -221,6 +222,7 @@ def run_rounds(
     if config.planner_start != "default" and not Path(config.planner_start).is_file():
         raise ConfigError(f"planner_start: {config.planner_start}: no such model file", key="planner_start")
     config = dataclasses.replace(config, planner_start=_model(config.planner_start))
+    _check_start(config)
     resolved = config.resolved()
     options = {"in_place": ["rounds.yaml", "runs"], "force": force and not resume, "say": progress}
     with OutputFolder(out, "train", dict(args or {}), files=ROUNDS_FILES, **options) as folder:
@@ -255,6 +257,27 @@ def run_rounds(
         )
         folder.commit()
     return {name: out / name for name in ROUNDS_FILES}
+
+
+def _check_start(config: RoundsConfig) -> None:
+    """Refuse, before any training, a ``planner_start`` that the rounds could not use: as
+    the first pursuers' partner (the agents' model) and, with ``continue_planner``, as the
+    first planner's weights.
+
+    :raises ConfigError: naming the key and what does not fit
+    """
+    from sb3_robosoccer.training.build import build_env, build_model
+
+    try:
+        build_env(config.side_config("pursuers", config.planner_start, None)).close()
+    except ValueError as exc:  # a model file that is missing, corrupt or not an agents' model
+        raise ConfigError(f"planner_start: {exc}", key="planner_start") from None
+    if config.continue_planner:
+        planner = config.side_config("planner", None, config.planner_start)
+        try:
+            build_model(planner, build_env(planner))
+        except ConfigError as exc:
+            raise ConfigError(f"planner: {exc}", key="planner.init_model") from None
 
 
 def _train(
