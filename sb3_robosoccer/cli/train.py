@@ -85,13 +85,13 @@ def train(
             _train_rounds(None, resume, resume=True, force=False)
             return
     else:
-        if is_rounds_config(read_yaml(train_config_path(config))):
+        path = train_config_path(config)
+        if is_rounds_config(read_yaml(path)):
             if seed is not None or steps is not None:
                 raise CliError(
                     "--seed and --steps: a rounds config has two trainings; "
                     "use --set planner.seed=... or --set pursuers.training_steps=..."
                 )
-            path = train_config_path(config)
             _train_rounds(path, out or Path("runs") / path.stem, resume=False, force=force, overrides=set_)
             return
         overrides = list(set_ or [])
@@ -99,7 +99,6 @@ def train(
             overrides.append(f"seed={seed}")
         if steps is not None:
             overrides.append(f"training_steps={steps}")
-        path = train_config_path(config)
         cfg = load_train_config(path, overrides)
         run_dir = out or Path("runs") / f"{path.stem}_seed{cfg.seed}"
 

@@ -346,32 +346,33 @@ def evaluate_rounds(
 
 def rounds_table(episodes: pd.DataFrame) -> pd.DataFrame:
     """``rounds.csv`` from ``episodes.csv`` (module docstring)."""
-    from sb3_robosoccer.evaluation.results import describe, metric_intervals
+    from sb3_robosoccer.evaluation.results import (
+        describe,
+        metric_intervals,
+        paired_differences,
+        paired_interval,
+    )
 
-    keys = ["domain", "seed", "problem"]
+    nan = float("nan")
     rows = []
     for (r, policy, opponents), group in episodes.groupby(["round", "policy", "opponents"], sort=False):
         row: dict[str, Any] = {"round": r, "policy": policy, "opponents": opponents, "n": len(group)}
         row |= metric_intervals(group, _METRICS)
-        same = episodes[(episodes["round"] == r) & (episodes.opponents == opponents)]
-        reference = same[same.policy == "straight_line"].set_index(keys).score
-        mine = group.set_index(keys).score
-        diff = describe(mine - reference) if policy != "straight_line" else None
+        this_round = episodes[episodes["round"] == r]
+        diff = dict.fromkeys(("score_minus_straight_line", "diff_ci95_low", "diff_ci95_high"), nan)
+        if policy != "straight_line":
+            diff = paired_interval(this_round[this_round.opponents == opponents], policy, "straight_line")
+        loss = dict.fromkeys(("mean", "ci95_low", "ci95_high"), nan)
+        if opponents == "learned":  # the same policy against both opponents, paired per problem
+            mine = this_round[this_round.policy == policy]
+            loss = describe(
+                paired_differences(mine.assign(policy=mine.opponents), "straight", "learned").score
+            )
+        row |= diff
         row |= {
-            "score_minus_straight_line": diff["mean"] if diff else float("nan"),
-            "diff_ci95_low": diff["ci95_low"] if diff else float("nan"),
-            "diff_ci95_high": diff["ci95_high"] if diff else float("nan"),
-        }
-        loss = None
-        if opponents == "learned":
-            straight = episodes[
-                (episodes["round"] == r) & (episodes.policy == policy) & (episodes.opponents == "straight")
-            ]
-            loss = describe(straight.set_index(keys).score - mine)
-        row |= {
-            "loss_to_learned": loss["mean"] if loss else float("nan"),
-            "loss_ci95_low": loss["ci95_low"] if loss else float("nan"),
-            "loss_ci95_high": loss["ci95_high"] if loss else float("nan"),
+            "loss_to_learned": loss["mean"],
+            "loss_ci95_low": loss["ci95_low"],
+            "loss_ci95_high": loss["ci95_high"],
         }
         rows.append(row)
     return pd.DataFrame(rows)
