@@ -10,7 +10,7 @@ import pytest
 from sb3_robosoccer.envs.core import score_controlled, score_copies
 from sb3_robosoccer.sim.baselines import baseline_actions
 from sb3_robosoccer.sim.domains import load_domain
-from sb3_robosoccer.sim.world import World, score_branches, transition
+from sb3_robosoccer.sim.world import BranchRoll, World, score_branches, transition
 
 DOMAINS = ["simple", "dynamic", "large", "agile", "crowd", "agile_partial"]
 BRANCHES = [(2, "hold", 1), (4, "baseline", 2), (6, "baseline", 1), (3, "hold", 3)]
@@ -108,3 +108,59 @@ def test_score_branches_refuses_what_it_cannot_share():
         score_branches(world.config, world.state, np.zeros((3, 3, 2)), 3)
     with pytest.raises(ValueError, match="finite"):
         score_branches(world.config, world.state, np.full((2, 3, 2), np.nan), 3)
+
+
+def _step(world: World, candidates: np.ndarray) -> None:
+    """One step of the world as a VecEnv takes it: agent 0 plays its first candidate,
+    its teammates the straight line."""
+    joint = baseline_actions(world.state)
+    joint[:, 0] = candidates[:, 0]
+    world.step(joint)
+
+
+@pytest.mark.parametrize("domain", DOMAINS)
+def test_a_kept_roll_gives_a_fresh_rolls_numbers_decision_after_decision(domain):
+    """Through replaced worlds, a state edited in place, finished agents and truncation."""
+    for (delay, seed), horizon in zip([(None, 1), (1, 2), (3, 3), (5, 4)], [4, 2, 6, 3], strict=True):
+        world = _world(domain, "paper", delay, seed)
+        rng = np.random.default_rng(seed)
+        for decision in range(8):
+            candidates = rng.normal(0, 1, (24, 5, 2))
+            kept = score_branches(world.config, world.state, candidates, horizon, 0.9, "baseline", 1,
+                                  roll=world.branch_roll(horizon))  # fmt: skip
+            fresh = score_branches(world.config, world.state, candidates, horizon, 0.9, "baseline", 1)
+            np.testing.assert_array_equal(kept, fresh, err_msg=f"delay {delay}, decision {decision}")
+            _step(world, candidates)
+            if decision == 2:
+                world.put(np.arange(0, 24, 5), world.make_state(np.full(5, 9), np.arange(5)))
+            if decision == 4:
+                world.state.obstacle_pos[1::4] += 0.01
+                world.state.agent_pos[2::4, 1:] -= 0.01
+
+
+def test_the_kept_roll_is_what_the_next_call_reads():
+    """Spoil the kept steps and the next call's numbers change (it did not roll them
+    again); a state set from outside drops the roll."""
+    world = _world("agile", "paper", None, 1)
+    assert world.config.obstacle_delay == 3
+    candidates = np.random.default_rng(1).normal(0, 1, (24, 5, 2))
+    roll = world.branch_roll(4)
+    assert roll.steps == 3
+    score_branches(world.config, world.state, candidates, 4, 0.9, "hold", 1, roll=roll)
+    _step(world, candidates)
+    fresh = score_branches(world.config, world.state, candidates, 4, 0.9, "hold", 1)
+    opponents = roll.arrays[5]
+    opponents[:, 1:] += 0.3
+    spoiled = score_branches(world.config, world.state, candidates, 4, 0.9, "hold", 1, roll=roll)
+    assert (spoiled != fresh).any()
+    opponents[:, 1:] -= 0.3
+    assert world.branch_roll(4) is roll
+    world.state = world.state.copy()
+    assert world.branch_roll(4) is not roll
+    for other, match in [
+        (BranchRoll(world.config, 3, 4, 4), "roll is for 3 worlds"),
+        (BranchRoll(load_domain("crowd"), 24, 4, 4), "of domain 'crowd'"),
+        (world.branch_roll(4), "over 4 steps"),
+    ]:
+        with pytest.raises(ValueError, match=match):
+            score_branches(world.config, world.state, candidates, 3, roll=other)

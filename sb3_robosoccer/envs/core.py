@@ -355,7 +355,8 @@ def score_controlled(
             opponent_actions(world.config, world.state),
         )
     if policy is None and world.config.obstacle_control != "external":  # one shared roll
-        return score_branches(world.config, world.state, actions, horizon, gamma, continuation, hold)
+        roll = world.branch_roll(horizon)  # the last decision's roll, where it still holds
+        return score_branches(world.config, world.state, actions, horizon, gamma, continuation, hold, roll)
     return score_copies(world, actions, horizon, gamma, continuation, hold)
 
 

@@ -649,17 +649,23 @@ class BatchMeanREINFORCE(ActorOnlyAlgorithm):
         """Accumulate ``targets_reached`` and ``collisions`` per env; file them at episode ends."""
         assert self._ep_targets is not None and self._ep_collisions is not None
         assert self.ep_targets_buffer is not None and self.ep_collisions_buffer is not None
-        for i in np.flatnonzero(live):
-            info = infos[i]
-            if "targets_reached" not in info and "collisions" not in info:
-                continue
-            self._ep_targets[i] += info.get("targets_reached", 0)
-            self._ep_collisions[i] += info.get("collisions", 0)
-            if dones[i]:
-                self.ep_targets_buffer.append(float(self._ep_targets[i]))
-                self.ep_collisions_buffer.append(float(self._ep_collisions[i]))
-                self._ep_targets[i] = 0
-                self._ep_collisions[i] = 0
+        index = np.flatnonzero(live)
+        # One pass over the dicts, then whole columns (thousands of envs per step).
+        counted = [
+            (i, info.get("targets_reached", 0), info.get("collisions", 0))
+            for i in index.tolist()
+            if "targets_reached" in (info := infos[i]) or "collisions" in info
+        ]
+        if not counted:
+            return
+        rows, targets, collisions = (np.asarray(column) for column in zip(*counted, strict=True))
+        self._ep_targets[rows] += targets
+        self._ep_collisions[rows] += collisions
+        for i in rows[dones[rows]].tolist():
+            self.ep_targets_buffer.append(float(self._ep_targets[i]))
+            self.ep_collisions_buffer.append(float(self._ep_collisions[i]))
+            self._ep_targets[i] = 0
+            self._ep_collisions[i] = 0
 
     # -- training ----------------------------------------------------------------------
     def train(self) -> None:

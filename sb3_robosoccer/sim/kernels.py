@@ -822,6 +822,62 @@ CONTINUE_HOLD = 0
 CONTINUE_BASELINE = 1
 
 
+@njit(cache=True, inline="always")
+def _reached(
+    b: int, a: int, x: float, y: float, agent_radius: np.ndarray, target_pos: np.ndarray,
+    in_play: np.ndarray, current: np.ndarray, target_radius: float,
+) -> bool:  # fmt: skip
+    """Whether agent ``a`` of world ``b``, moved to ``(x, y)``, reaches its current target:
+    the arithmetic of :func:`_agent_events`, without the rest of its events."""
+    t = current[a]
+    tx, ty = x - target_pos[b, t, 0], y - target_pos[b, t, 1]
+    reach = target_radius + agent_radius[b, a]
+    return in_play[a] and tx * tx + ty * ty <= reach * reach
+
+
+@njit(cache=True, inline="always")
+def _roll_fits(
+    b: int,
+    agent_pos: np.ndarray,
+    agent_progress: np.ndarray,
+    agent_history: np.ndarray,
+    obstacle_pos: np.ndarray,
+    obstacle_vel: np.ndarray,
+    waypoint: np.ndarray,
+    M: int,
+    r_pos: np.ndarray,
+    r_prog: np.ndarray,
+    r_opos: np.ndarray,
+    r_ovel: np.ndarray,
+    r_wp: np.ndarray,
+    r_hist: np.ndarray,
+    r_in: np.ndarray,
+) -> bool:
+    """Whether world ``b``'s state is its kept roll's state after the roll's first step
+    in all that the roll does not take from agent 0: the teammates (position, progress,
+    history), the opponents (position, velocity, patrol point) and whether agent 0 is in
+    play (its chasers stand still once it is done)."""
+    A, O, H = agent_pos.shape[1], obstacle_pos.shape[1], agent_history.shape[1]
+    if (agent_progress[b, 0] < M) != r_in[b]:
+        return False
+    for a in range(1, A):
+        if agent_progress[b, a] != r_prog[b, 0, a]:
+            return False
+        for c in range(2):
+            if agent_pos[b, a, c] != r_pos[b, 0, a, c]:
+                return False
+            for h in range(H):
+                if agent_history[b, h, a, c] != r_hist[b, h, a, c]:
+                    return False
+    for o in range(O):
+        if waypoint[b, o] != r_wp[b, 0, o]:
+            return False
+        for c in range(2):
+            if obstacle_pos[b, o, c] != r_opos[b, 0, o, c] or obstacle_vel[b, o, c] != r_ovel[b, 0, o, c]:
+                return False
+    return True
+
+
 @njit(cache=True)
 def _score_branches_world(
     b: int,
@@ -868,6 +924,18 @@ def _score_branches_world(
     gamma: float,
     max_steps: int,
     scores: np.ndarray,
+    keep: bool,
+    r_t: np.ndarray,
+    r_seed: np.ndarray,
+    r_problem: np.ndarray,
+    r_in: np.ndarray,
+    r_hist: np.ndarray,
+    r_pos: np.ndarray,
+    r_prog: np.ndarray,
+    r_opos: np.ndarray,
+    r_ovel: np.ndarray,
+    r_wp: np.ndarray,
+    r_done: np.ndarray,
 ) -> None:
     """World ``b`` of :func:`score_branches_worlds`: agent 0's discounted returns over
     ``horizon`` steps of K branches, branch ``k`` playing ``candidates[b, k]`` for ``hold``
@@ -881,13 +949,24 @@ def _score_branches_world(
     0's events (:func:`_agent_events`) against the shared entities with its chasers in place. The
     arithmetic is that of :func:`_step_world`, in the same order: the same returns as h
     steps of a copy of the world per branch, bit for bit. A branch stops counting once
-    its episode ends (every agent done, or ``max_steps``)."""
+    its episode ends (every agent done, or ``max_steps``).
+
+    With ``keep`` the roll is kept for the next call: the state after each of its steps
+    0 to R = ``r_pos.shape[1] - 1`` = min(horizon - 1, delay) (``r_*[b, i]``: the
+    teammates' positions and progress, the opponents' positions, velocities and patrol
+    points, whether the teammates are done), the history after step 0, whether agent 0
+    was in play, and the step ``r_t[b]`` it was made at. A call one step later that finds
+    the world in the kept roll's state after its step 0 (:func:`_roll_fits`) takes the
+    kept steps 1 to R as its own steps 0 to R - 1 (agent 0's chasers aim where it was
+    ``delay`` steps before, which those steps have not passed) and rolls the rest: the
+    same numbers as a fresh roll."""
     A = agent_radius.shape[1]
     O = obstacle_radius.shape[1]
     M = target_pos.shape[1]
     E = O + A + M
     H = agent_history.shape[1]
     K = candidates.shape[1]
+    R = r_pos.shape[1] - 1
     n = min(n_closest, E)
     n_select = n if reward_mode == REWARD_PAPER else 0  # the score reward reads no selection
     radius, speed, targets = agent_radius[b : b + 1], agent_speed[b : b + 1], target_pos[b : b + 1]
@@ -895,6 +974,13 @@ def _score_branches_world(
     kind, chases, ostep = obstacle_kind[b : b + 1], obstacle_chases[b : b + 1], obstacle_step[b : b + 1]
     oradius, wps = obstacle_radius[b : b + 1], waypoints[b : b + 1]
     no_actions = np.zeros((1, O, 2))  # read only for external opponents, which have no branches here
+    # The kept roll's steps that hold (``start`` of them).
+    start = 0
+    same = keep and r_t[b] >= 0 and r_t[b] + 1 == steps[b]
+    if same and r_seed[b] == seeds[b] and r_problem[b] == problems[b]:
+        if _roll_fits(b, agent_pos, agent_progress, agent_history, obstacle_pos, obstacle_vel, waypoint, M,
+                      r_pos, r_prog, r_opos, r_ovel, r_wp, r_hist, r_in):  # fmt: skip
+            start = R
     # The shared roll.
     pos, new_pos = agent_pos[b : b + 1].copy(), np.empty((1, A, 2))
     hist, new_hist = agent_history[b : b + 1].copy(), np.empty((1, H, A, 2))
@@ -906,6 +992,9 @@ def _score_branches_world(
     in_play, current = np.empty(A, dtype=np.bool_), np.empty(A, dtype=np.int64)
     best_d, best_i = np.empty(max(n, 1)), np.empty(max(n, 1), dtype=np.int64)
     got_mates = np.zeros(A, dtype=np.bool_)
+    if keep:
+        r_t[b], r_seed[b], r_problem[b] = steps[b], seeds[b], problems[b]
+        r_in[b] = agent_progress[b, 0] < M
     # The opponents chasing agent 0, and the branches.
     mine = np.zeros(O, dtype=np.bool_)
     for o in range(O):
@@ -931,32 +1020,52 @@ def _score_branches_world(
         _in_play_and_current(0, prog, assigned, M, in_play, current)
         # Teammates: straight at their current targets (baselines.baseline_actions).
         new_pos[0, 0, 0], new_pos[0, 0, 1] = pos[0, 0, 0], pos[0, 0, 1]  # agent 0: in the branches
-        for a in range(1, A):
-            ux, uy = _toward(pos[0, a, 0], pos[0, a, 1], targets[0, current[a], 0], targets[0, current[a], 1])
-            new_pos[0, a, 0], new_pos[0, a, 1] = _moved(
-                pos[0, a, 0], pos[0, a, 1], ux, uy, speed[0, a] if in_play[a] else 0.0, length, width
-            )
         for a in range(A):
             for h in range(H - 1, 0, -1):
                 new_hist[0, h, a, 0] = hist[0, h - 1, a, 0]
                 new_hist[0, h, a, 1] = hist[0, h - 1, a, 1]
             new_hist[0, 0, a, 0] = pos[0, a, 0]
             new_hist[0, 0, a, 1] = pos[0, a, 1]
-        for o in range(O):  # agent 0's chasers too: the branches' own until they part (below)
-            _move_obstacle(
-                0, o, pos, hist, in_play, opos, kind, chases, ostep, ovel, wps, wp, delay, turn,
-                turn_cos, turn_sin, turn_reach, noise, lead, length, width, seeds[b], problems[b], t,
-                no_actions, new_opos, new_ovel, new_wp,
-            )  # fmt: skip
+        if i < start:  # the kept roll's step i + 1
+            for a in range(1, A):
+                new_pos[0, a, 0], new_pos[0, a, 1] = r_pos[b, i + 1, a, 0], r_pos[b, i + 1, a, 1]
+                got_mates[a] = r_prog[b, i + 1, a] > prog[0, a]
+            for o in range(O):
+                new_opos[0, o, 0], new_opos[0, o, 1] = r_opos[b, i + 1, o, 0], r_opos[b, i + 1, o, 1]
+                new_ovel[0, o, 0], new_ovel[0, o, 1] = r_ovel[b, i + 1, o, 0], r_ovel[b, i + 1, o, 1]
+                new_wp[0, o] = r_wp[b, i + 1, o]
+            mates_done = r_done[b, i + 1]
+        else:
+            for a in range(1, A):
+                tx, ty = targets[0, current[a], 0], targets[0, current[a], 1]
+                ux, uy = _toward(pos[0, a, 0], pos[0, a, 1], tx, ty)
+                new_pos[0, a, 0], new_pos[0, a, 1] = _moved(
+                    pos[0, a, 0], pos[0, a, 1], ux, uy, speed[0, a] if in_play[a] else 0.0, length, width
+                )
+            for o in range(O):  # agent 0's chasers too: the branches' own until they part (below)
+                _move_obstacle(
+                    0, o, pos, hist, in_play, opos, kind, chases, ostep, ovel, wps, wp, delay, turn,
+                    turn_cos, turn_sin, turn_reach, noise, lead, length, width, seeds[b], problems[b], t,
+                    no_actions, new_opos, new_ovel, new_wp,
+                )  # fmt: skip
+            mates_done = True
+            for a in range(1, A):
+                got_mates[a] = _reached(
+                    0, a, new_pos[0, a, 0], new_pos[0, a, 1], radius, targets, in_play, current, target_radius
+                )
+                mates_done = mates_done and prog[0, a] + (1 if got_mates[a] else 0) >= M
         _write_entities(0, new_opos, oradius, new_pos, radius, targets, target_radius, ent_pos, ent_radius)
-        mates_done = True
-        for a in range(1, A):
-            got_mates[a] = _agent_events(
-                0, a, new_pos[0, a, 0], new_pos[0, a, 1], pos, radius, speed, targets, ent_pos, ent_radius,
-                dist, in_play, current, O, A, M, n, False, target_radius, reward_mode, alpha, beta1,
-                beta2, target_bonus, collision_penalty, progress_weight, best_d, best_i,
-            )[2]  # fmt: skip
-            mates_done = mates_done and prog[0, a] + (1 if got_mates[a] else 0) >= M
+        if keep and i <= R:  # kept for the next call
+            for a in range(A):
+                r_pos[b, i, a, 0], r_pos[b, i, a, 1] = new_pos[0, a, 0], new_pos[0, a, 1]
+                r_prog[b, i, a] = prog[0, a] + (1 if a > 0 and got_mates[a] else 0)
+            for o in range(O):
+                r_opos[b, i, o, 0], r_opos[b, i, o, 1] = new_opos[0, o, 0], new_opos[0, o, 1]
+                r_ovel[b, i, o, 0], r_ovel[b, i, o, 1] = new_ovel[0, o, 0], new_ovel[0, o, 1]
+                r_wp[b, i, o] = new_wp[0, o]
+            r_done[b, i] = mates_done
+            if i == 0:
+                r_hist[b] = new_hist[0]
         truncated = t + 1 >= max_steps
         # Each branch: agent 0's move, its chasers', its events. Up to step ``delay`` its
         # chasers aim where agent 0 was before the branch: they are the shared roll's (whose

@@ -85,6 +85,7 @@ from sb3_robosoccer.sim.problems import generate_problems
 __all__ = [
     "Entities",
     "StepEvents",
+    "BranchRoll",
     "World",
     "WorldState",
     "entity_distances",
@@ -459,6 +460,67 @@ def score_first_agent(
     return scores
 
 
+class BranchRoll:
+    """The shared roll of :func:`score_branches` for a batch of B worlds over ``horizon``
+    steps, kept from one call to the next (what :class:`World` holds for its batch).
+
+    A decision's roll moves everything but agent 0 ``horizon`` steps on. At the next
+    decision its steps 1 to R = ``min(horizon - 1, obstacle_delay)`` still hold (agent
+    0's chasers aim at where it was ``obstacle_delay`` steps before), so a call that
+    finds a world one step past its kept roll (the same problem, its teammates and
+    opponents where the roll had them after its first step) takes those and rolls only
+    the rest. The numbers are those of a fresh roll, bit for bit; a world that does not
+    fit is rolled afresh. :meth:`forget` drops worlds whose problems were replaced.
+    With R = 0 (no delay, or one step) nothing is worth keeping: :attr:`steps` is 0.
+    """
+
+    def __init__(self, config: DomainConfig, n_worlds: int, horizon: int, history: int) -> None:
+        self.config, self.n_worlds, self.horizon = config, int(n_worlds), int(horizon)
+        self.history = int(history)  # the entries of the position history the kernels read
+        self.steps = min(self.horizon - 1, config.obstacle_delay)  # R: the steps a next call can take
+        B, S, H = self.n_worlds, self.steps + 1, self.history
+        A, O = config.n_agents, config.n_obstacles
+        self.t = np.full(B, -1, dtype=np.int64)  # the step each world's roll was made at; -1: none
+        self.seed = np.full(B, -1, dtype=np.int64)
+        self.problem = np.full(B, -1, dtype=np.int64)
+        self.arrays = (
+            np.empty(B, dtype=bool),  # agent 0 in play
+            np.empty((B, H, A, 2)),  # the position histories after step 0
+            np.empty((B, S, A, 2)),  # after step i: agent positions (agent 0's is not read)
+            np.empty((B, S, A), dtype=np.int64),  # progress
+            np.empty((B, S, O, 2)),  # opponents' positions
+            np.empty((B, S, O, 2)),  # velocities
+            np.empty((B, S, O), dtype=np.int64),  # patrol points
+            np.empty((B, S), dtype=bool),  # the teammates done
+        )
+
+    def fits(self, config: DomainConfig, n_worlds: int, horizon: int, history: int) -> bool:
+        """Whether this roll is for ``n_worlds`` worlds of ``config`` with ``history``
+        entries of position history, over ``horizon`` steps."""
+        shape = (self.n_worlds, self.horizon, self.history) == (n_worlds, horizon, history)
+        return shape and (self.config is config or self.config == config)
+
+    def forget(self, index: np.ndarray | slice = slice(None)) -> None:
+        """Drop the kept roll of the worlds at ``index`` (all by default)."""
+        self.t[index] = -1
+
+
+# What the kernel reads as the kept roll when there is none (never indexed).
+_NO_ROLL = (
+    np.full(0, -1, dtype=np.int64),
+    np.full(0, -1, dtype=np.int64),
+    np.full(0, -1, dtype=np.int64),
+    np.empty(0, dtype=bool),
+    np.empty((0, 1, 1, 2)),
+    np.empty((0, 1, 1, 2)),
+    np.empty((0, 1, 1), dtype=np.int64),
+    np.empty((0, 1, 1, 2)),
+    np.empty((0, 1, 1, 2)),
+    np.empty((0, 1, 1), dtype=np.int64),
+    np.empty((0, 1), dtype=bool),
+)
+
+
 def score_branches(
     config: DomainConfig,
     state: WorldState,
@@ -467,6 +529,7 @@ def score_branches(
     gamma: float = 1.0,
     continuation: str = "hold",
     hold: int = 1,
+    roll: BranchRoll | None = None,
 ) -> np.ndarray:
     """(B, K) agent 0's discounted returns ``sum_i gamma^i r_i`` over ``horizon`` steps for
     each of its K ``candidates`` (B, K, 2): the candidate for ``hold`` steps, then
@@ -478,10 +541,13 @@ def score_branches(
     (:func:`sb3_robosoccer.envs.core.score_controlled`), at about the cost of one roll of
     the world plus agent 0's own events per branch: only agent 0 and the opponents chasing
     it differ between the copies, so everything else moves once
-    (:func:`sb3_robosoccer.sim.kernels.score_branches_worlds`).
+    (:func:`sb3_robosoccer.sim.kernels.score_branches_worlds`). With ``roll`` (a
+    :class:`BranchRoll` for this batch and horizon), the last call's roll is kept there
+    and its steps that still hold are not rolled again: the same numbers.
 
     :raises ValueError: the domain's opponents are external (their actions depend on each
-        copy's state), a candidate is NaN or infinite, or an argument is out of range
+        copy's state), a candidate is NaN or infinite, an argument is out of range, or
+        ``roll`` is for another domain, batch or horizon
     """
     if config.obstacle_control == "external":
         raise ValueError(f"domain {config.name!r} has external opponents: score its branches as copies")
@@ -498,6 +564,12 @@ def score_branches(
     if not np.isfinite(candidates).all():
         raise ValueError("actions must be finite: got NaN or infinite values")
     history = _history(state.agent_history, config.obstacle_delay + 1)
+    if roll is not None and not roll.fits(config, B, horizon, history.shape[1]):
+        raise ValueError(
+            f"the roll is for {roll.n_worlds} worlds of domain {roll.config.name!r} over {roll.horizon} "
+            f"steps, not {B} of {config.name!r} over {horizon}"
+        )
+    keep = roll is not None and roll.steps > 0
     scores = np.empty(candidates.shape[:2])
     kernels.over_worlds(kernels.score_branches_worlds, kernels.score_branches_worlds_parallel, B)(
         *_state_inputs(config, state, history),
@@ -509,6 +581,8 @@ def score_branches(
         float(gamma),
         int(config.horizon),
         scores,
+        keep,
+        *((roll.t, roll.seed, roll.problem, *roll.arrays) if keep else _NO_ROLL),
     )
     return scores
 
@@ -612,8 +686,19 @@ class World:
 
     def __init__(self, domain: str | DomainConfig = "simple") -> None:
         self.config = domain_config(domain)
-        self.state: WorldState | None = None
+        self._state: WorldState | None = None
         self._entities: Entities | None = None
+        self._roll: BranchRoll | None = None
+
+    @property
+    def state(self) -> WorldState | None:
+        """The batch's state (B worlds)."""
+        return self._state
+
+    @state.setter
+    def state(self, state: WorldState | None) -> None:
+        self._state = state
+        self._roll = None  # a state set from outside: no kept roll holds for it
 
     @property
     def n_worlds(self) -> int:
@@ -662,6 +747,8 @@ class World:
         assert self.state is not None, "call reset() first"
         self.state.put(index, state)
         self._entities = None
+        if self._roll is not None:
+            self._roll.forget(index)
 
     def set_state(self, state: WorldState) -> None:
         """Restore a state taken with :meth:`get_state` (or built elsewhere)."""
@@ -684,10 +771,21 @@ class World:
             ``obstacle_control: external``)
         """
         assert self.state is not None, "call reset() first"
-        self.state, events, self._entities = transition(
+        self._state, events, self._entities = transition(
             self.config, self.state, actions, observed, obstacle_actions
-        )
+        )  # the kept roll stays: score_branches checks that it still holds
         return events
+
+    def branch_roll(self, horizon: int) -> BranchRoll:
+        """The :class:`BranchRoll` that :func:`score_branches` keeps for this batch over
+        ``horizon`` steps (a new one when the batch, its history or the horizon changed;
+        setting :attr:`state`, :meth:`reset` and :meth:`set_state` drop it, :meth:`put`
+        forgets the replaced worlds)."""
+        assert self.state is not None, "call reset() first"
+        history = max(self.state.agent_history.shape[1], self.config.obstacle_delay + 1)
+        if self._roll is None or not self._roll.fits(self.config, self.state.n_worlds, horizon, history):
+            self._roll = BranchRoll(self.config, self.state.n_worlds, horizon, history)
+        return self._roll
 
     def entities(self) -> Entities:
         """Obstacle entities of the current state (cached after a step)."""
