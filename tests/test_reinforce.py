@@ -500,3 +500,21 @@ def test_branch_hold_reaches_the_env():
         model.learn(total_timesteps=4)
         expected = dict(horizon=4, gamma=model.gamma, continuation="baseline")
         assert calls[-1] == (expected | {"hold": 3} if hold > 1 else expected)
+
+
+def test_episode_counts_are_filed_from_infos_with_and_without_them():
+    """Targets and collisions per episode from the step infos: all of them carrying both
+    counts (the package's envs), or some carrying one or none (a wrapper's), where an
+    info with neither is not counted."""
+    model = make_model()
+    model._setup_learn(1)
+    n = model.n_envs
+    live, none = np.ones(n, dtype=bool), np.zeros(n, dtype=bool)
+    full = [{"targets_reached": 1, "collisions": i % 2} for i in range(n)]
+    model._update_episode_metrics(full, none, live)
+    model._update_episode_metrics(full, np.arange(n) == 0, live)
+    assert list(model.ep_targets_buffer) == [2.0] and list(model.ep_collisions_buffer) == [0.0]
+    partial = [{"collisions": 1}] + [{}] * (n - 1)
+    model._update_episode_metrics(partial, np.ones(n, dtype=bool), live)
+    assert list(model.ep_targets_buffer) == [2.0, 0.0] and list(model.ep_collisions_buffer) == [0.0, 1.0]
+    np.testing.assert_array_equal(model._ep_targets[1:], 2.0)  # no counts: not filed, not reset

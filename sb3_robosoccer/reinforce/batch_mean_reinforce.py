@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from collections import deque
+from operator import itemgetter
 from typing import Any, ClassVar, Literal, TypeVar
 
 import numpy as np
@@ -47,6 +48,10 @@ def batch_mean_loss(log_prob: th.Tensor, advantages: th.Tensor) -> th.Tensor:
         through them)
     """
     return -(advantages.detach() * log_prob).mean()
+
+
+# An info's counts for the episode metrics.
+_TARGETS, _COLLISIONS = itemgetter("targets_reached"), itemgetter("collisions")
 
 
 class BatchMeanREINFORCE(ActorOnlyAlgorithm):
@@ -650,15 +655,20 @@ class BatchMeanREINFORCE(ActorOnlyAlgorithm):
         assert self._ep_targets is not None and self._ep_collisions is not None
         assert self.ep_targets_buffer is not None and self.ep_collisions_buffer is not None
         index = np.flatnonzero(live)
-        # One pass over the dicts, then whole columns (thousands of envs per step).
-        counted = [
-            (i, info.get("targets_reached", 0), info.get("collisions", 0))
-            for i in index.tolist()
-            if "targets_reached" in (info := infos[i]) or "collisions" in info
-        ]
-        if not counted:
-            return
-        rows, targets, collisions = (np.asarray(column) for column in zip(*counted, strict=True))
+        try:  # every info has both counts (this package's envs): passes in C
+            n = len(infos)
+            targets = np.fromiter(map(_TARGETS, infos), np.float64, n)[index]
+            collisions = np.fromiter(map(_COLLISIONS, infos), np.float64, n)[index]
+            rows = index
+        except KeyError:  # some have neither or one: those with neither are not counted
+            counted = [
+                (i, info.get("targets_reached", 0), info.get("collisions", 0))
+                for i in index.tolist()
+                if "targets_reached" in (info := infos[i]) or "collisions" in info
+            ]
+            if not counted:
+                return
+            rows, targets, collisions = (np.asarray(column) for column in zip(*counted, strict=True))
         self._ep_targets[rows] += targets
         self._ep_collisions[rows] += collisions
         for i in rows[dones[rows]].tolist():
