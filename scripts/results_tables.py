@@ -227,9 +227,22 @@ BENCH_COLUMNS: dict[str, dict[str, tuple[str, str]]] = {
         "cost_vs_paper": ("cost against the paper's chase", ".2f"),
     },
     "training/bench_training": TRAINING,
+    "training_shared/bench_training": TRAINING,
     "training_copies/bench_training": TRAINING,
     "bench_protocol": {"what": ("what", ""), "wall_s": ("wall s", ".1f")},
     "branch_learner": BRANCH_LEARNER,
+    "branch_roll": {
+        "domain": ("domain", ""),
+        "reward": ("reward", ""),
+        "candidates": ("K", "d"),
+        "horizon": ("h", "d"),
+        "delay": ("delay", "d"),
+        "kept_steps": ("steps kept", "d"),
+        "fresh_us_per_world": ("fresh roll, us / world", ".2f"),
+        "kept_us_per_world": ("kept roll, us / world", ".2f"),
+        "kept_vs_fresh": ("kept / fresh", ".2f"),
+    },
+    "branch_learner_shared": BRANCH_LEARNER,
     "branch_learner_copies": BRANCH_LEARNER,
 }
 
