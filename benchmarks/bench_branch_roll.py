@@ -49,7 +49,8 @@ def time_case(domain: str, reward: str, K: int, horizon: int, worlds: int, decis
         start = time.perf_counter()
         a = score_branches(config, world.state, candidates, horizon, 0.95, "hold", 1)
         middle = time.perf_counter()
-        b = score_branches(config, world.state, candidates, horizon, 0.95, "hold", 1, world.branch_roll(horizon))
+        roll = world.branch_roll(horizon)
+        b = score_branches(config, world.state, candidates, horizon, 0.95, "hold", 1, roll)
         end = time.perf_counter()
         if not np.array_equal(a, b):
             raise SystemExit(f"{domain}: the kept roll's returns differ from a fresh roll's")

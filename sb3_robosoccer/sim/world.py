@@ -83,9 +83,9 @@ from sb3_robosoccer.sim.domains import DomainConfig, domain_config
 from sb3_robosoccer.sim.problems import generate_problems
 
 __all__ = [
+    "BranchRoll",
     "Entities",
     "StepEvents",
-    "BranchRoll",
     "World",
     "WorldState",
     "entity_distances",
@@ -472,6 +472,11 @@ class BranchRoll:
     the rest. The numbers are those of a fresh roll, bit for bit; a world that does not
     fit is rolled afresh. :meth:`forget` drops worlds whose problems were replaced.
     With R = 0 (no delay, or one step) nothing is worth keeping: :attr:`steps` is 0.
+
+    The check covers what moves (positions, velocities, progress, patrol points), not a
+    problem's fixed parts (radii, speeds, targets, motions): a caller that edits those in
+    place in a kept world calls :meth:`forget` (:class:`World` does on every
+    :meth:`~World.put`, and drops the roll when its state is set).
     """
 
     def __init__(self, config: DomainConfig, n_worlds: int, horizon: int, history: int) -> None:
