@@ -164,3 +164,29 @@ def test_the_kept_roll_is_what_the_next_call_reads():
     ]:
         with pytest.raises(ValueError, match=match):
             score_branches(world.config, world.state, candidates, 3, roll=other)
+
+
+def test_training_with_the_kept_roll_trains_the_same_weights(monkeypatch):
+    """BatchMeanREINFORCE with 6-step held branches (3 steps kept) on the native VecEnv, through
+    episode ends and resets: the same weights as with a fresh roll at every decision."""
+    import torch as th
+
+    from sb3_robosoccer.envs.vec_env import make_vec_env
+    from sb3_robosoccer.reinforce import BatchMeanREINFORCE
+
+    config = load_domain("agile").replace(horizon=12, observation={"mode": "relative"})
+
+    def trained() -> dict[str, th.Tensor]:
+        env = make_vec_env(config, n_envs=8, seed=3, monitor=False)
+        model = BatchMeanREINFORCE(
+            "MlpPolicy", env, n_steps=8, n_action_samples=4, branch_horizon=6, seed=0, device="cpu"
+        )
+        model.learn(8 * 8 * 4)  # 32 decisions per world: episodes of 12 steps end and reset
+        return {k: v.clone() for k, v in model.policy.state_dict().items()}
+
+    kept = trained()
+    monkeypatch.setattr(World, "branch_roll", lambda self, horizon: None)
+    fresh = trained()
+    assert kept.keys() == fresh.keys()
+    for name in kept:
+        assert th.equal(kept[name], fresh[name]), name
