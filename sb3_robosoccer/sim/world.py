@@ -510,22 +510,6 @@ class BranchRoll:
         self.t[index] = -1
 
 
-# What the kernel reads as the kept roll when there is none (never indexed).
-_NO_ROLL = (
-    np.full(0, -1, dtype=np.int64),
-    np.full(0, -1, dtype=np.int64),
-    np.full(0, -1, dtype=np.int64),
-    np.empty(0, dtype=bool),
-    np.empty((0, 1, 1, 2)),
-    np.empty((0, 1, 1, 2)),
-    np.empty((0, 1, 1), dtype=np.int64),
-    np.empty((0, 1, 1, 2)),
-    np.empty((0, 1, 1, 2)),
-    np.empty((0, 1, 1), dtype=np.int64),
-    np.empty((0, 1), dtype=bool),
-)
-
-
 def score_branches(
     config: DomainConfig,
     state: WorldState,
@@ -575,6 +559,8 @@ def score_branches(
             f"steps, not {B} of {config.name!r} over {horizon}"
         )
     keep = roll is not None and roll.steps > 0
+    if not keep:  # nothing kept: an empty roll, for the kernel's arguments (never indexed)
+        roll = BranchRoll(config, 0, horizon, history.shape[1])
     scores = np.empty(candidates.shape[:2])
     kernels.over_worlds(kernels.score_branches_worlds, kernels.score_branches_worlds_parallel, B)(
         *_state_inputs(config, state, history),
@@ -587,7 +573,7 @@ def score_branches(
         int(config.horizon),
         scores,
         keep,
-        *((roll.t, roll.seed, roll.problem, *roll.arrays) if keep else _NO_ROLL),
+        *(roll.t, roll.seed, roll.problem, *roll.arrays),
     )
     return scores
 
