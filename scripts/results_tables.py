@@ -325,6 +325,7 @@ TABLES: dict[Path, Callable[[], str]] = {
     R / "learner" / "tuning.md": lambda: quality_table(R / "learner" / "tuning.csv"),
     R / "learner" / "quality.md": lambda: quality_table(R / "learner" / "quality.csv"),
     R / "learner" / "shield.md": lambda: quality_table(R / "learner" / "shield.csv"),
+    R / "learner" / "shield_plain.md": lambda: quality_table(R / "learner" / "shield_plain.csv"),
     R / "learner" / "geometry.md": lambda: quality_table(R / "learner" / "geometry.csv"),
     R / "team" / "compare" / "table.md": lambda: _team("compare", R / "team" / "compare"),
     R / "team" / "pursuit" / "table.md": lambda: _team("pursuit", R / "team" / "pursuit"),
