@@ -33,8 +33,8 @@ hyperparams:
   batch_size: 1024
   n_steps: 8
   branch_horizon: 4
-  branch_hold: 2
   branch_continuation: baseline
+  branch_hold: 2
   gamma: 0.95
   learning_rate: 0.001
   normalize_advantage: true
