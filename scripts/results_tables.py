@@ -231,6 +231,8 @@ BENCH_COLUMNS: dict[str, dict[str, tuple[str, str]]] = {
     "training_copies/bench_training": TRAINING,
     "bench_protocol": {"what": ("what", ""), "wall_s": ("wall s", ".1f")},
     "branch_learner": BRANCH_LEARNER,
+    "branch_learner_shared": BRANCH_LEARNER,
+    "branch_learner_copies": BRANCH_LEARNER,
     "branch_roll": {
         "domain": ("domain", ""),
         "reward": ("reward", ""),
@@ -242,8 +244,6 @@ BENCH_COLUMNS: dict[str, dict[str, tuple[str, str]]] = {
         "kept_us_per_world": ("kept roll, us / world", ".2f"),
         "kept_vs_fresh": ("kept / fresh", ".2f"),
     },
-    "branch_learner_shared": BRANCH_LEARNER,
-    "branch_learner_copies": BRANCH_LEARNER,
 }
 
 
