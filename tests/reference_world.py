@@ -91,7 +91,17 @@ def transition(config: DomainConfig, state: WorldState, actions: np.ndarray):
     else:
         before = state.agent_pos - target_pos
         d_before = np.sqrt(before[..., 0] ** 2 + before[..., 1] ** 2)
-        progress = (d_before - d_target) / state.agent_speed
+        d_after = d_target
+        if rc.progress == "route":  # reaching swaps the distance for the next leg from here
+            M = state.agent_targets.shape[-1]
+            has_next = state.agent_progress + 1 < M
+            step = np.minimum(state.agent_progress + 1, M - 1)
+            rows = np.arange(B)[:, None]
+            nxt = state.target_pos[rows, state.agent_targets[rows, np.arange(A), step]]
+            leg, off = nxt - target_pos, new_pos - nxt
+            rest = np.sqrt(off[..., 0] ** 2 + off[..., 1] ** 2) - np.sqrt(leg[..., 0] ** 2 + leg[..., 1] ** 2)
+            d_after = np.where(reached, np.where(has_next, rest, 0.0), d_target)
+        progress = (d_before - d_after) / state.agent_speed
         reward = rc.target_bonus * reached - rc.collision_penalty * collided + rc.progress_weight * progress
     reward = np.where(in_play, reward, 0.0)
     next_state = dataclasses.replace(

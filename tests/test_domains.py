@@ -75,6 +75,8 @@ BAD = [
     ("obstacle_motion: teleport\n", "obstacle_motion: must be one of static, chase"),
     ("observation:\n  mode: pixels\n", "observation.mode: must be one of paper, relative"),
     ("observation:\n  n_closest: 0\n", "observation.n_closest: must be >= 1"),
+    ("reward:\n  progress: route\n", "reward.progress: only the score reward"),
+    ("reward:\n  mode: score\n  progress: path\n", "reward.progress: must be one of target, route"),
     ("field: 9\n", "field: must be a mapping"),
     ("field:\n  spawn_margin: 4\n", "field.spawn_margin: leaves no room"),
     ("horizon: .nan\n", "horizon: must be an integer"),

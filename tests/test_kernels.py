@@ -21,6 +21,7 @@ CASES = {
     "dynamic-relative-score": load_domain("dynamic").replace(
         observation={"mode": "relative"}, reward={"mode": "score"}
     ),
+    "large-route": load_domain("large").replace(reward={"mode": "score", "progress": "route"}),
     "few-entities": load_domain("large").replace(n_obstacles=1, n_targets=2, observation={"n_closest": 10}),
     "crowded-teams": load_domain("large").replace(n_agents=6, n_targets=3, observation={"n_closest": 4}),
 }

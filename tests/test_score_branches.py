@@ -21,7 +21,8 @@ def _world(domain: str, reward: str, delay: int | None, seed: int) -> World:
     agents on their last target or done, agent 0 within reach of its target, and the
     episode's last steps."""
     rng = np.random.default_rng(seed)
-    config = load_domain(domain).replace(reward={"mode": reward})
+    mode, _, progress = reward.partition("-")  # "score-route": the score reward along the route
+    config = load_domain(domain).replace(reward={"mode": mode, "progress": progress or "target"})
     if delay is not None:
         config = config.replace(obstacle_delay=delay)
     world = World(config)
@@ -48,7 +49,7 @@ def _world(domain: str, reward: str, delay: int | None, seed: int) -> World:
 
 
 @pytest.mark.parametrize("domain", DOMAINS)
-@pytest.mark.parametrize("reward", ["score", "paper"])
+@pytest.mark.parametrize("reward", ["score", "paper", "score-route"])
 def test_the_shared_roll_gives_the_copies_numbers_bit_for_bit(domain, reward):
     for delay, seed in [(None, 1), (0, 2), (1, 3), (5, 4)]:
         world = _world(domain, reward, delay, seed)

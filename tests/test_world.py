@@ -285,14 +285,15 @@ def test_reset_worlds_replaces_only_the_given_worlds():
 
 
 @pytest.mark.parametrize("domain", ["simple", "dynamic", "large", "agile", "crowd", "agile_partial"])
-@pytest.mark.parametrize("reward", ["paper", "score"])
+@pytest.mark.parametrize("reward", ["paper", "score", "score-route"])
 def test_first_agent_scores_equal_k_full_steps(domain, reward):
     """score_first_agent moves the world once; K copies stepped in full give the same rewards."""
     from sb3_robosoccer.sim.baselines import baseline_actions
     from sb3_robosoccer.sim.domains import load_domain
     from sb3_robosoccer.sim.world import World, score_first_agent
 
-    config = load_domain(domain).replace(reward={"mode": reward})
+    mode, _, progress = reward.partition("-")
+    config = load_domain(domain).replace(reward={"mode": mode, "progress": progress or "target"})
     world = World(config)
     world.reset(3, np.arange(6))
     rng = np.random.default_rng(0)
@@ -341,3 +342,29 @@ def test_first_agent_scores_with_external_opponents_and_many_worlds():
         full = world.score_actions(joint, observed=slice(0, 1), obstacle_actions=rep)[..., 0]
         fast = score_first_agent(config, world.state, candidates, baseline_actions(world.state), opponents)
         np.testing.assert_array_equal(fast, full)
+
+
+def test_route_progress_adds_up_to_the_route_length():
+    """The route reward's progress telescopes: over an episode of straight-line play with
+    no collisions and no targets' bonus, an agent's rewards add up to its route (start to
+    its first target, then leg by leg) in step lengths, wherever it reaches each target."""
+    from sb3_robosoccer.planners.mpc import remaining_route
+    from sb3_robosoccer.sim.baselines import baseline_actions
+    from sb3_robosoccer.sim.domains import load_domain
+    from sb3_robosoccer.sim.world import World
+
+    config = load_domain("simple").replace(
+        n_obstacles=0,
+        reward={"mode": "score", "progress": "route", "target_bonus": 0.0, "collision_penalty": 0.0},
+    )
+    world = World(config)
+    world.reset(4, np.arange(8))
+    start = np.stack([remaining_route(world.state, np.full(8, a)) for a in range(config.n_agents)], 1)
+    speed = world.state.agent_speed.copy()
+    total = np.zeros_like(start)
+    rng = np.random.default_rng(0)
+    while not world.state.done.all():
+        actions = baseline_actions(world.state) + rng.normal(0, 0.4, world.state.agent_pos.shape)
+        events = world.step(actions)
+        total += np.nan_to_num(events.reward)
+    np.testing.assert_allclose(total, start / speed, rtol=0, atol=1e-9)

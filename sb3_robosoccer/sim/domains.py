@@ -146,6 +146,13 @@ class RewardConfig:
     :param target_bonus: score mode, reward per target reached
     :param collision_penalty: score mode, penalty per step in collision
     :param progress_weight: score mode, reward per step length of progress to the target
+    :param progress: score mode, what the progress is measured on: ``"target"``, the
+        distance to the current target; ``"route"``, the route left (to the current target,
+        then through the remaining targets in order, the MPC reference's terminal term),
+        so that the reward of reaching a target counts where it leaves the agent for the
+        next one. Both add up, over an episode, to the route's length in step lengths; a
+        sum over a few steps, as in branch returns, sees the next target only with
+        ``"route"``
     :param pursuit_contact: external opponents (``obstacle_control: external``), reward
         per step that ends in contact with their agent
     :param pursuit_progress: external opponents, reward per own step length of distance
@@ -159,6 +166,7 @@ class RewardConfig:
     target_bonus: float = 10.0
     collision_penalty: float = 1.0
     progress_weight: float = 1.0
+    progress: Literal["target", "route"] = "target"
     pursuit_contact: float = 1.0
     pursuit_progress: float = 0.1
 
@@ -386,6 +394,11 @@ def parse_domain(data: Mapping[str, Any], source: str = "<domain>") -> DomainCon
         raise DomainError(
             f"{source}: observation.max_entities: only the entities mode has entity slots; "
             f"mode is {config.observation.mode!r} (set mode: entities, or drop max_entities)"
+        )
+    if config.reward.progress != "target" and config.reward.mode != "score":
+        raise DomainError(
+            f"{source}: reward.progress: only the score reward measures progress; mode is "
+            f"{config.reward.mode!r} (set mode: score, or drop progress)"
         )
     if config.observation.dropout >= 1:
         raise DomainError(f"{source}: observation.dropout: must be < 1, got {config.observation.dropout}")

@@ -61,6 +61,7 @@ __all__ = [
     "OBS_PAPER",
     "OBS_RELATIVE",
     "REWARD_PAPER",
+    "REWARD_ROUTE",
     "REWARD_SCORE",
     "PARALLEL_MIN_WORLDS",
     "entities_worlds",
@@ -82,6 +83,8 @@ PARALLEL_MIN_WORLDS = 128
 
 REWARD_PAPER = 0
 REWARD_SCORE = 1
+#: The score reward with progress along the route left (``reward.progress: route``).
+REWARD_ROUTE = 2
 OBS_PAPER = 0
 OBS_RELATIVE = 1
 OBS_ENTITIES = 2
@@ -461,12 +464,15 @@ def _agent_events(
     progress_weight: float,
     best_d: np.ndarray,
     best_i: np.ndarray,
+    after: int,
 ) -> tuple[float, bool, bool, float, int]:
     """The events of agent ``a`` of world ``b`` once it has moved to ``(x, y)``, the other
     entities at their new positions (``ent_pos``): fills ``dist[b, a]`` and, if
     ``observed`` and ``n`` > 0, the buffers of its ``n`` closest (a caller that reads only
-    the score reward passes 0: it does not depend on them); returns (clearance, in collision, reached
-    its current target, reward (NaN if not observed), how many closest)."""
+    the score reward passes 0: it does not depend on them); ``after`` is the target after
+    its current one in its order (-1 if none), read only by the route reward; returns
+    (clearance, in collision, reached its current target, reward (NaN if not observed),
+    how many closest)."""
     E = ent_pos.shape[1]
     ra = agent_radius[b, a]
     for e in range(E):
@@ -500,7 +506,19 @@ def _agent_events(
         return gap_min, hit, got, -alpha * d_target + total, count
     bx = agent_pos[b, a, 0] - target_pos[b, t, 0]
     by = agent_pos[b, a, 1] - target_pos[b, t, 1]
-    progress = (math.sqrt(bx * bx + by * by) - d_target) / agent_speed[b, a]
+    d_before = math.sqrt(bx * bx + by * by)
+    if reward_mode == REWARD_ROUTE and got:
+        # Progress along the route left: reaching the target swaps the distance to it for
+        # the rest of the route, whose first leg now starts at the new position.
+        d_after = 0.0
+        if after >= 0:
+            lx = target_pos[b, after, 0] - target_pos[b, t, 0]
+            ly = target_pos[b, after, 1] - target_pos[b, t, 1]
+            nx, ny = x - target_pos[b, after, 0], y - target_pos[b, after, 1]
+            d_after = math.sqrt(nx * nx + ny * ny) - math.sqrt(lx * lx + ly * ly)
+        progress = (d_before - d_after) / agent_speed[b, a]
+    else:
+        progress = (d_before - d_target) / agent_speed[b, a]
     r = (
         target_bonus * (1.0 if got else 0.0)
         - collision_penalty * (1.0 if hit else 0.0)
@@ -519,6 +537,15 @@ def _in_play_and_current(
         p = progress[b, a]
         in_play[a] = p < M
         current[a] = agent_targets[b, a, min(p, M - 1)]
+
+
+@njit(cache=True, inline="always")
+def _after(agent_targets: np.ndarray, b: int, a: int, p: int, reward_mode: int) -> int:
+    """The target after agent ``a``'s current one (progress ``p``), for the route reward;
+    -1 when there is none or the reward does not read it."""
+    if reward_mode != REWARD_ROUTE or p + 1 >= agent_targets.shape[2]:
+        return -1
+    return agent_targets[b, a, p + 1]
 
 
 @njit(cache=True)
@@ -635,7 +662,7 @@ def _step_world(
             b, a, new_agent_pos[b, a, 0], new_agent_pos[b, a, 1], agent_pos, agent_radius, agent_speed,
             target_pos, ent_pos, ent_radius, dist, in_play, current, O, A, M, n, bool(observed[a]),
             target_radius, reward_mode, alpha, beta1, beta2, target_bonus, collision_penalty,
-            progress_weight, best_d, best_i,
+            progress_weight, best_d, best_i, _after(agent_targets, b, a, agent_progress[b, a], reward_mode),
         )  # fmt: skip
         clearance[b, a] = gap_min
         collided[b, a] = hit
@@ -775,6 +802,7 @@ def _score_first_world(
         ent_pos, ent_radius,
     )  # fmt: skip
     speed = agent_speed[b, 0] if in_play[0] else 0.0
+    after = _after(agent_targets, b, 0, agent_progress[b, 0], reward_mode)
     for k in range(candidates.shape[1]):
         x, y = _moved(
             agent_pos[b, 0, 0],
@@ -788,7 +816,7 @@ def _score_first_world(
         scores[b, k] = _agent_events(
             b, 0, x, y, agent_pos, agent_radius, agent_speed, target_pos, ent_pos, ent_radius, dist,
             in_play, current, O, A, M, n, True, target_radius, reward_mode, alpha, beta1, beta2,
-            target_bonus, collision_penalty, progress_weight, best_d, best_i,
+            target_bonus, collision_penalty, progress_weight, best_d, best_i, after,
         )[3]  # fmt: skip
 
 
@@ -1079,6 +1107,7 @@ def _score_branches_world(
             p0 = c_prog[k]
             l_in[0] = p0 < M
             l_cur[0] = assigned[0, 0, min(p0, M - 1)]
+            after = _after(agent_targets, b, 0, p0, reward_mode)
             x0, y0 = c_pos[k, 0], c_pos[k, 1]
             if i < hold or continuation == CONTINUE_HOLD:
                 ux, uy = candidates[b, k, 0], candidates[b, k, 1]
@@ -1110,7 +1139,7 @@ def _score_branches_world(
             _, _, got, r, _ = _agent_events(
                 0, 0, x, y, l_pos, radius, speed, targets, ent_pos, ent_radius, dist, l_in, l_cur, O, A, M,
                 n_select, True, target_radius, reward_mode, alpha, beta1, beta2, target_bonus,
-                collision_penalty, progress_weight, best_d, best_i,
+                collision_penalty, progress_weight, best_d, best_i, after,
             )  # fmt: skip
             if parted[k]:  # the shared chasers back, for the next branch
                 for j in range(own.size):

@@ -368,6 +368,14 @@ def _state_inputs(config: DomainConfig, state: WorldState, history: np.ndarray) 
     )
 
 
+#: The kernels' reward modes by ``reward.mode`` and ``reward.progress``.
+_REWARD_MODES = {
+    ("paper", "target"): kernels.REWARD_PAPER,
+    ("score", "target"): kernels.REWARD_SCORE,
+    ("score", "route"): kernels.REWARD_ROUTE,
+}
+
+
 def _rule_inputs(config: DomainConfig) -> tuple[Any, ...]:
     """The kernels' field and reward arguments."""
     f, rc = config.field, config.reward
@@ -375,7 +383,7 @@ def _rule_inputs(config: DomainConfig) -> tuple[Any, ...]:
         float(f.length),
         float(f.width),
         float(config.target_radius),
-        kernels.REWARD_PAPER if rc.mode == "paper" else kernels.REWARD_SCORE,
+        _REWARD_MODES[rc.mode, rc.progress],
         int(config.observation.n_closest),
         float(rc.alpha),
         float(rc.beta1),
