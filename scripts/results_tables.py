@@ -126,14 +126,18 @@ def quality_table(path: Path) -> str:
 def signal_table(folder: Path) -> str:
     """``results/learner/signal.sh``: the MPC on the learner's own candidates, minus the straight line."""
     lines = [
-        "| domain | horizon | hold | MPC minus straight line (95% CI) | collisions minus straight line |",
-        "|---|---:|---:|---:|---:|",
+        "| domain | horizon | hold | route left at the end | MPC minus straight line (95% CI) "
+        "| collisions minus straight line |",
+        "|---|---:|---:|---|---:|---:|",
     ]
     for cell in sorted(folder.glob("*_h*_hold*/paired.csv")):
-        domain, horizon, hold = re.fullmatch(r"(\w+)_h(\d+)_hold(\d+)", cell.parent.name).groups()
+        domain, horizon, hold, route = re.fullmatch(
+            r"(\w+?)_h(\d+)_hold(\d+)(_route)?", cell.parent.name
+        ).groups()
         paired = pd.read_csv(cell)
         score, collisions = _paired_cell(paired.score), paired.collisions.mean()
-        lines.append(f"| {domain} | {horizon} | {hold} | {score} | {collisions:+.1f} |")
+        terminal = "yes" if route else "no"
+        lines.append(f"| {domain} | {horizon} | {hold} | {terminal} | {score} | {collisions:+.1f} |")
     return "\n".join(lines) + "\n"
 
 
@@ -327,6 +331,8 @@ TABLES: dict[Path, Callable[[], str]] = {
     R / "learner" / "shield.md": lambda: quality_table(R / "learner" / "shield.csv"),
     R / "learner" / "shield_plain.md": lambda: quality_table(R / "learner" / "shield_plain.csv"),
     R / "learner" / "geometry.md": lambda: quality_table(R / "learner" / "geometry.csv"),
+    R / "learner" / "route.md": lambda: quality_table(R / "learner" / "route.csv"),
+    R / "learner" / "seed2.md": lambda: quality_table(R / "learner" / "seed2.csv"),
     R / "team" / "compare" / "table.md": lambda: _team("compare", R / "team" / "compare"),
     R / "team" / "pursuit" / "table.md": lambda: _team("pursuit", R / "team" / "pursuit"),
     R / "team" / "rounds.md": lambda: rounds_table(R / "team" / "rounds.csv"),

@@ -1,7 +1,7 @@
 """How much of the branch learner's signal can the heading policy learn from its observation?
 
-Collects agile states (mostly the best branch played, 30% a random move) on a tuning
-seed, scores every one of the 17 moves over h = 4 steps as
+Collects states of a domain (agile by default; mostly the best branch played, 30% a
+random move) on a tuning seed, scores every one of the 17 moves over h = 4 steps as
 ``configs/train/heading_reinforce.yaml`` does (held 2 steps, then straight), and fits a
 fresh ``HeadingChoicePolicy`` by cross-entropy to ``softmax(A / 0.2)`` of the
 normalised batch-mean advantages (minibatches of 1024). Prints, on held-out states of
@@ -9,6 +9,13 @@ another seed, how often the straight line is the best branch, and the regret (th
 branch's return minus the chosen move's) of the straight line and of the fitted policy.
 
     python studies/branch_fit.py [--steps 3000] [--train-seed 1] [--test-seed 2]
+        [--domain agile] [--progress target] [--collision-penalty 1] [--network plain]
+        [--net-arch 128,128]
+
+``--network embedded`` fits the embedded model's network (the shipped learner's:
+``clearance``, ``progress``, ``pooling: maxsum``, 48 x 48) instead of the plain one;
+``--progress`` and ``--collision-penalty`` are the score reward's (``reward.progress``,
+``reward.collision_penalty``); ``--net-arch`` replaces the network's per-entity layers.
 
 Not a test. The returns play out the opponents' actual heading noise, which the
 observation does not show: the regret left after fitting bounds what any learner of
@@ -28,7 +35,17 @@ from sb3_robosoccer.policies import HeadingChoicePolicy
 from sb3_robosoccer.reinforce.buffers import batch_mean_advantages
 from sb3_robosoccer.sim.domains import load_domain
 
-POLICY = {"headings": 16, "net_arch": [64, 64], "own_arch": [64]}
+NETWORKS = {
+    "plain": {"headings": 16, "net_arch": [64, 64], "own_arch": [64]},
+    "embedded": {
+        "headings": 16,
+        "net_arch": [48, 48],
+        "own_arch": [64],
+        "pooling": "maxsum",
+        "clearance": True,
+        "progress": True,
+    },
+}
 BRANCHES = dict(horizon=4, gamma=0.95, continuation="baseline", hold=2)
 
 
@@ -57,12 +74,21 @@ def main() -> None:
     parser.add_argument("--steps", type=int, default=3000, help="minibatches of the fit")
     parser.add_argument("--train-seed", type=int, default=1)
     parser.add_argument("--test-seed", type=int, default=2)
+    parser.add_argument("--domain", default="agile")
+    parser.add_argument("--progress", default="target", choices=["target", "route"])
+    parser.add_argument("--collision-penalty", type=float, default=1.0)
+    parser.add_argument("--network", default="plain", choices=sorted(NETWORKS))
+    parser.add_argument("--net-arch", default=None, help="per-entity layer widths, e.g. 128,128")
     args = parser.parse_args()
     th.set_num_threads(1)
     th.manual_seed(0)
-    config = load_domain("agile").replace(observation={"mode": "entities"}, reward={"mode": "score"})
+    reward = {"mode": "score", "progress": args.progress, "collision_penalty": args.collision_penalty}
+    config = load_domain(args.domain).replace(observation={"mode": "entities"}, reward=reward)
     env = make_vec_env(config, n_envs=1, seed=0, monitor=False)
-    policy = HeadingChoicePolicy(env.observation_space, env.action_space, lambda _: 1e-3, **POLICY)
+    network = dict(NETWORKS[args.network])
+    if args.net_arch:
+        network["net_arch"] = [int(width) for width in args.net_arch.split(",")]
+    policy = HeadingChoicePolicy(env.observation_space, env.action_space, lambda _: 1e-3, **network)
     train_obs, train_returns = collect(config, policy, args.train_seed, 512, 40)
     test_obs, test_returns = collect(config, policy, args.test_seed, 256, 40)
     target = th.softmax(th.as_tensor(batch_mean_advantages(train_returns, True)).float() / 0.2, 1)
