@@ -345,9 +345,10 @@ def test_first_agent_scores_with_external_opponents_and_many_worlds():
 
 
 def test_route_progress_adds_up_to_the_route_length():
-    """The route reward's progress telescopes: over an episode of straight-line play with
-    no collisions and no targets' bonus, an agent's rewards add up to its route (start to
-    its first target, then leg by leg) in step lengths, wherever it reaches each target."""
+    """The route reward's progress telescopes: over an episode of noisy straight-line
+    play, with contacts and targets priced at 0, an agent's rewards add up to its route
+    (start to its first target, then leg by leg) in step lengths, wherever within reach
+    of each target it reaches it."""
     from sb3_robosoccer.planners.mpc import remaining_route
     from sb3_robosoccer.sim.baselines import baseline_actions
     from sb3_robosoccer.sim.domains import load_domain
