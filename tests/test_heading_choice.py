@@ -202,6 +202,9 @@ def test_imitation_loss_fits_labels():
         (None, {"use_sde": True}, "use_sde"),
         (None, {"target_indices": (6, 40)}, "target_indices"),
         (None, {"pooling": "mean"}, "pooling must be one of max, sum, maxsum"),
+        (None, {"lookahead": -1}, "lookahead must be an integer >= 0"),
+        (None, {"lookahead": 1.5}, "lookahead must be an integer >= 0"),
+        (None, {"lookahead": True}, "lookahead must be an integer >= 0"),
     ],
 )
 def test_policy_bad_arguments(space, kwargs, match):
@@ -427,6 +430,72 @@ def test_clearance_policy_saves_loads_and_scores_any_number_of_slots(tmp_path):
         assert th.equal(loaded.logits(obs), policy.logits(obs))
         fewer = obs[:, : ENTITY_OWN + 2 * ENTITY_SLOT]  # the empty slots dropped: the same scores
         assert th.allclose(policy.logits(fewer), policy.logits(obs), atol=1e-6)
+
+
+def test_lookahead_gaps_are_the_true_gaps_of_held_moves_to_chasers_and_static_obstacles():
+    """Holding a move for L steps in the world: an opponent chasing the agent (no delay,
+    no noise, no turn limit: dynamic) and a static one end as the lookahead predicts."""
+    from sb3_robosoccer.sim.kernels import MOTION_CHASE, MOTION_STATIC
+    from sb3_robosoccer.sim.observation import observe
+    from sb3_robosoccer.sim.world import World
+
+    config = load_domain("dynamic").replace(**ENTITIES, obstacle_motion={"chase": 0.5, "static": 0.5})
+    world = World(config)
+    world.reset(0, np.arange(8))
+    for _ in range(3):  # the chasers under way: their observed velocity is their step
+        world.step(np.zeros(world.state.agent_pos.shape))
+    state = world.state
+    obs = th.as_tensor(observe(config, state, world.entities())[:, 0])
+    slots = (obs.shape[1] - ENTITY_OWN) // ENTITY_SLOT
+    L, headings = 3, 8
+    policy = _policy(slots=slots, headings=headings, lookahead=L)
+    own = obs[:, :ENTITY_OWN]
+    view = obs[:, ENTITY_OWN:].reshape(len(obs), slots, ENTITY_SLOT)
+    gaps = policy._lookahead_gaps(obs, own, view).numpy()
+    assert gaps.shape == (len(obs), slots, 2 * (headings + 1))
+    moves = policy.moves(obs).numpy()
+    s = 2.0 / config.field.length
+    checked = {MOTION_CHASE: 0, MOTION_STATIC: 0}
+    for k in (0, 1, 4):
+        actions = np.zeros(state.agent_pos.shape)
+        actions[:, 0] = moves[:, k]
+        rolled, least = state, np.full(state.obstacle_pos.shape[:2], np.inf)
+        for _ in range(L):
+            rolled = transition(config, rolled, actions)[0]
+            centres = np.linalg.norm(rolled.obstacle_pos - rolled.agent_pos[:, :1], axis=-1)
+            gap = centres - rolled.obstacle_radius - rolled.agent_radius[:, :1]
+            least = np.minimum(least, gap * s)
+        for b in range(len(obs)):
+            for j in np.nonzero(view[b, :, 7].numpy() > 0.5)[0]:  # opponents
+                offset = (state.obstacle_pos[b] - state.agent_pos[b, 0]) * s
+                o = np.argmin(np.linalg.norm(offset - view[b, j, :2].numpy(), axis=-1))
+                kind = state.obstacle_kind[b, o]
+                if kind == MOTION_CHASE and state.obstacle_chases[b, o] == 0:
+                    assert gaps[b, j, headings + 1 + k] == pytest.approx(least[b, o], abs=1e-5)
+                elif kind == MOTION_STATIC:
+                    assert gaps[b, j, k] == pytest.approx(least[b, o], abs=1e-5)
+                    assert gaps[b, j, headings + 1 + k] == pytest.approx(least[b, o], abs=1e-5)
+                else:
+                    continue
+                checked[kind] += 1
+    assert min(checked.values()) > 10
+
+
+def test_lookahead_policy_saves_loads_and_scores_any_number_of_slots(tmp_path):
+    policy = _policy(slots=4, headings=6, clearance=True, lookahead=4, pooling="maxsum")
+    assert policy.phi_slot.in_features == ENTITY_SLOT + 7 + 14
+    policy.save(tmp_path / "policy.pt")
+    loaded = HeadingChoicePolicy.load(tmp_path / "policy.pt")
+    assert loaded.lookahead == 4
+    obs = th.as_tensor(_obs(5, 4, seed=7, filled=np.array([1, 1, 0, 0], dtype=np.float32)))
+    with th.no_grad():
+        assert th.equal(loaded.logits(obs), policy.logits(obs))
+        fewer = obs[:, : ENTITY_OWN + 2 * ENTITY_SLOT]
+        assert th.allclose(policy.logits(fewer), policy.logits(obs), atol=1e-6)
+    obs.requires_grad_(False)
+    loss = policy.logits(obs).logsumexp(-1).sum()  # trains through phi: the inputs need no gradient
+    loss.backward()
+    assert policy.phi_slot.weight.grad is not None
 
 
 def test_progress_inputs_are_each_moves_change_of_the_distance_to_the_target():

@@ -39,6 +39,13 @@ observation allows), H + 1 more inputs of ``phi``, computed from the slot's own 
 ``progress=True`` adds the other half of the planner's score to ``psi``'s inputs: every
 move's change of the distance to the current target, in step lengths
 (``(|t - s_a u_k| - |t|) / s_a``, -1 straight at a target farther than a step).
+``lookahead=L`` (L > 0) adds, per entity, two more sets of H + 1 inputs of ``phi``: for
+every move held for L steps, the least predicted gap over those steps with the entity at
+its observed velocity, and with the entity chasing the agent (each step, at its observed
+speed, toward where the agent is at the step's start: the chase rule of
+:mod:`sb3_robosoccer.sim.world` without a delay, a turn limit or heading noise). The
+second is right for a chaser of this agent and the first, roughly, for everything else;
+the slot's velocity tells the network which.
 
 The weights of the first layer of ``phi`` are split into the own and the slot part (the
 same function as one layer over the concatenation), so the agent's own part is computed
@@ -59,7 +66,7 @@ from torch import nn
 from sb3_robosoccer.planners.greedy import heading_choices
 from sb3_robosoccer.policies.extractors import _slots_of
 from sb3_robosoccer.policies.residual import TARGET_INDICES
-from sb3_robosoccer.sim.kernels import ENTITY_OWN, ENTITY_SLOT
+from sb3_robosoccer.sim.kernels import ENTITY_OWN, ENTITY_SLOT, lookahead_gaps
 from sb3_robosoccer.sim.observation import STEPS_PER_SECOND
 
 __all__ = ["POOLINGS", "REGRET_CLIP", "HeadingChoicePolicy", "regrets"]
@@ -123,6 +130,9 @@ class HeadingChoicePolicy(BasePolicy):
         inputs of ``phi`` (module docstring)
     :param progress: add every move's one-step change of the distance to the current
         target to the inputs of ``psi`` (module docstring)
+    :param lookahead: 0 (default), or L: add every move's least predicted gap to each
+        entity over L steps, constant velocity and chasing (module docstring), to the
+        inputs of ``phi``
     :param shield: ``None`` (default), or a margin: acting (not the scores), skip every
         move whose predicted one-step gap to an opponent or a teammate (the observed
         ones, moved by their observed velocity: the clearance inputs' geometry) is below
@@ -151,6 +161,7 @@ class HeadingChoicePolicy(BasePolicy):
         pooling: str = "max",
         clearance: bool = False,
         progress: bool = False,
+        lookahead: int = 0,
         shield: float | None = None,
         shield_penalty: float | None = None,
         use_sde: bool = False,
@@ -173,6 +184,8 @@ class HeadingChoicePolicy(BasePolicy):
         _slots_of(observation_space)
         if isinstance(headings, bool) or int(headings) < 1:
             raise ValueError(f"headings must be >= 1, got {headings}")
+        if isinstance(lookahead, bool) or int(lookahead) != lookahead or int(lookahead) < 0:
+            raise ValueError(f"lookahead must be an integer >= 0, got {lookahead}")
         if pooling not in POOLINGS:
             raise ValueError(f"pooling must be one of {', '.join(POOLINGS)}, got {pooling!r}")
         ix, iy = (int(i) for i in target_indices)
@@ -188,13 +201,15 @@ class HeadingChoicePolicy(BasePolicy):
         self.pooling = pooling
         self.clearance = bool(clearance)
         self.progress = bool(progress)
+        self.lookahead = int(lookahead)
         self.shield = None if shield is None else float(shield)
         self.shield_penalty = None if shield_penalty is None else float(shield_penalty)
         choices = self.headings + 1
         pools = 2 if pooling == "maxsum" else 1
         width = self.net_arch[0]
         self.phi_own = nn.Linear(ENTITY_OWN, width)
-        self.phi_slot = nn.Linear(ENTITY_SLOT + (choices if self.clearance else 0), width, bias=False)
+        extra = (choices if self.clearance else 0) + (2 * choices if self.lookahead else 0)
+        self.phi_slot = nn.Linear(ENTITY_SLOT + extra, width, bias=False)
         self.phi = nn.Sequential(
             activation_fn(),
             *_layers(self.net_arch, activation_fn),
@@ -241,6 +256,7 @@ class HeadingChoicePolicy(BasePolicy):
             pooling=self.pooling,
             clearance=self.clearance,
             progress=self.progress,
+            lookahead=self.lookahead,
             shield=self.shield,
             shield_penalty=self.shield_penalty,
             optimizer_class=self.optimizer_class,
@@ -256,6 +272,8 @@ class HeadingChoicePolicy(BasePolicy):
         mask = slots[..., -1] > 0.5
         gaps = self._clearances(obs, own, slots) if self.clearance or shielded else None
         inputs = th.cat([slots, gaps], -1) if self.clearance else slots
+        if self.lookahead:
+            inputs = th.cat([inputs, self._lookahead_gaps(obs, own, slots)], -1)
         # In place where the graph keeps no value it would overwrite (the same numbers):
         # inference is bound by passes over (rows, slots, width) intermediates.
         per_entity = self.phi_slot(inputs).add_(self.phi_own(own)[:, None])
@@ -291,6 +309,23 @@ class HeadingChoicePolicy(BasePolicy):
         if th.is_grad_enabled():  # clamp's gradient reads its input
             return th.sqrt(square.clamp(min=0.0)) - slots[..., 4:5] - own[:, 3, None, None]
         return square.clamp_(min=0.0).sqrt_().sub_(slots[..., 4:5]).sub_(own[:, 3, None, None])
+
+    @th.no_grad()
+    def _lookahead_gaps(self, obs: th.Tensor, own: th.Tensor, slots: th.Tensor) -> th.Tensor:
+        """(n, S, 2 (H + 1)) every move's least predicted gap to every slot's entity over
+        :attr:`lookahead` steps of the move held, the entity at its observed velocity, then
+        chasing the agent at its observed speed (:func:`~sb3_robosoccer.sim.kernels.lookahead_gaps`;
+        0 in empty slots, which no pooling reads; no parameter is involved: no gradient)."""
+        step = (own[:, 2, None, None] * self.moves(obs)).cpu().numpy()
+        gaps = lookahead_gaps(
+            slots[..., :2].cpu().numpy(),
+            (slots[..., 5:7] / STEPS_PER_SECOND).cpu().numpy(),
+            (slots[..., 4] + own[:, 3, None]).cpu().numpy(),
+            (slots[..., SLOT_MASK] > 0.5).cpu().numpy(),
+            step,
+            self.lookahead,
+        )
+        return th.from_numpy(gaps).to(obs.device)
 
     def logits(self, obs: PyTorchObs, shielded: bool = False) -> th.Tensor:
         """(n, H + 1) the scores of the moves (blocks of :data:`INFERENCE_ENTITIES` entity

@@ -65,6 +65,7 @@ __all__ = [
     "REWARD_SCORE",
     "PARALLEL_MIN_WORLDS",
     "entities_worlds",
+    "lookahead_gaps",
     "observe_worlds",
     "observe_worlds_parallel",
     "over_worlds",
@@ -1409,6 +1410,53 @@ def observe_worlds_parallel(*args) -> None:  # noqa: ANN002
     """:func:`observe_worlds` with the worlds spread over numba's threads."""
     for b in prange(args[0].shape[0]):
         _observe_world(b, *args)
+
+
+@njit(cache=True)
+def lookahead_gaps(
+    pos: np.ndarray, vel: np.ndarray, radius: np.ndarray, mask: np.ndarray, step: np.ndarray, steps: int
+) -> np.ndarray:
+    """Every move's least predicted gap to every entity over ``steps`` steps of the move
+    held (the heading policy's ``lookahead`` inputs, :mod:`sb3_robosoccer.policies.choice`).
+
+    ``pos`` (n, S, 2) the entities relative to the agent, ``vel`` (n, S, 2) their
+    displacements per step, ``radius`` (n, S) their radii plus the agent's, ``mask``
+    (n, S) which slots hold an entity (the others get 0), ``step`` (n, K, 2) the agent's
+    displacement per step of every move. Returns (n, S, 2 K)
+    float32: the least gap at the end of steps 1 to ``steps`` with the entity at constant
+    velocity (the first K), then with the entity chasing the agent (the last K): each
+    step it moves ``min(|v|, d)`` toward where the agent is at the step's start, ``d``
+    the distance to it, the chase rule of :func:`_move_obstacle`.
+    """
+    n, S = radius.shape
+    K = step.shape[1]
+    out = np.zeros((n, S, 2 * K), dtype=np.float32)
+    for i in range(n):
+        for s in range(S):
+            if not mask[i, s]:
+                continue
+            px, py = np.float64(pos[i, s, 0]), np.float64(pos[i, s, 1])
+            vx, vy = np.float64(vel[i, s, 0]), np.float64(vel[i, s, 1])
+            speed = math.sqrt(vx * vx + vy * vy)
+            r = np.float64(radius[i, s])
+            for k in range(K):
+                ux, uy = np.float64(step[i, k, 0]), np.float64(step[i, k, 1])
+                ax, ay, cx, cy = 0.0, 0.0, px, py
+                least_cv, least_chase = np.inf, np.inf  # squared distances: one root at the end
+                for j in range(1, steps + 1):
+                    ox, oy = ax - cx, ay - cy
+                    d = math.sqrt(ox * ox + oy * oy)
+                    if d > 0:
+                        f = min(speed, d) / d
+                        cx, cy = cx + ox * f, cy + oy * f
+                    ax, ay = ax + ux, ay + uy
+                    gx, gy = ax - (px + j * vx), ay - (py + j * vy)
+                    least_cv = min(least_cv, gx * gx + gy * gy)
+                    hx, hy = ax - cx, ay - cy
+                    least_chase = min(least_chase, hx * hx + hy * hy)
+                out[i, s, k] = math.sqrt(least_cv) - r
+                out[i, s, K + k] = math.sqrt(least_chase) - r
+    return out
 
 
 @njit(cache=True)
