@@ -6,16 +6,21 @@ random move) on a tuning seed, scores every one of the 17 moves over h = 4 steps
 fresh ``HeadingChoicePolicy`` by cross-entropy to ``softmax(A / 0.2)`` of the
 normalised batch-mean advantages (minibatches of 1024). Prints, on held-out states of
 another seed, how often the straight line is the best branch, and the regret (the best
-branch's return minus the chosen move's) of the straight line and of the fitted policy.
+branch's return minus the chosen move's) of the straight line and of the fitted policy;
+at the end, both by the gap to the nearest opponent or teammate (under 2 step lengths,
+2 to 5, farther).
 
     python studies/branch_fit.py [--steps 3000] [--train-seed 1] [--test-seed 2]
         [--domain agile] [--progress target] [--collision-penalty 1] [--network plain]
-        [--net-arch 128,128]
+        [--net-arch 128,128] [--lookahead 4] [--model runs/tune/route/model.zip]
 
 ``--network embedded`` fits the embedded model's network (the shipped learner's:
 ``clearance``, ``progress``, ``pooling: maxsum``, 48 x 48) instead of the plain one;
 ``--progress`` and ``--collision-penalty`` are the score reward's (``reward.progress``,
-``reward.collision_penalty``); ``--net-arch`` replaces the network's per-entity layers.
+``reward.collision_penalty``); ``--net-arch`` replaces the network's per-entity layers,
+``--lookahead`` sets its ``lookahead`` (every move's least predicted gap over that many
+steps, constant velocity and chasing, as inputs). ``--model PATH`` (repeatable) also
+prints a trained heading policy's regret on the held-out states.
 
 Not a test. The returns play out the opponents' actual heading noise, which the
 observation does not show: the regret left after fitting bounds what any learner of
@@ -30,10 +35,12 @@ import numpy as np
 import torch as th
 from stable_baselines3.common.utils import obs_as_tensor
 
+from sb3_robosoccer.agents.models import load_model
 from sb3_robosoccer.envs.vec_env import make_vec_env
 from sb3_robosoccer.policies import HeadingChoicePolicy
 from sb3_robosoccer.reinforce.buffers import batch_mean_advantages
 from sb3_robosoccer.sim.domains import load_domain
+from sb3_robosoccer.sim.kernels import ENTITY_OWN, ENTITY_SLOT
 
 NETWORKS = {
     "plain": {"headings": 16, "net_arch": [64, 64], "own_arch": [64]},
@@ -69,6 +76,34 @@ def regret(returns: np.ndarray, chosen: np.ndarray) -> float:
     return float((returns.max(-1) - returns[np.arange(len(chosen)), chosen]).mean())
 
 
+#: The bins of the nearest opponent's or teammate's gap, in the agent's step lengths.
+GAP_BINS = (0.0, 2.0, 5.0, np.inf)
+
+
+def nearest_gap(obs: np.ndarray) -> np.ndarray:
+    """(n,) the gap to the nearest opponent or teammate in view, in the agent's step lengths."""
+    slots = obs[:, ENTITY_OWN:].reshape(len(obs), -1, ENTITY_SLOT)
+    collides = (slots[..., -1] > 0.5) & ((slots[..., 7] + slots[..., 8]) > 0.5)
+    return np.where(collides, slots[..., 3], np.inf).min(1) / obs[:, 2]
+
+
+def regret_by_gap(obs: np.ndarray, returns: np.ndarray, chosen: np.ndarray) -> None:
+    """Where the regret lies: the straight line's and the policy's, by the nearest gap."""
+    gap, straight = nearest_gap(obs), np.zeros(len(obs), dtype=np.int64)
+    total = regret(returns, straight) * len(obs)
+    for low, high in zip(GAP_BINS[:-1], GAP_BINS[1:], strict=True):
+        inside = (gap >= low) & (gap < high) if low > 0 else gap < high
+        if not inside.any():
+            continue
+        r_straight = regret(returns[inside], straight[inside])
+        print(
+            f"held out, nearest gap {low:g} to {high:g} steps: {inside.mean():.0%} of the states, "
+            f"{r_straight * inside.sum() / total:.0%} of the straight line's regret; "
+            f"regret of the straight line {r_straight:.3f}, of the fitted policy "
+            f"{regret(returns[inside], chosen[inside]):.3f}"
+        )
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=3000, help="minibatches of the fit")
@@ -79,6 +114,8 @@ def main() -> None:
     parser.add_argument("--collision-penalty", type=float, default=1.0)
     parser.add_argument("--network", default="plain", choices=sorted(NETWORKS))
     parser.add_argument("--net-arch", default=None, help="per-entity layer widths, e.g. 128,128")
+    parser.add_argument("--lookahead", type=int, default=None, help="the network's lookahead (steps)")
+    parser.add_argument("--model", action="append", default=[], help="a trained heading policy to score too")
     args = parser.parse_args()
     th.set_num_threads(1)
     th.manual_seed(0)
@@ -88,6 +125,8 @@ def main() -> None:
     network = dict(NETWORKS[args.network])
     if args.net_arch:
         network["net_arch"] = [int(width) for width in args.net_arch.split(",")]
+    if args.lookahead is not None:
+        network["lookahead"] = args.lookahead
     policy = HeadingChoicePolicy(env.observation_space, env.action_space, lambda _: 1e-3, **network)
     train_obs, train_returns = collect(config, policy, args.train_seed, 512, 40)
     test_obs, test_returns = collect(config, policy, args.test_seed, 256, 40)
@@ -109,6 +148,11 @@ def main() -> None:
                 chosen = policy.logits(x_test).argmax(-1).numpy()
             held_out = regret(test_returns, chosen)
             print(f"minibatch {step:>5}: loss {loss.item():.3f}, held-out regret {held_out:.3f}")
+    regret_by_gap(test_obs, test_returns, chosen)
+    for path in args.model:  # a trained policy's deterministic moves (its shield, if any, off)
+        with th.no_grad():
+            moves = load_model(path).policy.logits(x_test).argmax(-1).numpy()
+        print(f"held out: regret of {path} {regret(test_returns, moves):.3f}")
 
 
 if __name__ == "__main__":
