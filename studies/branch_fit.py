@@ -13,6 +13,7 @@ at the end, both by the gap to the nearest opponent or teammate (under 2 step le
     python studies/branch_fit.py [--steps 3000] [--train-seed 1] [--test-seed 2]
         [--domain agile] [--progress target] [--collision-penalty 1] [--network plain]
         [--net-arch 128,128] [--lookahead 4] [--model runs/tune/route/model.zip]
+        [--mark-chasers]
 
 ``--network embedded`` fits the embedded model's network (the shipped learner's:
 ``clearance``, ``progress``, ``pooling: maxsum``, 48 x 48) instead of the plain one;
@@ -20,7 +21,10 @@ at the end, both by the gap to the nearest opponent or teammate (under 2 step le
 ``reward.collision_penalty``); ``--net-arch`` replaces the network's per-entity layers,
 ``--lookahead`` sets its ``lookahead`` (every move's least predicted gap over that many
 steps, constant velocity and chasing, as inputs). ``--model PATH`` (repeatable) also
-prints a trained heading policy's regret on the held-out states.
+prints a trained heading policy's regret on the held-out states. ``--mark-chasers`` is an
+oracle: every opponent that chases agent 0 has its ``opponent`` flag set to 2 in the
+states fitted and held out, information the observation does not give, to measure how
+much of the regret it would remove.
 
 Not a test. The returns play out the opponents' actual heading noise, which the
 observation does not show: the regret left after fitting bounds what any learner of
@@ -40,7 +44,7 @@ from sb3_robosoccer.envs.vec_env import make_vec_env
 from sb3_robosoccer.policies import HeadingChoicePolicy
 from sb3_robosoccer.reinforce.buffers import batch_mean_advantages
 from sb3_robosoccer.sim.domains import load_domain
-from sb3_robosoccer.sim.kernels import ENTITY_OWN, ENTITY_SLOT
+from sb3_robosoccer.sim.kernels import ENTITY_OWN, ENTITY_SLOT, MOTION_CHASE, MOTION_INTERCEPT
 
 NETWORKS = {
     "plain": {"headings": 16, "net_arch": [64, 64], "own_arch": [64]},
@@ -56,8 +60,24 @@ NETWORKS = {
 BRANCHES = dict(horizon=4, gamma=0.95, continuation="baseline", hold=2)
 
 
-def collect(config, policy: HeadingChoicePolicy, seed: int, n_envs: int, steps: int):
-    """(observations, branch returns) of ``steps`` decisions of ``n_envs`` worlds."""
+def mark_chasers(obs: np.ndarray, state, length: float) -> np.ndarray:
+    """``obs`` (agent 0's, ``entities``) with the ``opponent`` flag of every opponent
+    that chases or intercepts agent 0 set to 2: what the observation does not say."""
+    out = obs.copy()
+    slots = out[:, ENTITY_OWN:].reshape(len(out), -1, ENTITY_SLOT).copy()
+    offsets = (state.obstacle_pos - state.agent_pos[:, :1]) * (2.0 / length)  # the slots' scale
+    nearest = np.linalg.norm(slots[:, :, None, :2] - offsets[:, None], axis=-1).argmin(-1)
+    kind = np.take_along_axis(state.obstacle_kind, nearest, 1)
+    chases = np.take_along_axis(state.obstacle_chases, nearest, 1)
+    mine = ((kind == MOTION_CHASE) | (kind == MOTION_INTERCEPT)) & (chases == 0)
+    slots[..., 7] = np.where((slots[..., 7] > 0.5) & mine, 2.0, slots[..., 7])
+    out[:, ENTITY_OWN:] = slots.reshape(len(out), -1)
+    return out
+
+
+def collect(config, policy: HeadingChoicePolicy, seed: int, n_envs: int, steps: int, marked: bool = False):
+    """(observations, branch returns) of ``steps`` decisions of ``n_envs`` worlds;
+    ``marked``: the observations with agent 0's chasers marked (:func:`mark_chasers`)."""
     env = make_vec_env(config, n_envs=n_envs, seed=seed, monitor=False)
     rng = np.random.default_rng(seed)
     obs, observations, returns = env.reset(), [], []
@@ -65,7 +85,7 @@ def collect(config, policy: HeadingChoicePolicy, seed: int, n_envs: int, steps: 
         with th.no_grad():
             moves = policy.moves(obs_as_tensor(obs, "cpu")).numpy()
         scores = env.score_actions(moves, **BRANCHES)
-        observations.append(obs.copy())
+        observations.append(mark_chasers(obs, env.world.state, config.field.length) if marked else obs.copy())
         returns.append(scores)
         pick = np.where(rng.random(n_envs) < 0.7, scores.argmax(-1), rng.integers(0, moves.shape[1], n_envs))
         obs, _, _, _ = env.step(moves[np.arange(n_envs), pick])
@@ -115,6 +135,7 @@ def main() -> None:
     parser.add_argument("--network", default="plain", choices=sorted(NETWORKS))
     parser.add_argument("--net-arch", default=None, help="per-entity layer widths, e.g. 128,128")
     parser.add_argument("--lookahead", type=int, default=None, help="the network's lookahead (steps)")
+    parser.add_argument("--mark-chasers", action="store_true", help="mark agent 0's chasers (an oracle)")
     parser.add_argument("--model", action="append", default=[], help="a trained heading policy to score too")
     args = parser.parse_args()
     th.set_num_threads(1)
@@ -128,8 +149,8 @@ def main() -> None:
     if args.lookahead is not None:
         network["lookahead"] = args.lookahead
     policy = HeadingChoicePolicy(env.observation_space, env.action_space, lambda _: 1e-3, **network)
-    train_obs, train_returns = collect(config, policy, args.train_seed, 512, 40)
-    test_obs, test_returns = collect(config, policy, args.test_seed, 256, 40)
+    train_obs, train_returns = collect(config, policy, args.train_seed, 512, 40, args.mark_chasers)
+    test_obs, test_returns = collect(config, policy, args.test_seed, 256, 40, args.mark_chasers)
     target = th.softmax(th.as_tensor(batch_mean_advantages(train_returns, True)).float() / 0.2, 1)
     x, x_test = th.as_tensor(train_obs).float(), th.as_tensor(test_obs).float()
     optimizer = th.optim.Adam(policy.parameters(), lr=1e-3)
