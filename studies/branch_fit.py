@@ -7,13 +7,13 @@ fresh ``HeadingChoicePolicy`` by cross-entropy to ``softmax(A / 0.2)`` of the
 normalised batch-mean advantages (minibatches of 1024). Prints, on held-out states of
 another seed, how often the straight line is the best branch, and the regret (the best
 branch's return minus the chosen move's) of the straight line and of the fitted policy;
-at the end, both by the gap to the nearest opponent or teammate (under 2 step lengths,
-2 to 5, farther).
+at the end, both on the fitted states, and on the held-out ones by the gap to the
+nearest opponent or teammate (under 2 step lengths, 2 to 5, farther).
 
     python studies/branch_fit.py [--steps 3000] [--train-seed 1] [--test-seed 2]
         [--domain agile] [--progress target] [--collision-penalty 1] [--network plain]
         [--net-arch 128,128] [--lookahead 4] [--model runs/tune/route/model.zip]
-        [--mark-chasers]
+        [--mark-chasers] [--worlds 512]
 
 ``--network embedded`` fits the embedded model's network (the shipped learner's:
 ``clearance``, ``progress``, ``pooling: maxsum``, 48 x 48) instead of the plain one;
@@ -24,7 +24,8 @@ steps, constant velocity and chasing, as inputs). ``--model PATH`` (repeatable) 
 prints a trained heading policy's regret on the held-out states. ``--mark-chasers`` is an
 oracle: every opponent that chases agent 0 has its ``opponent`` flag set to 2 in the
 states fitted and held out, information the observation does not give, to measure how
-much of the regret it would remove.
+much of the regret it would remove. ``--worlds`` sets how many worlds' first 40
+decisions are fitted (512: 20,480 states).
 
 Not a test. The returns play out the opponents' actual heading noise, which the
 observation does not show: the regret left after fitting bounds what any learner of
@@ -129,6 +130,7 @@ def main() -> None:
     parser.add_argument("--steps", type=int, default=3000, help="minibatches of the fit")
     parser.add_argument("--train-seed", type=int, default=1)
     parser.add_argument("--test-seed", type=int, default=2)
+    parser.add_argument("--worlds", type=int, default=512, help="worlds whose 40 decisions are fitted")
     parser.add_argument("--domain", default="agile")
     parser.add_argument("--progress", default="target", choices=["target", "route"])
     parser.add_argument("--collision-penalty", type=float, default=1.0)
@@ -149,8 +151,9 @@ def main() -> None:
     if args.lookahead is not None:
         network["lookahead"] = args.lookahead
     policy = HeadingChoicePolicy(env.observation_space, env.action_space, lambda _: 1e-3, **network)
-    train_obs, train_returns = collect(config, policy, args.train_seed, 512, 40, args.mark_chasers)
-    test_obs, test_returns = collect(config, policy, args.test_seed, 256, 40, args.mark_chasers)
+    marked = args.mark_chasers
+    train_obs, train_returns = collect(config, policy, args.train_seed, args.worlds, 40, marked)
+    test_obs, test_returns = collect(config, policy, args.test_seed, 256, 40, marked)
     target = th.softmax(th.as_tensor(batch_mean_advantages(train_returns, True)).float() / 0.2, 1)
     x, x_test = th.as_tensor(train_obs).float(), th.as_tensor(test_obs).float()
     optimizer = th.optim.Adam(policy.parameters(), lr=1e-3)
@@ -169,6 +172,13 @@ def main() -> None:
                 chosen = policy.logits(x_test).argmax(-1).numpy()
             held_out = regret(test_returns, chosen)
             print(f"minibatch {step:>5}: loss {loss.item():.3f}, held-out regret {held_out:.3f}")
+    with th.no_grad():  # on the states it was fitted to: what the network holds at all
+        fitted = th.cat([policy.logits(rows).argmax(-1) for rows in x.split(4096)]).numpy()
+    straight_fitted = regret(train_returns, np.zeros(len(x), dtype=np.int64))
+    print(
+        f"fitted states: regret of the straight line {straight_fitted:.3f}, "
+        f"of the fitted policy {regret(train_returns, fitted):.3f}"
+    )
     regret_by_gap(test_obs, test_returns, chosen)
     for path in args.model:  # a trained policy's deterministic moves (its shield, if any, off)
         with th.no_grad():
