@@ -43,6 +43,7 @@ from stable_baselines3.common.utils import obs_as_tensor
 from sb3_robosoccer.agents.models import load_model
 from sb3_robosoccer.envs.vec_env import make_vec_env
 from sb3_robosoccer.policies import HeadingChoicePolicy
+from sb3_robosoccer.policies.choice import OBSTACLE_KINDS, SLOT_MASK
 from sb3_robosoccer.reinforce.buffers import batch_mean_advantages
 from sb3_robosoccer.sim.domains import load_domain
 from sb3_robosoccer.sim.kernels import ENTITY_OWN, ENTITY_SLOT, MOTION_CHASE, MOTION_INTERCEPT
@@ -64,15 +65,15 @@ BRANCHES = dict(horizon=4, gamma=0.95, continuation="baseline", hold=2)
 def mark_chasers(obs: np.ndarray, state, length: float) -> np.ndarray:
     """``obs`` (agent 0's, ``entities``) with the ``opponent`` flag of every opponent
     that chases or intercepts agent 0 set to 2: what the observation does not say."""
-    out = obs.copy()
-    slots = out[:, ENTITY_OWN:].reshape(len(out), -1, ENTITY_SLOT).copy()
+    slots = obs[:, ENTITY_OWN:].reshape(len(obs), -1, ENTITY_SLOT)
     offsets = (state.obstacle_pos - state.agent_pos[:, :1]) * (2.0 / length)  # the slots' scale
     nearest = np.linalg.norm(slots[:, :, None, :2] - offsets[:, None], axis=-1).argmin(-1)
     kind = np.take_along_axis(state.obstacle_kind, nearest, 1)
     chases = np.take_along_axis(state.obstacle_chases, nearest, 1)
     mine = ((kind == MOTION_CHASE) | (kind == MOTION_INTERCEPT)) & (chases == 0)
-    slots[..., 7] = np.where((slots[..., 7] > 0.5) & mine, 2.0, slots[..., 7])
-    out[:, ENTITY_OWN:] = slots.reshape(len(out), -1)
+    out = obs.copy()
+    opponent = out[:, ENTITY_OWN + OBSTACLE_KINDS[0] :: ENTITY_SLOT]  # (n, S), a view of out
+    opponent[(opponent > 0.5) & mine] = 2.0
     return out
 
 
@@ -104,7 +105,8 @@ GAP_BINS = (0.0, 2.0, 5.0, np.inf)
 def nearest_gap(obs: np.ndarray) -> np.ndarray:
     """(n,) the gap to the nearest opponent or teammate in view, in the agent's step lengths."""
     slots = obs[:, ENTITY_OWN:].reshape(len(obs), -1, ENTITY_SLOT)
-    collides = (slots[..., -1] > 0.5) & ((slots[..., 7] + slots[..., 8]) > 0.5)
+    kind = slots[..., OBSTACLE_KINDS[0]] + slots[..., OBSTACLE_KINDS[1]]  # as the shield's
+    collides = (slots[..., SLOT_MASK] > 0.5) & (kind > 0.5)
     return np.where(collides, slots[..., 3], np.inf).min(1) / obs[:, 2]
 
 
@@ -173,7 +175,7 @@ def main() -> None:
             held_out = regret(test_returns, chosen)
             print(f"minibatch {step:>5}: loss {loss.item():.3f}, held-out regret {held_out:.3f}")
     with th.no_grad():  # on the states it was fitted to: what the network holds at all
-        fitted = th.cat([policy.logits(rows).argmax(-1) for rows in x.split(4096)]).numpy()
+        fitted = policy.logits(x).argmax(-1).numpy()  # in blocks (HeadingChoicePolicy.logits)
     straight_fitted = regret(train_returns, np.zeros(len(x), dtype=np.int64))
     print(
         f"fitted states: regret of the straight line {straight_fitted:.3f}, "
