@@ -170,6 +170,30 @@ def test_inference_in_place_gives_the_scores_of_the_graph(pooling):
     assert all(p.grad is not None and th.isfinite(p.grad).all() for p in policy.parameters())
 
 
+@pytest.mark.parametrize("pooling", ["max", "sum", "maxsum"])
+def test_training_runs_phi_on_the_slots_in_view_with_the_scores_and_gradients_of_every_slot(pooling):
+    policy = _policy(slots=5, clearance=True, progress=True, pooling=pooling)
+    rng = np.random.default_rng(7)
+    filled = (rng.random((40, 5)) < 0.5).astype(np.float32)
+    filled[0] = 0.0  # no entity in view: psi alone
+    obs = th.as_tensor(_obs(40, 5, seed=5, filled=filled))
+    with th.no_grad():
+        scored = policy.logits(obs)
+
+    def gradients():
+        policy.zero_grad()
+        logits = policy.logits(obs)
+        logits.logsumexp(-1).square().sum().backward()
+        return logits.detach(), [p.grad.clone() for p in policy.parameters()]
+
+    packed, packed_grads = gradients()
+    policy._per_entity = lambda inputs, own, mask: policy._phi_every_slot(inputs, own)
+    every, every_grads = gradients()
+    assert th.allclose(packed, scored, atol=1e-5) and th.allclose(every, scored, atol=1e-5)
+    assert all(th.allclose(a, b, atol=1e-5) for a, b in zip(packed_grads, every_grads, strict=True))
+    assert any(g.abs().sum() > 0 for g in packed_grads)
+
+
 def test_batched_inference_in_blocks_gives_the_same_scores():
     policy = _policy()
     obs = th.as_tensor(_obs(300, 30, seed=2))  # blocks of 2816 // 30 = 93 rows

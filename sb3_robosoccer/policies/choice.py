@@ -49,7 +49,8 @@ the slot's velocity tells the network which.
 
 The weights of the first layer of ``phi`` are split into the own and the slot part (the
 same function as one layer over the concatenation), so the agent's own part is computed
-once, not once per slot.
+once, not once per slot. With a gradient (training) ``phi`` runs on the slots in view
+only, not on the padding (the same scores and gradients); acting, on every slot.
 """
 
 from __future__ import annotations
@@ -274,11 +275,7 @@ class HeadingChoicePolicy(BasePolicy):
         inputs = th.cat([slots, gaps], -1) if self.clearance else slots
         if self.lookahead:
             inputs = th.cat([inputs, self._lookahead_gaps(obs, own, slots)], -1)
-        # In place where the graph keeps no value it would overwrite (the same numbers):
-        # inference is bound by passes over (rows, slots, width) intermediates.
-        per_entity = self.phi_slot(inputs).add_(self.phi_own(own)[:, None])
-        for layer in self.phi:
-            per_entity = per_entity.relu_() if isinstance(layer, nn.ReLU) else layer(per_entity)
+        per_entity = self._per_entity(inputs, own, mask)
         K = self.headings + 1
         out = self.psi(th.cat([own, self._progress(obs, own)], -1) if self.progress else own)
         scoring = not th.is_grad_enabled()  # amax keeps its input for the gradient
@@ -291,6 +288,28 @@ class HeadingChoicePolicy(BasePolicy):
             part = per_entity[..., -K:]
             out = out + (part.mul_(mask[..., None]) if scoring else part * mask[..., None]).sum(1)
         return self._shield(out, slots, gaps) if shielded else out
+
+    def _per_entity(self, inputs: th.Tensor, own: th.Tensor, mask: th.Tensor) -> th.Tensor:
+        """(n, S, outputs) ``phi`` of every slot. With a gradient (training) only the slots
+        in view go through it, and the others are 0, which no pooling reads: a batch of
+        several domains is padded to the largest one's slot count, about half of it empty
+        in the learner's mix (docs/performance.md, "The learner's updates")."""
+        if not th.is_grad_enabled():
+            return self._phi_every_slot(inputs, own)
+        rows, cols = mask.nonzero(as_tuple=True)
+        hidden = self.phi_slot(inputs[rows, cols]).add_(self.phi_own(own)[rows])
+        for layer in self.phi:
+            hidden = hidden.relu_() if isinstance(layer, nn.ReLU) else layer(hidden)
+        return hidden.new_zeros(*mask.shape, hidden.shape[-1]).index_put((rows, cols), hidden)
+
+    def _phi_every_slot(self, inputs: th.Tensor, own: th.Tensor) -> th.Tensor:
+        """(n, S, outputs) ``phi`` of every slot, masked or not, in place where the graph
+        keeps no value it would overwrite (the same numbers): inference is bound by passes
+        over (rows, slots, width) intermediates."""
+        per_entity = self.phi_slot(inputs).add_(self.phi_own(own)[:, None])
+        for layer in self.phi:
+            per_entity = per_entity.relu_() if isinstance(layer, nn.ReLU) else layer(per_entity)
+        return per_entity
 
     def _progress(self, obs: th.Tensor, own: th.Tensor) -> th.Tensor:
         """(n, H + 1) every move's change of the distance to the current target, in steps."""
