@@ -335,6 +335,7 @@ TABLES: dict[Path, Callable[[], str]] = {
     R / "learner" / "seed2.md": lambda: quality_table(R / "learner" / "seed2.csv"),
     R / "learner" / "lookahead.md": lambda: quality_table(R / "learner" / "lookahead.csv"),
     R / "learner" / "wide.md": lambda: quality_table(R / "learner" / "wide.csv"),
+    R / "learner" / "fresh.md": lambda: quality_table(R / "learner" / "fresh.csv"),
     R / "team" / "compare" / "table.md": lambda: _team("compare", R / "team" / "compare"),
     R / "team" / "pursuit" / "table.md": lambda: _team("pursuit", R / "team" / "pursuit"),
     R / "team" / "rounds.md": lambda: rounds_table(R / "team" / "rounds.csv"),

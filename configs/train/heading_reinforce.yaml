@@ -3,20 +3,23 @@
 # steps (the move held 2 steps, then the straight line), and the advantage of a move is
 # its return minus the mean over the 17 (normalised per state). The policy is fitted to
 # softmax(A / 0.2) (move_weights: softmax; docs/learners.md says why not the policy
-# gradient itself), 8 passes of 1024-state minibatches per update. No expert labels, no
-# DAgger initialisation, no shield: collisions are in the reward (reward.mode score, 3
-# points a step in contact: a collision costs what three step lengths of progress do).
-# The network is the embedded model's: every move's predicted one-step gap to each entity
-# (clearance) and its progress to the target (progress) are inputs, the per-entity
-# scores pooled by max and by sum. It trains on crowd too. docs/findings.md, "Learning
-# from reward alone", has the measurements behind each choice. Stops after 30 minutes of
-# training (max_wall_time_s) if the updates are not done (about 730 of the 1,000).
+# gradient itself), 2 passes of 1024-state minibatches over the 16,384 states of each
+# update (2,048 worlds, 8 steps): fresh states rather than more passes over the same
+# ones. No expert labels, no DAgger initialisation, no shield: collisions are in the
+# reward (reward.mode score, 3 points a step in contact: a collision costs what three
+# step lengths of progress do; progress measured along the route left). The network is
+# the embedded model's inputs with wider per-entity layers (128 x 128): every move's
+# predicted one-step gap to each entity (clearance) and its progress to the target
+# (progress) are inputs, the per-entity scores pooled by max and by sum. It trains on
+# crowd too. docs/findings.md, "Learning from reward alone", has the measurements behind
+# each choice. Stops after 30 minutes of training (max_wall_time_s) if the updates are
+# not done (about 340 of the 1,000, beside another training on the other core).
 algorithm: batch_mean_reinforce
 domains: {agile: 2, crowd: 1, dynamic: 1, large: 1}
 domain_overrides:
   observation: {mode: entities}
-  reward: {mode: score, collision_penalty: 3}
-n_envs: 512
+  reward: {mode: score, collision_penalty: 3, progress: route}
+n_envs: 2048
 training_steps: 1000
 max_wall_time_s: 1800
 seed: 1
@@ -29,7 +32,7 @@ hyperparams:
   move_candidates: all
   move_weights: softmax
   move_temperature: 0.2
-  n_epochs: 8
+  n_epochs: 2
   batch_size: 1024
   n_steps: 8
   branch_horizon: 4
@@ -40,7 +43,7 @@ hyperparams:
   normalize_advantage: true
 policy_kwargs:
   headings: 16
-  net_arch: [48, 48]
+  net_arch: [128, 128]
   own_arch: [64]
   pooling: maxsum
   clearance: true
