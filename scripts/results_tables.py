@@ -248,6 +248,16 @@ BENCH_COLUMNS: dict[str, dict[str, tuple[str, str]]] = {
         "kept_us_per_world": ("kept roll, us / world", ".2f"),
         "kept_vs_fresh": ("kept / fresh", ".2f"),
     },
+    "learner_updates": {
+        "case": ("per-entity layers, worlds, passes", ""),
+        "states_per_update": ("states", ",d"),
+        "gradient_steps": ("gradient steps", "d"),
+        "slots_in_view": ("slots in view", ".2f"),
+        "every_slot_s": ("every slot, s / update", ".2f"),
+        "in_view_s": ("slots in view, s / update", ".2f"),
+        "speedup": ("speed-up", ".2f"),
+        "rollout_s": ("rollout, s", ".2f"),
+    },
 }
 
 
