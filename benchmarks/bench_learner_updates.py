@@ -28,6 +28,8 @@ import torch as th
 from stable_baselines3.common.callbacks import CallbackList
 
 from sb3_robosoccer.common.fileio import atomic_path
+from sb3_robosoccer.policies.choice import SLOT_MASK
+from sb3_robosoccer.sim.kernels import ENTITY_OWN, ENTITY_SLOT
 from sb3_robosoccer.training.build import build_env, build_model
 from sb3_robosoccer.training.config import builtin_train_config, load_train_config
 
@@ -60,7 +62,6 @@ def measure(label: str, overrides: list[str], repeats: int) -> dict:
     model = build_model(config, env)
     model.learn(config.n_steps * env.num_envs)  # one rollout and one update: the warm-up
     policy = model.policy
-    packed_method = policy._per_entity
     callback = CallbackList([])
     callback.init_callback(model)
     obs = model.rollout_buffer.get().observations
@@ -68,14 +69,13 @@ def measure(label: str, overrides: list[str], repeats: int) -> dict:
         reference = policy.logits(obs)
     scored = policy.logits(obs)
     assert th.allclose(scored.detach(), reference, atol=1e-5), "packed and every-slot scores differ"
-    occupancy = float((obs[:, 13:].reshape(len(obs), -1, 13)[..., -1] > 0.5).float().mean())
+    slots = obs[:, ENTITY_OWN:].reshape(len(obs), -1, ENTITY_SLOT)
     packed, every, rollout = [], [], []
     for _ in range(repeats):
-        policy._per_entity = packed_method
         packed.append(_time(model.train))
-        policy._per_entity = MethodType(_every_slot, policy)
+        policy._per_entity = MethodType(_every_slot, policy)  # shadows the class's method
         every.append(_time(model.train))
-        policy._per_entity = packed_method
+        del policy._per_entity
         rollout.append(
             _time(lambda: model.collect_rollouts(env, callback, model.rollout_buffer, config.n_steps))
         )
@@ -83,8 +83,8 @@ def measure(label: str, overrides: list[str], repeats: int) -> dict:
         case=label,
         states_per_update=len(obs),
         gradient_steps=config.hyperparams["n_epochs"] * len(obs) // config.hyperparams["batch_size"],
-        slots=obs.shape[1] // 13 - 1 if obs.shape[1] > 13 else 0,
-        slots_in_view=round(occupancy, 3),
+        slots=slots.shape[1],
+        slots_in_view=round(float((slots[..., SLOT_MASK] > 0.5).float().mean()), 3),
         every_slot_s=statistics.median(every),
         in_view_s=statistics.median(packed),
         speedup=statistics.median(every) / statistics.median(packed),
