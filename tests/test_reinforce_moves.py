@@ -295,3 +295,18 @@ def test_a_shielded_policy_is_trained_as_it_acts_through_its_shield():
     th.testing.assert_close(loss, -(target * th.log_softmax(shielded, -1)).sum(1).mean())
     with pytest.raises(ValueError, match="give the shield a shield_penalty"):
         _model(policy_kwargs=SMALL | {"shield": 0.5})
+
+
+def test_a_model_acting_with_a_hard_shield_loads_and_acts_but_does_not_train(tmp_path):
+    from sb3_robosoccer.agents.acting import act_with
+    from sb3_robosoccer.agents.models import load_model
+
+    model = _model()
+    act_with(model, shield=0.5, shield_penalty=None).save(tmp_path / "hard.zip")  # robosoccer model act
+    loaded = load_model(tmp_path / "hard.zip")
+    assert loaded.policy.shield == 0.5 and loaded.policy.shield_penalty is None
+    actions, _ = loaded.predict(model.env.reset(), deterministic=True)
+    assert np.isfinite(actions).all()
+    loaded.set_env(model.env)
+    with pytest.raises(ValueError, match="give the shield a shield_penalty"):
+        loaded.learn(4)

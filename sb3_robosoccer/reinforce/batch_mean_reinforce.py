@@ -262,6 +262,7 @@ class BatchMeanREINFORCE(ActorOnlyAlgorithm):
 
         if _init_setup_model:
             self._setup_model()
+            self._check_trainable()
 
     # -- setup --------------------------------------------------------------------------
     def _setup_model(self) -> None:
@@ -313,14 +314,6 @@ class BatchMeanREINFORCE(ActorOnlyAlgorithm):
                 f"{type(self.policy).__name__} is trained in branch mode (advantage='branch'): "
                 "every move is scored from the same state"
             )
-        if (
-            getattr(self.policy, "shield", None) is not None
-            and getattr(self.policy, "shield_penalty", 0) is None
-        ):
-            raise ValueError(
-                "a HeadingChoicePolicy is trained as it acts, through its shield: give the shield a "
-                "shield_penalty (a shield that forbids moves leaves them no gradient)"
-            )
         self.move_candidates = self.move_candidates or "all"
         n_moves = int(self.policy.n_moves)  # type: ignore[union-attr]
         if self.move_candidates == "sample":
@@ -333,6 +326,21 @@ class BatchMeanREINFORCE(ActorOnlyAlgorithm):
                 "with move_candidates='sample'"
             )
         self.n_action_samples = n_moves
+
+    def _check_trainable(self) -> None:
+        """Refuse to train a policy with a shield that forbids moves: it is trained as it
+        acts, and a forbidden move has no gradient. Checked at construction and before
+        learning, not at load: a saved model may act with such a shield
+        (``robosoccer model act --shield M``)."""
+        if (
+            self.finite_moves
+            and getattr(self.policy, "shield", None) is not None
+            and getattr(self.policy, "shield_penalty", 0) is None
+        ):
+            raise ValueError(
+                "a HeadingChoicePolicy is trained as it acts, through its shield: give the shield a "
+                "shield_penalty (a shield that forbids moves leaves them no gradient)"
+            )
 
     def set_random_seed(self, seed: int | None = None) -> None:
         """Seed Python, numpy, torch, the env, and the choice of the continuing action."""
@@ -731,6 +739,7 @@ class BatchMeanREINFORCE(ActorOnlyAlgorithm):
 
         :param log_interval: updates between two dumps of the logs
         """
+        self._check_trainable()
         return super().learn(
             total_timesteps=total_timesteps,
             callback=callback,
