@@ -95,6 +95,38 @@ def test_the_chosen_candidates_score_is_the_reward_the_step_returns(team):
         np.testing.assert_allclose(scores[rows, chosen], rewards, rtol=1e-5, atol=1e-4)
 
 
+@pytest.mark.parametrize("team", ["agents", "opponents"])
+@pytest.mark.parametrize(("continuation", "hold"), [("hold", 1), ("baseline", 2)])
+def test_an_h_step_score_is_the_discounted_reward_of_the_steps_then_played(team, continuation, hold):
+    from sb3_robosoccer.sim.baselines import pursuit_actions
+
+    env = make_team_vec_env(EXTERNAL, n_envs=3, seed=12, team=team)
+    env.reset()
+    rng = np.random.default_rng(1)
+    rows = np.arange(env.num_envs)
+    horizon, gamma, compared = 3, 0.9, 0
+    default = baseline_actions if team == "agents" else pursuit_actions
+    for _ in range(25):
+        candidates = rng.uniform(-1.5, 1.5, (env.num_envs, 4, 2))
+        chosen = rng.integers(4, size=env.num_envs)
+        branch = dict(horizon=horizon, gamma=gamma, continuation=continuation, hold=hold)
+        scores = env.score_actions(candidates, chosen=chosen, **branch)
+        total, ended = np.zeros(env.num_envs), np.zeros(env.num_envs, dtype=bool)
+        for i in range(horizon):
+            played = candidates[rows, chosen]
+            if i >= hold and continuation == "baseline":
+                played = default(env.world.state).reshape(env.num_envs, 2)
+            _, rewards, dones, _ = env.step(played)
+            total += np.where(ended, 0.0, gamma**i * rewards)
+            ended |= dones if i < horizon - 1 else False
+        keep = ~ended  # slots whose episode went on through the branch's steps
+        compared += int(keep.sum())
+        np.testing.assert_allclose(scores[rows, chosen][keep], total[keep], rtol=1e-5, atol=1e-4)
+    assert compared > 100
+    with pytest.raises(ValueError, match="continuation"):
+        env.score_actions(candidates, chosen=chosen, horizon=2, continuation="policy")
+
+
 def test_without_chosen_candidate_k_of_every_teammate_is_played_together():
     env = make_team_vec_env("large", n_envs=2, seed=10)
     env.reset()
@@ -130,6 +162,26 @@ def test_batch_mean_reinforce_and_ppo_train_on_it():
     ppo = PPO("MlpPolicy", make_team_vec_env(domain, n_envs=4, seed=10), n_steps=16, batch_size=64, seed=10)
     ppo.learn(12 * 16)
     assert ppo.num_timesteps == 12 * 16
+
+
+def test_batch_mean_reinforce_scores_h_step_branches_on_it():
+    domain = EXTERNAL.replace(observation={"mode": "relative"})
+    args = dict(n_steps=4, learning_rate=1e-2, action_clipping="radial", seed=10, branch_horizon=3)
+    model = BatchMeanREINFORCE("MlpPolicy", make_team_vec_env(domain, n_envs=2, seed=10), **args)
+    env = model.get_env()
+    env.reset()
+    candidates = np.random.default_rng(0).uniform(-1, 1, (env.num_envs, 8, 2))
+    chosen = np.zeros(env.num_envs, dtype=int)
+    expected = env.score_actions(candidates, chosen=chosen, horizon=3, gamma=model.gamma, continuation="hold")
+    np.testing.assert_array_equal(model.score_candidates(env, candidates, chosen), expected)
+    before = [p.detach().clone() for p in model.policy.parameters()]
+    model.learn(6 * 4 * 2)
+    assert any(not np.allclose(a, b.detach()) for a, b in zip(before, model.policy.parameters(), strict=True))
+    policy = BatchMeanREINFORCE(
+        "MlpPolicy", make_team_vec_env(domain, n_envs=2, seed=10), **args, branch_continuation="policy"
+    )
+    with pytest.raises(ValueError, match="single-team VecEnv"):
+        policy.learn(6 * 4)
 
 
 def test_opponents_as_the_team_train_against_the_baseline():

@@ -596,7 +596,15 @@ class Teams:
         return TeamStep(events, members)
 
     def score(
-        self, state: WorldState, team: str, candidates: np.ndarray, chosen: np.ndarray | None = None
+        self,
+        state: WorldState,
+        team: str,
+        candidates: np.ndarray,
+        chosen: np.ndarray | None = None,
+        horizon: int = 1,
+        gamma: float = 1.0,
+        continuation: str = "hold",
+        hold: int = 1,
     ) -> np.ndarray:
         """(B, n, K) the rewards of K candidate actions (B, n, K, 2) of every member of the
         team from ``state``, nothing committed; 0 for the members out of play.
@@ -606,7 +614,20 @@ class Teams:
         candidates) and the other team's as its policy plays them, so the chosen
         candidate's score is the reward the step then returns. Without it, candidate ``k``
         of every member is played together (K joint actions per world, one transition).
+
+        With ``horizon`` h > 1 a score is the discounted sum ``sum_i gamma^i r_i`` of the
+        member's rewards over h steps of the copies, as
+        :func:`score_controlled`'s: after the first step the team's members play their
+        first step's actions again up to step ``hold``, then ``continuation`` (``"hold"``:
+        the same again; ``"baseline"``: the team's default, straight at their targets or
+        their agents), and the other team keeps playing its policy on the copies; a
+        member stops counting once it is out of play.
         """
+        if horizon < 1 or continuation not in ("hold", "baseline") or not 1 <= hold <= horizon:
+            raise ValueError(
+                "horizon must be >= 1, continuation hold or baseline and hold in [1, horizon], "
+                f"got {horizon}, {continuation!r}, {hold}"
+            )
         B, n, K = candidates.shape[:3]
         repeated = state.repeat(K)
         others = {
@@ -614,9 +635,10 @@ class Teams:
             for other, acts in self.actions(state, {team: None}).items()
         }
         joint = candidates.transpose(0, 2, 1, 3)  # (B, K, n, 2)
+        branch = dict(horizon=horizon, gamma=gamma, continuation=continuation, hold=hold)
         if chosen is None:
             played = {**others, team: joint.reshape(B * K, n, 2)}
-            rewards = self._rewards(repeated, team, played, slice(None)).reshape(B, K, n)
+            rewards = self._rewards(repeated, team, played, slice(None), **branch).reshape(B, K, n)
         else:
             chosen_actions = np.take_along_axis(candidates, chosen[..., None, None], axis=2)[:, :, 0]
             rewards = np.empty((B, K, n))
@@ -624,15 +646,42 @@ class Teams:
                 team_k = np.repeat(chosen_actions[:, None], K, axis=1)  # (B, K, n, 2)
                 team_k[:, :, m] = joint[:, :, m]
                 played = {**others, team: team_k.reshape(B * K, n, 2)}
-                out = self._rewards(repeated, team, played, slice(m, m + 1))
+                out = self._rewards(repeated, team, played, slice(m, m + 1), **branch)
                 rewards[:, :, m] = out.reshape(B, K, n)[:, :, m]
         return np.where(self.live[team][:, :, None], rewards.transpose(0, 2, 1), 0.0)
 
-    def _rewards(self, state: WorldState, team: str, actions: dict[str, Any], observed: slice) -> np.ndarray:
-        """The team's rewards for one transition of ``state`` on both teams' ``actions``."""
+    def _rewards(
+        self,
+        state: WorldState,
+        team: str,
+        actions: dict[str, Any],
+        observed: slice,
+        horizon: int = 1,
+        gamma: float = 1.0,
+        continuation: str = "hold",
+        hold: int = 1,
+    ) -> np.ndarray:
+        """The team's rewards for one transition of ``state`` on both teams' ``actions``;
+        over ``horizon`` transitions, their discounted sums (:meth:`score`)."""
         observed = observed if team == "agents" else slice(0, 0)
-        after, events, _ = transition(self.config, state, actions["agents"], observed, actions["opponents"])
-        return team_results(self.config, state, after, events, team)[0]
+        total, live, discount = None, None, 1.0
+        for i in range(horizon):
+            if i > 0:  # the team's first actions held, or its default; the other team's policy
+                default = baseline_actions if team == "agents" else pursuit_actions
+                again = actions[team] if i < hold or continuation == "hold" else default(state)
+                actions = self.actions(state, {team: again})
+            after, events, _ = transition(
+                self.config, state, actions["agents"], observed, actions["opponents"]
+            )
+            rewards = team_results(self.config, state, after, events, team)[0]
+            if horizon == 1:
+                return rewards
+            if total is None:
+                total, live = np.zeros_like(rewards), np.ones(rewards.shape, dtype=bool)
+            total += np.where(live, discount * rewards, 0.0)
+            live &= ~member_done(after, team) & (after.t < self.config.horizon)[:, None]
+            state, discount = after, discount * gamma
+        return total
 
 
 def member_infos(step: MemberStep, **fields: Any) -> list[dict[str, Any]]:

@@ -170,19 +170,39 @@ class RoboSoccerTeamVecEnv(WorldVecEnv):
             "(score_actions is batched: call it on the VecEnv)"
         )
 
-    def score_actions(self, actions: np.ndarray, chosen: np.ndarray | None = None) -> np.ndarray:
+    def score_actions(
+        self,
+        actions: np.ndarray,
+        chosen: np.ndarray | None = None,
+        horizon: int = 1,
+        gamma: float = 1.0,
+        continuation: str = "hold",
+        hold: int = 1,
+    ) -> np.ndarray:
         """Rewards of K candidate actions per slot from the current states (module docstring;
         :meth:`~sb3_robosoccer.envs.core.Teams.score`).
 
         :param actions: (num_envs, K, 2) every slot's candidates
         :param chosen: (num_envs,) the candidate each slot will play: teammates' actions
             are fixed to those; ``None``: candidate ``k`` of every teammate together
+        :param horizon: score over this many steps, ``gamma`` discounting: the candidate
+            for ``hold`` steps, then ``continuation`` (``"hold"`` or ``"baseline"``), the
+            other team on its policy throughout
         :return: (num_envs, K); 0 for inert slots; nothing is committed
         """
         actions = candidate_actions(self.world.state, actions, self.num_envs)
         B, n, K = self.n_worlds, self.n_members, actions.shape[1]
         chosen = None if chosen is None else np.asarray(chosen).reshape(B, n)
-        scores = self.teams.score(self.world.state, self.team, actions.reshape(B, n, K, 2), chosen)
+        scores = self.teams.score(
+            self.world.state,
+            self.team,
+            actions.reshape(B, n, K, 2),
+            chosen,
+            horizon,
+            gamma,
+            continuation,
+            hold,
+        )
         return scores.reshape(self.num_envs, K)
 
 

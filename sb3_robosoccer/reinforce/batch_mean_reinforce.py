@@ -519,20 +519,26 @@ class BatchMeanREINFORCE(ActorOnlyAlgorithm):
         """
         batched = getattr(env, "score_actions", None)
         multi = {}
+        team = getattr(env, "scores_with_chosen", False)
         if self.branch_horizon > 1:
-            if not callable(batched) or getattr(env, "scores_with_chosen", False):
+            if not callable(batched):
                 raise ValueError(
                     "branch_horizon > 1 needs a VecEnv whose score_actions takes horizon, gamma and "
-                    "continuation (sb3_robosoccer.make_vec_env)"
+                    "continuation (sb3_robosoccer.make_vec_env, make_team_vec_env)"
                 )
             continuation: Any = self.branch_continuation
             if continuation == "policy":
+                if team:
+                    raise ValueError(
+                        "branch_continuation='policy' is for the single-team VecEnv; the team VecEnv's "
+                        "branches continue with hold or baseline"
+                    )
                 continuation = self._policy_continuation
             multi = dict(horizon=self.branch_horizon, gamma=self.gamma, continuation=continuation)
             if self.branch_hold > 1:  # only then: VecEnvs without the keyword keep working
                 multi["hold"] = self.branch_hold
-        if callable(batched) and chosen is not None and getattr(env, "scores_with_chosen", False):
-            rewards = np.asarray(batched(actions, chosen=chosen), dtype=np.float64)
+        if callable(batched) and chosen is not None and team:
+            rewards = np.asarray(batched(actions, chosen=chosen, **multi), dtype=np.float64)
         elif callable(batched):
             rewards = np.asarray(batched(actions, **multi), dtype=np.float64)
         else:
