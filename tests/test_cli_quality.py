@@ -52,9 +52,11 @@ def test_rows_pair_every_model_with_the_baseline_and_the_first(tmp_path):
     assert (rows.minus_first.dropna() == 0).all()  # the same weights: every episode tied
 
 
-def test_the_labels_are_the_model_folders():
+def test_the_labels_are_the_run_folders_or_the_file_names():
     assert model_label("default") == "default_model"
     assert model_label("runs/x/model.zip") == "x" and model_label("model.zip") == "model"
+    assert model_label("tests/data/heading_dagger.zip") == "heading_dagger"
+    assert model_label("m.zip") == "m"
 
 
 @pytest.mark.parametrize(

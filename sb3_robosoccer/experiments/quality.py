@@ -40,11 +40,13 @@ TARGET_B_SHARE = 0.7
 
 
 def model_label(model: str) -> str:
-    """How the rows name a model: ``default_model`` for the embedded one, else the model
-    file's folder (``runs/x/model.zip`` -> ``x``), or its stem for a file in the current folder."""
+    """How the rows name a model: ``default_model`` for the embedded one, the folder of a
+    run's ``model.zip`` (``runs/x/model.zip`` -> ``x``), else the file's stem
+    (``tests/data/heading_dagger.zip`` -> ``heading_dagger``)."""
     if model == "default":
         return "default_model"
-    return Path(model).parent.name or Path(model).stem
+    path = Path(model)
+    return path.parent.name if path.name == "model.zip" and path.parent.name else path.stem
 
 
 def _episodes(kind: str, model: str | None, domain: str, seeds: list[int], problems: int, label: str):
@@ -79,7 +81,9 @@ def quality_targets(
     seeds = [int(s) for s in seeds]
     names = [model_label(m) for m in models]
     if len(set(names)) != len(names):
-        raise ValueError(f"two models have the same label ({', '.join(names)}): rows are named by folder")
+        raise ValueError(
+            f"two models have the same label ({', '.join(names)}): rows are named by run folder or file name"
+        )
     seeds_text = ",".join(str(s) for s in seeds)
     rows: list[dict[str, Any]] = []
     frames = []
