@@ -1,7 +1,7 @@
 """Regenerate the embedded default model (sb3_robosoccer/data/default_model.zip and .json).
 
-    python scripts/make_default_model.py [--config heading_geometry --seed 1] \\
-        [--from-run runs/heading_progress] [--shield 0 --shield-penalty 30] [--tracking ""]
+    python scripts/make_default_model.py [--config heading_reinforce --seed 1] \\
+        [--from-run runs/heading_reinforce_seed1] [--shield 0 --shield-penalty 30] [--tracking ""]
 
 runs ``robosoccer train --config CONFIG --seed SEED --out runs/CONFIG_seedSEED --force``,
 then copies the model into the package and records the command, the package version,
@@ -46,7 +46,9 @@ def run_wall_time(elapsed: Any) -> float:
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--config", default="heading_geometry", help="a built-in train config or a YAML file")
+    parser.add_argument(
+        "--config", default="heading_reinforce", help="a built-in train config or a YAML file"
+    )
     parser.add_argument("--seed", type=int, default=1)
     parser.add_argument("--from-run", type=Path, default=None, help="a finished run of that config and seed")
     parser.add_argument("--shield", type=float, default=None, help="act with the shield, this margin")

@@ -3,22 +3,23 @@
 # (sb3_robosoccer/data/default_model.zip), after scripts/make_default_model.py changed it.
 # Run from the repository root with the package installed; about an hour on two cores.
 #
-#   bash scripts/regenerate_embedded.sh [STEP ...]   # steps: compare quality scaling headroom pursuit bench tables
+#   bash scripts/regenerate_embedded.sh [STEP ...]   # steps: compare quality scaling headroom pursuit rounds bench tables
 #
-# quality needs runs/previous_default/model.zip (a copy of tests/data/mlp_relative_simple.zip,
-# the previous embedded model) and runs/q_crowd_mlp/model.zip (the crowd-trained 10-closest
-# MLP, trained by the command in results/quality/README.md, "Entity policies again, with the per-state update"); the
-# script copies the first and skips the second's column (and scaling its paired grid) if it is missing.
+# quality and scaling compare the embedded model with the one it replaced
+# (tests/data/heading_dagger.zip), the MLP before that (tests/data/mlp_relative_simple.zip)
+# and runs/q_crowd_mlp/model.zip (the crowd-trained 10-closest MLP, 100 s:
+# robosoccer train --config studies/configs/bmr_crowd_mlp.yaml --out runs/q_crowd_mlp); the
+# script skips the last one's column (and scaling its paired grid) if it is missing.
 # The last step, tables, renders every Markdown table of results/ from its CSV files
 # (scripts/results_tables.py); the README and the documentation pages include those tables,
 # so nothing is edited by hand (tests/test_results_tables.py checks that they match).
 set -euo pipefail
 steps=("$@")
-[ ${#steps[@]} -gt 0 ] || steps=(compare quality scaling headroom pursuit bench tables)
-known=" compare quality scaling headroom pursuit bench tables "
+[ ${#steps[@]} -gt 0 ] || steps=(compare quality scaling headroom pursuit rounds bench tables)
+known=" compare quality scaling headroom pursuit rounds bench tables "
 for step in "${steps[@]}"; do
     if [[ "$known" != *" $step "* ]]; then
-        echo "error: unknown step '$step' (compare quality scaling headroom pursuit bench tables)" >&2
+        echo "error: unknown step '$step' (compare quality scaling headroom pursuit rounds bench tables)" >&2
         exit 2
     fi
 done
@@ -32,18 +33,19 @@ for step in "${steps[@]}"; do
         done
         ;;
     quality)
-        mkdir -p runs/previous_default
-        cp tests/data/mlp_relative_simple.zip runs/previous_default/model.zip
-        models=(--model default --model runs/previous_default/model.zip)
+        models=(--model default --model tests/data/heading_dagger.zip --model tests/data/mlp_relative_simple.zip)
         [ -f runs/q_crowd_mlp/model.zip ] && models+=(--model runs/q_crowd_mlp/model.zip)
         robosoccer quality "${models[@]}" --out results/quality/quality.csv
         python studies/partial_observation.py --out results/quality/partial_observation.csv
         ;;
     scaling)
         robosoccer scaling --policy model --policy orca --model sb3_robosoccer/data/default_model.zip \
-            --model tests/data/mlp_relative_simple.zip --out results/scaling --force --no-progress
-        python scripts/scaling_paired.py results/scaling default_model mlp_relative_simple \
-            --out results/scaling/paired_default_model_vs_mlp_relative_simple.csv
+            --model tests/data/heading_dagger.zip --model tests/data/mlp_relative_simple.zip \
+            --out results/scaling --force --no-progress
+        for other in heading_dagger mlp_relative_simple; do
+            python scripts/scaling_paired.py results/scaling default_model "$other" \
+                --out "results/scaling/paired_default_model_vs_$other.csv"
+        done
         if [ -f runs/q_crowd_mlp/model.zip ]; then  # the crowd-trained 10-closest MLP, paired per cell
             tmp=$(mktemp -d)
             cp runs/q_crowd_mlp/model.zip "$tmp/q_crowd_mlp.zip"  # labelled by its file name
@@ -60,6 +62,9 @@ for step in "${steps[@]}"; do
         ;;
     pursuit)
         bash results/team/train_pursuers.sh
+        ;;
+    rounds)  # planner 0 is the embedded model
+        bash results/team/rounds.sh
         ;;
     bench)
         taskset -c 0 python benchmarks/bench_eval.py --out results/bench/eval.csv

@@ -570,11 +570,12 @@ def test_domain_for_model_shows_an_any_slot_model_every_entity():
         pytest.skip("the embedded model has a fixed observation size")
     trained = model.robosoccer_observation["max_entities"]
     crowd = load_domain("crowd")
-    assert domain_for_model("crowd", model).entity_slots == crowd.n_entities > trained
-    assert domain_for_model("crowd", model, "all").entity_slots == crowd.n_entities
-    assert domain_for_model("crowd", model, "model").entity_slots == trained
-    asked = crowd.replace(observation={"mode": "entities", "max_entities": 30})
-    assert domain_for_model(asked, model).entity_slots == 30  # the domain's own request
+    big = crowd.replace(n_obstacles=trained)  # more entities than the model trained with
+    assert domain_for_model(big, model).entity_slots == big.n_entities > trained
+    assert domain_for_model(big, model, "all").entity_slots == big.n_entities
+    assert domain_for_model(big, model, "model").entity_slots == trained
+    asked = big.replace(observation={"mode": "entities", "max_entities": trained - 1})
+    assert domain_for_model(asked, model).entity_slots == trained - 1  # the domain's own request
     with pytest.raises(ValueError, match="trained with"):
         domain_for_model(asked, model, "model")
     with pytest.raises(ValueError, match="entity_slots must be one of"):

@@ -75,7 +75,7 @@ def test_regenerate_embedded_refuses_an_unknown_step_before_running_anything():
     assert "==" not in done.stdout  # the valid step before it did not start
     assert (
         done.stderr.strip()
-        == "error: unknown step 'nope' (compare quality scaling headroom pursuit bench tables)"
+        == "error: unknown step 'nope' (compare quality scaling headroom pursuit rounds bench tables)"
     )
 
 

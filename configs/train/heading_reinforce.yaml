@@ -12,16 +12,17 @@
 # predicted one-step gap to each entity (clearance) and its progress to the target
 # (progress) are inputs, the per-entity scores pooled by max and by sum. It trains on
 # crowd too. docs/findings.md, "Learning from reward alone", has the measurements behind
-# each choice. Stops after 30 minutes of training (max_wall_time_s) if the updates are
-# not done (about 340 of the 1,000, beside another training on the other core).
+# each choice. 341 updates, about 30 minutes of training on a 2-core machine (1,802 s
+# beside another training on the other core): the updates its first run made in the
+# 30 minutes it was allowed, now fixed, so that the weights do not depend on the host.
+# The embedded model is this config's model (scripts/make_default_model.py).
 algorithm: batch_mean_reinforce
 domains: {agile: 2, crowd: 1, dynamic: 1, large: 1}
 domain_overrides:
   observation: {mode: entities}
   reward: {mode: score, collision_penalty: 3, progress: route}
 n_envs: 2048
-training_steps: 1000
-max_wall_time_s: 1800
+training_steps: 341
 seed: 1
 checkpoint_every: 50
 log_interval: 10

@@ -1,7 +1,7 @@
 # Adversarial rounds (sb3_robosoccer.experiments.rounds): the agile domain with its twelve
 # opponents as a second team (obstacle_control: external), trained in turn with the
 # planner. Round r: the pursuers learn against planner r-1 (planner 0: the embedded
-# default model, acting with its soft shield), then the planner learns against those
+# default model), then the planner learns against those
 # pursuers from planner r-1's weights, then both are evaluated on the test problems
 # (seeds 10-12 x 100) beside the straight line, against the round's pursuers and
 # against straight-line pursuers. `robosoccer train --config rounds --out runs/rounds`
@@ -30,15 +30,20 @@ pursuers:
     n_epochs: 5
     learning_rate: 0.0003
     gamma: 0.98
-# The planner: the embedded model's heading policy (its network and its soft shield),
-# every agent a slot, fine-tuned by BatchMeanREINFORCE through its shield: all 17 moves
-# scored one step ahead from the same state with the score reward (10 per target, -1 per
-# step in collision, +1 per step length of progress), the shielded policy fitted to the
-# softmax of the tempered, per-state normalised advantages.
+# The planner: the embedded model's heading policy (its network, no shield), every agent a
+# slot, fine-tuned by BatchMeanREINFORCE with the branches that trained it
+# (configs/train/heading_reinforce.yaml): all 17 moves scored from the same state over 4
+# steps (held 2, then the straight line; the round's pursuers play their policy in the
+# branches), the policy fitted to the softmax of the tempered, per-state normalised
+# advantages, at 0.3 of its learning rate, on the score reward itself (10 per target, -1
+# per step in contact, +1 per step length of progress). Chosen on tuning seed 0, one
+# round (results/team/README.md): with one-step branches, or with a contact at 3 points
+# (the planner then stays away from the targets the pursuers wait on), the fine-tuned
+# planner scores less against the round's pursuers than the one it started from.
 planner:
   algorithm: batch_mean_reinforce
   domain_overrides:
-    observation: {mode: entities, max_entities: 22}
+    observation: {mode: entities, max_entities: 44}  # the model's slots (agile fills 22)
     reward: {mode: score}
   n_envs: 64
   training_steps: 100
@@ -55,15 +60,16 @@ planner:
     n_epochs: 8
     batch_size: 1024
     n_steps: 8
+    branch_horizon: 4
+    branch_continuation: baseline
+    branch_hold: 2
     gamma: 0.95
     learning_rate: 0.0003
     normalize_advantage: true
   policy_kwargs:
     headings: 16
-    net_arch: [48, 48]
+    net_arch: [128, 128]
     own_arch: [64]
     pooling: maxsum
     clearance: true
     progress: true
-    shield: 0.0
-    shield_penalty: 30.0

@@ -16,7 +16,7 @@ medians over repeated timed runs after a warm-up:
   each opponent motion and observation option (the paper's chase first), and each
   one's cost per step relative to the paper's.
 - ``planners`` (optional, minutes): quality and decision time per agent-step of the
-  straight-line baseline, the embedded trained MLP, ORCA, RRT* (first solution and
+  straight-line baseline, the embedded model, ORCA, RRT* (first solution and
   fixed budgets) and RRTConnect on the same problems of every domain.
 - ``headroom`` (optional, about half an hour on two cores): the straight line, ORCA,
   RRT*, the true-model MPC and the embedded model on the 300 test problems of every
