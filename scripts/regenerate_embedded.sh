@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Regenerate every committed result that depends on the embedded default model
 # (sb3_robosoccer/data/default_model.zip), after scripts/make_default_model.py changed it.
-# Run from the repository root with the package installed; about an hour on two cores.
+# Run from the repository root with the package installed; about an hour and a half on two cores.
 #
 #   bash scripts/regenerate_embedded.sh [STEP ...]   # steps: compare quality scaling headroom pursuit rounds bench tables
 #
