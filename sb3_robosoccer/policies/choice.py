@@ -297,19 +297,21 @@ class HeadingChoicePolicy(BasePolicy):
         if not th.is_grad_enabled():
             return self._phi_every_slot(inputs, own)
         rows, cols = mask.nonzero(as_tuple=True)
-        hidden = self.phi_slot(inputs[rows, cols]).add_(self.phi_own(own)[rows])
-        for layer in self.phi:
-            hidden = hidden.relu_() if isinstance(layer, nn.ReLU) else layer(hidden)
+        hidden = self._phi_layers(self.phi_slot(inputs[rows, cols]).add_(self.phi_own(own)[rows]))
         return hidden.new_zeros(*mask.shape, hidden.shape[-1]).index_put((rows, cols), hidden)
 
     def _phi_every_slot(self, inputs: th.Tensor, own: th.Tensor) -> th.Tensor:
         """(n, S, outputs) ``phi`` of every slot, masked or not, in place where the graph
         keeps no value it would overwrite (the same numbers): inference is bound by passes
         over (rows, slots, width) intermediates."""
-        per_entity = self.phi_slot(inputs).add_(self.phi_own(own)[:, None])
+        return self._phi_layers(self.phi_slot(inputs).add_(self.phi_own(own)[:, None]))
+
+    def _phi_layers(self, hidden: th.Tensor) -> th.Tensor:
+        """``phi`` after its first layer's sum, its ``ReLU`` in place (the graph keeps the
+        output of a ``ReLU``, not its input)."""
         for layer in self.phi:
-            per_entity = per_entity.relu_() if isinstance(layer, nn.ReLU) else layer(per_entity)
-        return per_entity
+            hidden = hidden.relu_() if isinstance(layer, nn.ReLU) else layer(hidden)
+        return hidden
 
     def _progress(self, obs: th.Tensor, own: th.Tensor) -> th.Tensor:
         """(n, H + 1) every move's change of the distance to the current target, in steps."""
