@@ -24,7 +24,11 @@ from sb3_robosoccer.sim.domains import load_domain
 from sb3_robosoccer.sim.observation import observe
 from sb3_robosoccer.sim.world import World
 
-RTOL, ATOL = 1e-5, 1e-6
+# float32 rounding: the two sum the products in another order (and another BLAS kernel
+# on another CPU), a few units in the last place of the layers' sums, which reach about
+# 10 in the amplified networks below: about 1e-6 on an action near 0 (2e-6 seen on an
+# AVX2-only host with SELU).
+RTOL, ATOL = 1e-5, 1e-5
 UNSUPPORTED = "flat Box observations and MLP policies"
 
 
