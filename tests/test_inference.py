@@ -12,6 +12,7 @@ import pytest
 import torch as th
 from conftest import load_mlp_model
 from gymnasium import spaces
+from threadpoolctl import ThreadpoolController
 from stable_baselines3 import PPO
 from stable_baselines3.common.torch_layers import BaseFeaturesExtractor, FlattenExtractor
 from torch import nn
@@ -229,6 +230,20 @@ def test_blocks_of_a_large_batch_give_the_same_actions(default):
     # The same up to the rounding of float32 matrix products, which a BLAS may order
     # differently for another number of rows: a few units in the last place.
     np.testing.assert_allclose(FastPolicy.from_model(model, block_rows=64)(obs), whole, rtol=0, atol=1e-6)
+
+
+def test_a_batch_gives_the_same_actions_whatever_the_blas_threads():
+    """OpenBLAS splits a large product among its threads, which changes the last bits;
+    the fast path runs on one, and gives the process's setting back."""
+    model = load_mlp_model()
+    obs = observations(model.observation_space, n=1000)
+    blas = ThreadpoolController().select(user_api="blas")
+    with blas.limit(limits=1):
+        one = FastPolicy.from_model(model)(obs)
+    with blas.limit(limits=2):
+        two = FastPolicy.from_model(model)(obs)
+        assert {info["num_threads"] for info in blas.info()} == {2}
+    np.testing.assert_array_equal(two, one)
 
 
 def test_threads_share_a_fast_policy(default):

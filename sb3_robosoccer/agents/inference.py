@@ -31,7 +31,8 @@ overridden ``predict``/``_predict``/``forward_actor``, an activation not listed)
 :class:`~sb3_robosoccer.agents.adapters.ModelPolicy` does). The actions agree with
 ``predict`` to float32 rounding (the sums run in another order), not bit for bit. One
 difference: ``predict`` refuses an observation with a NaN (torch's distribution checks),
-the fast path returns NaN actions for it.
+the fast path returns NaN actions for it. A batch's products run on one BLAS thread, so
+its actions do not depend on how many CPUs the process may use.
 
 The weights are a copy: a model trained further (or loaded with new parameters) needs a
 new ``FastPolicy``; :func:`parameters_version` tells when.
@@ -137,6 +138,44 @@ def _activation_fn(spec: Activation) -> Callable[..., Any] | None:
     if name == "Identity":
         return None
     raise ValueError(f"unknown activation {name!r}: the fast path knows {', '.join(ACTIVATIONS)}")
+
+
+class _OneBlasThread:
+    """numpy's BLAS on one thread while any thread is inside (a context manager).
+
+    OpenBLAS splits a large matrix product among its threads, and the split changes the
+    last bits of the result, so a batch's actions (and, in time, an episode) would depend
+    on how many CPUs the process may use (``taskset``, the machine). On one thread they
+    do not; for this network's sizes it is also the faster (``benchmarks/bench_inference.py``).
+    The limit is taken by the first thread in and given back by the last one out
+    (:mod:`threadpoolctl`), so concurrent calls do not undo each other's.
+    """
+
+    def __init__(self) -> None:
+        self._lock = threading.Lock()
+        self._depth = 0
+        self._controller: Any = None
+        self._limiter: Any = None
+
+    def __enter__(self) -> None:
+        with self._lock:
+            if self._depth == 0:
+                if self._controller is None:
+                    from threadpoolctl import ThreadpoolController
+
+                    self._controller = ThreadpoolController()
+                self._limiter = self._controller.limit(limits=1, user_api="blas")
+            self._depth += 1
+
+    def __exit__(self, *exc: object) -> None:
+        with self._lock:
+            self._depth -= 1
+            if self._depth == 0:
+                self._limiter.restore_original_limits()
+                self._limiter = None
+
+
+_ONE_BLAS_THREAD = _OneBlasThread()
 
 
 class _Buffers:
@@ -335,15 +374,16 @@ class FastPolicy:
                 self._release()
         elif n_rows:
             rows = min(n_rows, self.block_rows)
-            if self._acquire(False):
-                try:
-                    if self._block is None or self._block.rows < rows:
-                        self._block = _BlockBuffers(rows, self._hidden_widths)
-                    self._forward(flat, out, self._block)
-                finally:
-                    self._release()
-            else:  # another thread is using the buffers
-                self._forward(flat, out, _BlockBuffers(rows, self._hidden_widths))
+            with _ONE_BLAS_THREAD:  # the same numbers on any number of CPUs
+                if self._acquire(False):
+                    try:
+                        if self._block is None or self._block.rows < rows:
+                            self._block = _BlockBuffers(rows, self._hidden_widths)
+                        self._forward(flat, out, self._block)
+                    finally:
+                        self._release()
+                else:  # another thread is using the buffers
+                    self._forward(flat, out, _BlockBuffers(rows, self._hidden_widths))
             if self._block_out_bias is not None:
                 out += self._block_out_bias
             self._post_batch(out)
