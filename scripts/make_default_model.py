@@ -4,8 +4,9 @@
         [--from-run runs/heading_reinforce_seed1] [--shield 0 --shield-penalty 30] [--tracking ""]
 
 runs ``robosoccer train --config CONFIG --seed SEED --out runs/CONFIG_seedSEED --force``,
-then copies the model into the package and records the command, the package version,
-the wall time, the algorithm, the policy, the observation settings and the sha256. The
+then saves the model into the package, without the run's last rollout state, and records
+the command, the package version, the wall time, the algorithm, the policy, the
+observation settings and the sha256. The
 defaults are the embedded model's own config and seed (the command recorded in the JSON
 file). ``--from-run`` takes the model of a finished run folder instead of training
 again, after checking that the run's config is that command's config up to the
@@ -26,7 +27,6 @@ import hashlib
 import json
 import platform
 import shlex
-import shutil
 import subprocess
 import sys
 import time
@@ -35,6 +35,7 @@ from pathlib import Path
 from typing import Any
 
 ROOT = Path(__file__).resolve().parents[1]
+ROLLOUT_STATE = ["_last_obs", "_last_episode_starts", "_last_original_obs"]
 
 
 def run_wall_time(elapsed: Any) -> float:
@@ -95,17 +96,18 @@ def main() -> int:
         return 2
     acting = {**(shield if args.shield is not None else {}), **({"tracking": tracking} if tracking else {})}
     with atomic_path(target) as tmp:
-        if not acting:
-            shutil.copyfile(source, tmp)
-        else:  # the trained weights, acting with the shield, the tracker (robosoccer model act)
+        trained = load_model(source)
+        if acting:  # the trained weights, acting with the shield, the tracker (robosoccer model act)
             trained = act_with(
-                load_model(source),
+                trained,
                 shield=KEEP if args.shield is None else args.shield,
                 shield_penalty=args.shield_penalty,
                 tracking=KEEP if tracking is None else tracking,
                 source=str(source),
             )
-            trained.save(tmp)
+        # Not the run's last rollout state (2,048 worlds' observations, 6 MB): only a
+        # resumed run needs it, and the package's model is acted with or fine-tuned from.
+        trained.save(tmp, exclude=ROLLOUT_STATE)
     model = load_model(target)
     info = {
         "command": command,

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import csv
 import json
+import zipfile
 
 import numpy as np
 import pandas as pd
@@ -62,6 +63,10 @@ def test_embedded_model_loads_and_fits_the_current_observation():
     assert info["sha256"] == __import__("hashlib").sha256(default_model_path().read_bytes()).hexdigest()
     assert info["command"].startswith("robosoccer train --config ")
     assert info["algorithm"] == type(model).__name__ and info["policy"] == type(model.policy).__name__
+    # Saved without the run's last rollout state, which made the file 16 times larger.
+    with zipfile.ZipFile(default_model_path()) as archive:
+        saved = json.loads(archive.read("data"))
+    assert {"_last_obs", "_last_episode_starts"}.isdisjoint(saved)
 
 
 def test_eval_writes_spreadsheet_csv(tmp_path):
