@@ -13,7 +13,7 @@ nearest opponent or teammate (under 2 step lengths, 2 to 5, farther).
     python studies/branch_fit.py [--steps 3000] [--train-seed 1] [--test-seed 2]
         [--domain agile] [--progress target] [--collision-penalty 1] [--network plain]
         [--net-arch 128,128] [--lookahead 4] [--model runs/tune/route/model.zip]
-        [--mark-chasers] [--worlds 512]
+        [--mark-chasers] [--worlds 512] [--weights spread] [--lr 0.001]
 
 ``--network embedded`` fits the embedded model's network (the shipped learner's:
 ``clearance``, ``progress``, ``pooling: maxsum``, 48 x 48) instead of the plain one;
@@ -25,7 +25,10 @@ prints a trained heading policy's regret on the held-out states. ``--mark-chaser
 oracle: every opponent that chases agent 0 has its ``opponent`` flag set to 2 in the
 states fitted and held out, information the observation does not give, to measure how
 much of the regret it would remove. ``--worlds`` sets how many worlds' first 40
-decisions are fitted (512: 20,480 states).
+decisions are fitted (512: 20,480 states). ``--weights spread`` weighs each state's
+cross-entropy by the standard deviation of its 17 returns (over their mean): the states
+where the choice costs more count more, as in the regret, rather than every state alike.
+``--lr`` is Adam's learning rate (the shipped learner's, 0.001, by default).
 
 Not a test. The returns play out the opponents' actual heading noise, which the
 observation does not show: the regret left after fitting bounds what any learner of
@@ -140,6 +143,8 @@ def main() -> None:
     parser.add_argument("--net-arch", default=None, help="per-entity layer widths, e.g. 128,128")
     parser.add_argument("--lookahead", type=int, default=None, help="the network's lookahead (steps)")
     parser.add_argument("--mark-chasers", action="store_true", help="mark agent 0's chasers (an oracle)")
+    parser.add_argument("--lr", type=float, default=1e-3, help="Adam's learning rate")
+    parser.add_argument("--weights", default="none", choices=["none", "spread"], help="per-state weights")
     parser.add_argument("--model", action="append", default=[], help="a trained heading policy to score too")
     args = parser.parse_args()
     th.set_num_threads(1)
@@ -157,15 +162,17 @@ def main() -> None:
     train_obs, train_returns = collect(config, policy, args.train_seed, args.worlds, 40, marked)
     test_obs, test_returns = collect(config, policy, args.test_seed, 256, 40, marked)
     target = th.softmax(th.as_tensor(batch_mean_advantages(train_returns, True)).float() / 0.2, 1)
+    spread = th.as_tensor(train_returns.std(-1)).float()
+    weight = spread / spread.mean() if args.weights == "spread" else th.ones(len(spread))
     x, x_test = th.as_tensor(train_obs).float(), th.as_tensor(test_obs).float()
-    optimizer = th.optim.Adam(policy.parameters(), lr=1e-3)
+    optimizer = th.optim.Adam(policy.parameters(), lr=args.lr)
     straight = np.zeros(len(test_obs), dtype=np.int64)
     print(f"states: {len(x)} to fit, {len(x_test)} held out")
     print(f"held out: the straight line is the best branch in {(test_returns.argmax(-1) == 0).mean():.0%}")
     print(f"held out: regret of the straight line {regret(test_returns, straight):.3f}")
     for step in range(args.steps + 1):
         batch = th.randint(0, len(x), (1024,))
-        loss = -(target[batch] * th.log_softmax(policy.logits(x[batch]), -1)).sum(-1).mean()
+        loss = -(weight[batch] * (target[batch] * th.log_softmax(policy.logits(x[batch]), -1)).sum(-1)).mean()
         optimizer.zero_grad()
         loss.backward()
         optimizer.step()
