@@ -6,17 +6,16 @@
 runs ``robosoccer train --config CONFIG --seed SEED --out runs/CONFIG_seedSEED --force``,
 then saves the model into the package, without the run's last rollout state, and records
 the command, the package version, the wall time, the algorithm, the policy, the
-observation settings and the sha256. The
-defaults are the embedded model's own config and seed (the command recorded in the JSON
-file). ``--from-run`` takes the model of a finished run folder instead of training
-again, after checking that the run's config is that command's config up to the
-wall-time limit, and that it finished every training step (training is deterministic, and
-a resumed run continues bit for bit: the command gives the same weights); the wall time
-is then the run's, summed over its resumes. ``--shield`` (and ``--shield-penalty``) save
-the trained weights acting with the heading policy's one-step shield, and ``--tracking``
-(``""``: the defaults, or ``"gain=0.2,coast=3"``) with the tracker of partially
-observed entities (:mod:`sb3_robosoccer.sim.tracking`), both recorded in the JSON file as
-``acting``.
+observation settings and the sha256. The defaults are the embedded model's own config
+and seed (the command recorded in the JSON file). ``--from-run`` takes the model of a
+finished run folder instead of training again, after checking that the run's config is
+that command's config up to the wall-time limit, and that it finished every training
+step (training is deterministic, and a resumed run continues bit for bit: the command
+gives the same weights); the wall time is then the run's, summed over its resumes.
+``--shield`` (and ``--shield-penalty``) save the trained weights acting with the heading
+policy's one-step shield, and ``--tracking`` (``""``: the defaults, or
+``"gain=0.2,coast=3"``) with the tracker of partially observed entities
+(:mod:`sb3_robosoccer.sim.tracking`), both recorded in the JSON file as ``acting``.
 """
 
 from __future__ import annotations

@@ -12,9 +12,9 @@ import pytest
 import torch as th
 from conftest import load_mlp_model
 from gymnasium import spaces
-from threadpoolctl import ThreadpoolController
 from stable_baselines3 import PPO
 from stable_baselines3.common.torch_layers import BaseFeaturesExtractor, FlattenExtractor
+from threadpoolctl import ThreadpoolController
 from torch import nn
 
 import sb3_robosoccer

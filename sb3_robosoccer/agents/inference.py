@@ -146,7 +146,8 @@ class _OneBlasThread:
     OpenBLAS splits a large matrix product among its threads, and the split changes the
     last bits of the result, so a batch's actions (and, in time, an episode) would depend
     on how many CPUs the process may use (``taskset``, the machine). On one thread they
-    do not; for this network's sizes it is also the faster (``benchmarks/bench_inference.py``).
+    do not, and at these networks' sizes it is also the faster (900 rows of a 64 x 64
+    MLP: 614 against 821 us on a 2-core machine).
     The limit is taken by the first thread in and given back by the last one out
     (:mod:`threadpoolctl`), so concurrent calls do not undo each other's.
     """
