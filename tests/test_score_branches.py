@@ -10,7 +10,7 @@ import pytest
 from sb3_robosoccer.envs.core import score_controlled, score_copies
 from sb3_robosoccer.sim.baselines import baseline_actions
 from sb3_robosoccer.sim.domains import load_domain
-from sb3_robosoccer.sim.world import BranchRoll, World, score_branches, transition
+from sb3_robosoccer.sim.world import BranchRoll, World, check_branches, score_branches, transition
 
 DOMAINS = ["simple", "dynamic", "large", "agile", "crowd", "agile_partial"]
 BRANCHES = [(2, "hold", 1), (4, "baseline", 2), (6, "baseline", 1), (3, "hold", 3)]
@@ -191,3 +191,17 @@ def test_training_with_the_kept_roll_trains_the_same_weights(monkeypatch):
     assert kept.keys() == fresh.keys()
     for name in kept:
         assert th.equal(kept[name], fresh[name]), name
+
+
+@pytest.mark.parametrize(
+    ("horizon", "continuation", "hold"), [(0, "hold", 1), (4, "policy", 1), (4, "hold", 0), (2, "hold", 3)]
+)
+def test_branch_arguments_out_of_range_are_named(horizon, continuation, hold):
+    with pytest.raises(
+        ValueError, match=rf"continuation hold or baseline .* got {horizon}, '{continuation}', {hold}"
+    ):
+        check_branches(horizon, continuation, hold)
+    check_branches(4, "baseline", 2)
+    check_branches(4, print, 2, policies=True)  # a callable continues where policies may
+    with pytest.raises(ValueError, match="continuation hold, baseline or a policy"):
+        check_branches(4, "policy", 2, policies=True)

@@ -53,6 +53,7 @@ from sb3_robosoccer.sim.world import (
     StepEvents,
     World,
     WorldState,
+    check_branches,
     pursuit_rewards,
     score_branches,
     score_first_agent,
@@ -337,15 +338,7 @@ def score_controlled(
     numbers as stepping the copies.
     """
     policy = continuation if callable(continuation) else None
-    if (
-        horizon < 1
-        or (policy is None and continuation not in ("hold", "baseline"))
-        or not 1 <= hold <= horizon
-    ):
-        raise ValueError(
-            "horizon must be >= 1, continuation hold, baseline or a policy and hold in [1, horizon], "
-            f"got {horizon}, {continuation!r}, {hold}"
-        )
+    check_branches(horizon, continuation, hold, policies=True)
     if horizon == 1:  # one move of the world, K evaluations of agent 0: score_first_agent
         return score_first_agent(
             world.config,
@@ -623,11 +616,7 @@ class Teams:
         their agents), and the other team keeps playing its policy on the copies; a
         member stops counting once it is out of play.
         """
-        if horizon < 1 or continuation not in ("hold", "baseline") or not 1 <= hold <= horizon:
-            raise ValueError(
-                "horizon must be >= 1, continuation hold or baseline and hold in [1, horizon], "
-                f"got {horizon}, {continuation!r}, {hold}"
-            )
+        check_branches(horizon, continuation, hold)
         B, n, K = candidates.shape[:3]
         repeated = state.repeat(K)
         others = {

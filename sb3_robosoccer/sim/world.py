@@ -88,6 +88,7 @@ __all__ = [
     "StepEvents",
     "World",
     "WorldState",
+    "check_branches",
     "entity_distances",
     "gather",
     "pursuit_rewards",
@@ -518,6 +519,22 @@ class BranchRoll:
         self.t[index] = -1
 
 
+def check_branches(horizon: int, continuation: Any, hold: int, policies: bool = False) -> None:
+    """Check the arguments of h-step branch scores (:func:`score_branches`, the envs'
+    ``score_actions``): ``horizon`` >= 1, ``continuation`` ``"hold"`` or ``"baseline"``
+    (or, with ``policies``, a callable) and ``hold`` in [1, ``horizon``].
+
+    :raises ValueError: one is out of range, named with the values given
+    """
+    known = continuation in ("hold", "baseline") or (policies and callable(continuation))
+    if horizon < 1 or not known or not 1 <= hold <= horizon:
+        kinds = "hold, baseline or a policy" if policies else "hold or baseline"
+        raise ValueError(
+            f"horizon must be >= 1, continuation {kinds} and hold in [1, horizon], "
+            f"got {horizon}, {continuation!r}, {hold}"
+        )
+
+
 def score_branches(
     config: DomainConfig,
     state: WorldState,
@@ -549,11 +566,7 @@ def score_branches(
     if config.obstacle_control == "external":
         raise ValueError(f"domain {config.name!r} has external opponents: score its branches as copies")
     modes = {"hold": kernels.CONTINUE_HOLD, "baseline": kernels.CONTINUE_BASELINE}
-    if horizon < 1 or continuation not in modes or not 1 <= hold <= horizon:
-        raise ValueError(
-            "horizon must be >= 1, continuation hold or baseline and hold in [1, horizon], "
-            f"got {horizon}, {continuation!r}, {hold}"
-        )
+    check_branches(horizon, continuation, hold)
     candidates = np.ascontiguousarray(candidates, dtype=np.float64)
     B = state.n_worlds
     if candidates.ndim != 3 or candidates.shape[0] != B or candidates.shape[2] != 2:
