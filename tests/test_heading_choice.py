@@ -16,7 +16,7 @@ from sb3_robosoccer.evaluation.runner import evaluate
 from sb3_robosoccer.planners.greedy import GreedyPolicy, heading_choices
 from sb3_robosoccer.planners.mpc import COLLISION_POINTS, TARGET_POINTS, remaining_route
 from sb3_robosoccer.policies import HeadingChoicePolicy
-from sb3_robosoccer.policies.choice import INFERENCE_ENTITIES
+from sb3_robosoccer.policies.choice import INFERENCE_ENTITIES, POOLINGS
 from sb3_robosoccer.sim.baselines import baseline_actions
 from sb3_robosoccer.sim.domains import load_domain
 from sb3_robosoccer.sim.kernels import ENTITY_OWN, ENTITY_SLOT
@@ -520,6 +520,47 @@ def test_lookahead_policy_saves_loads_and_scores_any_number_of_slots(tmp_path):
     loss = policy.logits(obs).logsumexp(-1).sum()  # trains through phi: the inputs need no gradient
     loss.backward()
     assert policy.phi_slot.weight.grad is not None
+
+
+@pytest.mark.parametrize("pooling", POOLINGS)
+def test_context_lets_each_entitys_scores_see_the_others_in_view(tmp_path, pooling):
+    """With ``context`` an entity's per-entity scores change when another entity in view
+    moves (without it they do not), padding never counts, the packed training path gives
+    the inference path's scores and gradients, and the model saves and loads."""
+    plain, policy = _policy(slots=4, pooling=pooling), _policy(slots=4, pooling=pooling, context=True)
+    assert not hasattr(plain, "phi_context") and policy.phi_context.weight.shape == (64, 64)
+    filled = np.array([[1, 1, 1, 0]] * 6 + [[0, 0, 0, 0]], dtype=np.float32)
+    obs = th.as_tensor(_obs(7, 4, seed=3, filled=filled))
+    moved = obs.clone()
+    moved[:, ENTITY_OWN + ENTITY_SLOT : ENTITY_OWN + ENTITY_SLOT + 2] += 0.5  # slot 1's position
+    padding = obs.clone()
+    padding[:, ENTITY_OWN + 3 * ENTITY_SLOT : -1] += 5.0  # slot 3 is not in view
+    with th.no_grad():
+        for p in (plain, policy):
+            own = obs[:, :ENTITY_OWN]
+            first = p._phi_every_slot(obs[:, ENTITY_OWN:].reshape(7, 4, ENTITY_SLOT), own)[:6, 0]
+            again = p._phi_every_slot(moved[:, ENTITY_OWN:].reshape(7, 4, ENTITY_SLOT), own)[:6, 0]
+            assert th.equal(first, again) == (p is plain)  # slot 0's scores, slot 1 moved
+            assert th.equal(p.logits(padding), p.logits(obs))
+        scored = policy.logits(obs)
+    policy.zero_grad()
+    packed = policy.logits(obs)
+    packed.logsumexp(-1).square().sum().backward()
+    packed_grads = [p.grad.clone() for p in policy.parameters()]
+    policy.zero_grad()
+    policy._per_entity = lambda inputs, own, mask: policy._phi_every_slot(inputs, own)
+    every = policy.logits(obs)
+    every.logsumexp(-1).square().sum().backward()
+    del policy._per_entity
+    assert th.allclose(packed.detach(), scored, atol=1e-5) and th.allclose(every.detach(), scored, atol=1e-5)
+    for a, b in zip(packed_grads, [p.grad for p in policy.parameters()], strict=True):
+        assert th.allclose(a, b, rtol=1e-4, atol=1e-4)
+    assert policy.phi_context.weight.grad.abs().sum() > 0
+    policy.save(tmp_path / "policy.pt")
+    loaded = HeadingChoicePolicy.load(tmp_path / "policy.pt")
+    assert loaded.context
+    with th.no_grad():
+        assert th.equal(loaded.logits(obs), scored)
 
 
 def test_progress_inputs_are_each_moves_change_of_the_distance_to_the_target():

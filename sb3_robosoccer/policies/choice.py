@@ -47,6 +47,13 @@ speed, toward where the agent is at the step's start: the chase rule of
 second is right for a chaser of this agent and the first, roughly, for everything else;
 the slot's velocity tells the network which.
 
+``context=True`` lets each entity's scores depend on the others: after ``phi``'s first
+layer (and its ``ReLU``), every slot's features ``h_e`` become ``h_e + W max_e' h_e'``,
+the max over the entities in view (one round of pooled context, as in PointNet's
+segmentation head or a deep set's equivariant layer; ``W`` is ``phi_context``). Without
+it an entity scores a move alone, and the pooling cannot represent a dodge away from one
+chaser that runs into another.
+
 The weights of the first layer of ``phi`` are split into the own and the slot part (the
 same function as one layer over the concatenation), so the agent's own part is computed
 once, not once per slot. With a gradient (training) ``phi`` runs on the slots in view
@@ -134,6 +141,9 @@ class HeadingChoicePolicy(BasePolicy):
     :param lookahead: 0 (default), or L: add every move's least predicted gap to each
         entity over L steps, constant velocity and chasing (module docstring), to the
         inputs of ``phi``
+    :param context: add, after ``phi``'s first layer, a linear map of the max over the
+        row's entities in view of that layer's features to every entity's (module
+        docstring): each entity's scores then see the others
     :param shield: ``None`` (default), or a margin: acting (not the scores), skip every
         move whose predicted one-step gap to an opponent or a teammate (the observed
         ones, moved by their observed velocity: the clearance inputs' geometry) is below
@@ -163,6 +173,7 @@ class HeadingChoicePolicy(BasePolicy):
         clearance: bool = False,
         progress: bool = False,
         lookahead: int = 0,
+        context: bool = False,
         shield: float | None = None,
         shield_penalty: float | None = None,
         use_sde: bool = False,
@@ -203,6 +214,7 @@ class HeadingChoicePolicy(BasePolicy):
         self.clearance = bool(clearance)
         self.progress = bool(progress)
         self.lookahead = int(lookahead)
+        self.context = bool(context)
         self.shield = None if shield is None else float(shield)
         self.shield_penalty = None if shield_penalty is None else float(shield_penalty)
         choices = self.headings + 1
@@ -216,6 +228,8 @@ class HeadingChoicePolicy(BasePolicy):
             *_layers(self.net_arch, activation_fn),
             nn.Linear(self.net_arch[-1], choices * pools),
         )
+        if self.context:  # only then: a model saved without it loads as it was
+            self.phi_context = nn.Linear(width, width, bias=False)
         own_sizes = [ENTITY_OWN + (choices if self.progress else 0), *self.own_arch]
         self.psi = nn.Sequential(*_layers(own_sizes, activation_fn), nn.Linear(own_sizes[-1], choices))
         self.register_buffer("choices", th.as_tensor(heading_choices(self.headings), dtype=th.float32))
@@ -258,6 +272,7 @@ class HeadingChoicePolicy(BasePolicy):
             clearance=self.clearance,
             progress=self.progress,
             lookahead=self.lookahead,
+            context=self.context,
             shield=self.shield,
             shield_penalty=self.shield_penalty,
             optimizer_class=self.optimizer_class,
@@ -297,20 +312,37 @@ class HeadingChoicePolicy(BasePolicy):
         if not th.is_grad_enabled():
             return self._phi_every_slot(inputs, own)
         rows, cols = mask.nonzero(as_tuple=True)
-        hidden = self._phi_layers(self.phi_slot(inputs[rows, cols]).add_(self.phi_own(own)[rows]))
+
+        def context(hidden: th.Tensor) -> th.Tensor:  # every slot's row's max over its slots in view
+            index = rows[:, None].expand(-1, hidden.shape[-1])
+            pooled = hidden.new_zeros(mask.shape[0], hidden.shape[-1])
+            return self.phi_context(pooled.scatter_reduce(0, index, hidden, "amax", include_self=True))[rows]
+
+        first = self.phi_slot(inputs[rows, cols]).add_(self.phi_own(own)[rows])
+        hidden = self._phi_layers(first, context if self.context else None)
         return hidden.new_zeros(*mask.shape, hidden.shape[-1]).index_put((rows, cols), hidden)
 
     def _phi_every_slot(self, inputs: th.Tensor, own: th.Tensor) -> th.Tensor:
         """(n, S, outputs) ``phi`` of every slot, masked or not, in place where the graph
         keeps no value it would overwrite (the same numbers): inference is bound by passes
         over (rows, slots, width) intermediates."""
-        return self._phi_layers(self.phi_slot(inputs).add_(self.phi_own(own)[:, None]))
+        in_view = (inputs[..., SLOT_MASK] > 0.5)[..., None]
 
-    def _phi_layers(self, hidden: th.Tensor) -> th.Tensor:
+        def context(hidden: th.Tensor) -> th.Tensor:  # every row's max over its slots in view
+            return self.phi_context((hidden * in_view).amax(1, keepdim=True))
+
+        first = self.phi_slot(inputs).add_(self.phi_own(own)[:, None])
+        return self._phi_layers(first, context if self.context else None)
+
+    def _phi_layers(self, hidden: th.Tensor, context: Any = None) -> th.Tensor:
         """``phi`` after its first layer's sum, its ``ReLU`` in place (the graph keeps the
-        output of a ``ReLU``, not its input)."""
-        for layer in self.phi:
+        output of a ``ReLU``, not its input). ``context``: the function that gives every
+        slot ``phi_context`` of its row's pooled first-layer features (:attr:`context`),
+        added after the first ``ReLU`` (``phi_context`` runs once per row, not per slot)."""
+        for i, layer in enumerate(self.phi):
             hidden = hidden.relu_() if isinstance(layer, nn.ReLU) else layer(hidden)
+            if i == 0 and context is not None:
+                hidden = hidden + context(hidden)
         return hidden
 
     def _progress(self, obs: th.Tensor, own: th.Tensor) -> th.Tensor:
