@@ -13,7 +13,8 @@ nearest opponent or teammate (under 2 step lengths, 2 to 5, farther).
     python studies/branch_fit.py [--steps 3000] [--train-seed 1] [--test-seed 2]
         [--domain agile] [--progress target] [--collision-penalty 1] [--network plain]
         [--net-arch 128,128] [--lookahead 4] [--model runs/tune/route/model.zip]
-        [--mark-chasers] [--worlds 512] [--weights spread] [--lr 0.001]
+        [--mark-chasers] [--worlds 512] [--weights spread] [--lr 0.001] [--context]
+        [--save runs/fit/model.zip --template runs/tune/ctx/model.zip]
 
 ``--network embedded`` fits the embedded model's network (the shipped learner's:
 ``clearance``, ``progress``, ``pooling: maxsum``, 48 x 48) instead of the plain one;
@@ -29,6 +30,11 @@ decisions are fitted (512: 20,480 states). ``--weights spread`` weighs each stat
 cross-entropy by the standard deviation of its 17 returns (over their mean): the states
 where the choice costs more count more, as in the regret, rather than every state alike.
 ``--lr`` is Adam's learning rate (the shipped learner's, 0.001, by default).
+``--context`` gives the network its pooled context between the entities
+(``HeadingChoicePolicy(context=True)``). ``--save PATH --template MODEL`` writes the
+fitted policy as a model file that ``robosoccer quality`` evaluates: MODEL's file (a
+trained heading policy of the same network, whose observation settings it keeps) with
+the fitted weights.
 
 Not a test. The returns play out the opponents' actual heading noise, which the
 observation does not show: the regret left after fitting bounds what any learner of
@@ -44,6 +50,7 @@ import torch as th
 from stable_baselines3.common.utils import obs_as_tensor
 
 from sb3_robosoccer.agents.models import load_model
+from sb3_robosoccer.common.fileio import atomic_path
 from sb3_robosoccer.envs.vec_env import make_vec_env
 from sb3_robosoccer.policies import HeadingChoicePolicy
 from sb3_robosoccer.policies.choice import OBSTACLE_KINDS, SLOT_MASK
@@ -142,11 +149,16 @@ def main() -> None:
     parser.add_argument("--network", default="plain", choices=sorted(NETWORKS))
     parser.add_argument("--net-arch", default=None, help="per-entity layer widths, e.g. 128,128")
     parser.add_argument("--lookahead", type=int, default=None, help="the network's lookahead (steps)")
+    parser.add_argument("--context", action="store_true", help="the network's pooled context (context=True)")
     parser.add_argument("--mark-chasers", action="store_true", help="mark agent 0's chasers (an oracle)")
     parser.add_argument("--lr", type=float, default=1e-3, help="Adam's learning rate")
     parser.add_argument("--weights", default="none", choices=["none", "spread"], help="per-state weights")
     parser.add_argument("--model", action="append", default=[], help="a trained heading policy to score too")
+    parser.add_argument("--save", default=None, help="save the fitted policy as a model file")
+    parser.add_argument("--template", default=None, help="a trained model of the same network, for --save")
     args = parser.parse_args()
+    if (args.save is None) != (args.template is None):
+        parser.error("--save and --template go together")
     th.set_num_threads(1)
     th.manual_seed(0)
     reward = {"mode": "score", "progress": args.progress, "collision_penalty": args.collision_penalty}
@@ -157,6 +169,8 @@ def main() -> None:
         network["net_arch"] = [int(width) for width in args.net_arch.split(",")]
     if args.lookahead is not None:
         network["lookahead"] = args.lookahead
+    if args.context:
+        network["context"] = True
     policy = HeadingChoicePolicy(env.observation_space, env.action_space, lambda _: 1e-3, **network)
     marked = args.mark_chasers
     train_obs, train_returns = collect(config, policy, args.train_seed, args.worlds, 40, marked)
@@ -193,6 +207,11 @@ def main() -> None:
         with th.no_grad():
             moves = load_model(path).policy.logits(x_test).argmax(-1).numpy()
         print(f"held out: regret of {path} {regret(test_returns, moves):.3f}")
+    if args.save:  # the template's model file (its observation and acting settings), these weights
+        model = load_model(args.template)
+        model.policy.load_state_dict(policy.state_dict())
+        with atomic_path(args.save) as tmp:
+            model.save(tmp, exclude=["_last_obs", "_last_episode_starts", "_last_original_obs"])
 
 
 if __name__ == "__main__":
