@@ -347,6 +347,8 @@ TABLES: dict[Path, Callable[[], str]] = {
     R / "learner" / "wide.md": lambda: quality_table(R / "learner" / "wide.csv"),
     R / "learner" / "fresh.md": lambda: quality_table(R / "learner" / "fresh.csv"),
     R / "learner" / "lr.md": lambda: quality_table(R / "learner" / "lr.csv"),
+    R / "learner" / "context.md": lambda: quality_table(R / "learner" / "context.csv"),
+    R / "learner" / "fit.md": lambda: quality_table(R / "learner" / "fit.csv"),
     R / "team" / "compare" / "table.md": lambda: _team("compare", R / "team" / "compare"),
     R / "team" / "pursuit" / "table.md": lambda: _team("pursuit", R / "team" / "pursuit"),
     R / "team" / "rounds.md": lambda: rounds_table(R / "team" / "rounds.csv"),
