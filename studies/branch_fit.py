@@ -209,7 +209,10 @@ def main() -> None:
         print(f"held out: regret of {path} {regret(test_returns, moves):.3f}")
     if args.save:  # the template's model file (its observation and acting settings), these weights
         model = load_model(args.template)
-        model.policy.load_state_dict(policy.state_dict())
+        try:
+            model.policy.load_state_dict(policy.state_dict())
+        except RuntimeError:
+            raise SystemExit(f"--template {args.template}: not a model of the fitted network") from None
         with atomic_path(args.save) as tmp:
             model.save(tmp, exclude=["_last_obs", "_last_episode_starts", "_last_original_obs"])
 

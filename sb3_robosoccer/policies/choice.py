@@ -326,9 +326,9 @@ class HeadingChoicePolicy(BasePolicy):
         """(n, S, outputs) ``phi`` of every slot, masked or not, in place where the graph
         keeps no value it would overwrite (the same numbers): inference is bound by passes
         over (rows, slots, width) intermediates."""
-        in_view = (inputs[..., SLOT_MASK] > 0.5)[..., None]
 
         def context(hidden: th.Tensor) -> th.Tensor:  # every row's max over its slots in view
+            in_view = (inputs[..., SLOT_MASK] > 0.5)[..., None]
             return self.phi_context((hidden * in_view).amax(1, keepdim=True))
 
         first = self.phi_slot(inputs).add_(self.phi_own(own)[:, None])
