@@ -349,6 +349,7 @@ TABLES: dict[Path, Callable[[], str]] = {
     R / "learner" / "lr.md": lambda: quality_table(R / "learner" / "lr.csv"),
     R / "learner" / "context.md": lambda: quality_table(R / "learner" / "context.csv"),
     R / "learner" / "fit.md": lambda: quality_table(R / "learner" / "fit.csv"),
+    R / "learner" / "more.md": lambda: quality_table(R / "learner" / "more.csv"),
     R / "team" / "compare" / "table.md": lambda: _team("compare", R / "team" / "compare"),
     R / "team" / "pursuit" / "table.md": lambda: _team("pursuit", R / "team" / "pursuit"),
     R / "team" / "rounds.md": lambda: rounds_table(R / "team" / "rounds.csv"),
