@@ -34,7 +34,6 @@ from pathlib import Path
 from typing import Any
 
 ROOT = Path(__file__).resolve().parents[1]
-ROLLOUT_STATE = ["_last_obs", "_last_episode_starts", "_last_original_obs"]
 
 
 def run_wall_time(elapsed: Any) -> float:
@@ -59,7 +58,7 @@ def main() -> int:
 
     import sb3_robosoccer
     from sb3_robosoccer.agents.acting import KEEP, act_with
-    from sb3_robosoccer.agents.models import load_model
+    from sb3_robosoccer.agents.models import ROLLOUT_STATE, load_model
     from sb3_robosoccer.common.fileio import atomic_path
     from sb3_robosoccer.sim.tracking import parse_tracking
     from sb3_robosoccer.training.config import builtin_train_config, builtin_train_configs, load_train_config
@@ -106,7 +105,7 @@ def main() -> int:
             )
         # Not the run's last rollout state (2,048 worlds' observations, 6 MB): only a
         # resumed run needs it, and the package's model is acted with or fine-tuned from.
-        trained.save(tmp, exclude=ROLLOUT_STATE)
+        trained.save(tmp, exclude=list(ROLLOUT_STATE))
     model = load_model(target)
     info = {
         "command": command,

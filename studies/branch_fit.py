@@ -49,7 +49,7 @@ import numpy as np
 import torch as th
 from stable_baselines3.common.utils import obs_as_tensor
 
-from sb3_robosoccer.agents.models import load_model
+from sb3_robosoccer.agents.models import ROLLOUT_STATE, load_model
 from sb3_robosoccer.common.fileio import atomic_path
 from sb3_robosoccer.envs.vec_env import make_vec_env
 from sb3_robosoccer.policies import HeadingChoicePolicy
@@ -214,7 +214,7 @@ def main() -> None:
         except RuntimeError:
             raise SystemExit(f"--template {args.template}: not a model of the fitted network") from None
         with atomic_path(args.save) as tmp:
-            model.save(tmp, exclude=["_last_obs", "_last_episode_starts", "_last_original_obs"])
+            model.save(tmp, exclude=list(ROLLOUT_STATE))
 
 
 if __name__ == "__main__":

@@ -27,6 +27,7 @@ from sb3_robosoccer.dagger import DAgger
 from sb3_robosoccer.reinforce import BatchMeanREINFORCE
 
 __all__ = [
+    "ROLLOUT_STATE",
     "ModelFileError",
     "default_model_info",
     "default_model_path",
@@ -40,6 +41,11 @@ __all__ = [
 
 #: How episodes.csv names the embedded model: the same on every machine.
 EMBEDDED_MODEL_NAME = "sb3_robosoccer:data/default_model.zip"
+
+#: A trained model's attributes that only resuming its run reads (the last rollout's
+#: observations: 2,048 worlds' are 6 MB): ``model.save(path, exclude=ROLLOUT_STATE)``
+#: keeps a model file to what acting and fine-tuning need.
+ROLLOUT_STATE = ("_last_obs", "_last_episode_starts", "_last_original_obs")
 
 
 class ModelFileError(ValueError):

@@ -62,6 +62,7 @@ only, not on the padding (the same scores and gradients); acting, on every slot.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -334,7 +335,9 @@ class HeadingChoicePolicy(BasePolicy):
         first = self.phi_slot(inputs).add_(self.phi_own(own)[:, None])
         return self._phi_layers(first, context if self.context else None)
 
-    def _phi_layers(self, hidden: th.Tensor, context: Any = None) -> th.Tensor:
+    def _phi_layers(
+        self, hidden: th.Tensor, context: Callable[[th.Tensor], th.Tensor] | None = None
+    ) -> th.Tensor:
         """``phi`` after its first layer's sum, its ``ReLU`` in place (the graph keeps the
         output of a ``ReLU``, not its input). ``context``: the function that gives every
         slot ``phi_context`` of its row's pooled first-layer features (:attr:`context`),
