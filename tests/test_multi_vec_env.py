@@ -55,3 +55,35 @@ def test_batch_mean_reinforce_trains_across_domains():
     model = BatchMeanREINFORCE("MlpPolicy", venv, n_steps=3, action_clipping="radial", seed=1)
     model.learn(total_timesteps=4 * 3 * 2)
     assert model.num_timesteps == 24
+
+
+def test_team_parts_make_every_agent_a_slot_and_match_the_team_vec_env_alone():
+    from sb3_robosoccer.envs.team_vec_env import make_team_vec_env
+
+    configs = common_layout(
+        [load_domain(d).replace(observation={"mode": "entities"}) for d in ("simple", "dynamic", "large")]
+    )
+    multi = MultiDomainVecEnv(configs, 6, weights=[1, 1, 1], team=True)
+    assert multi.scores_with_chosen and [p.num_envs for p in multi.parts] == [2, 6, 6]  # 2 worlds each
+    assert multi.num_envs == 14 and list(multi.offsets) == [0, 2, 8, 14]
+    multi.seed(5)
+    obs = multi.reset()
+    alone = make_team_vec_env(configs[1], n_envs=2, seed=7)  # dynamic's worlds are worlds 2 and 3
+    np.testing.assert_array_equal(obs[2:8], alone.reset())
+    rng = np.random.default_rng(0)
+    candidates = rng.uniform(-1, 1, (14, 4, 2))
+    chosen = rng.integers(0, 4, 14)
+    for horizon in (1, 3):
+        scores = multi.score_actions(candidates, chosen=chosen, horizon=horizon, gamma=0.9)
+        np.testing.assert_array_equal(
+            scores[2:8], alone.score_actions(candidates[2:8], chosen=chosen[2:8], horizon=horizon, gamma=0.9)
+        )
+    actions = candidates[np.arange(14), chosen]
+    o, r, d, infos = multi.step(actions)
+    o2, r2, d2, _ = alone.step(actions[2:8])
+    np.testing.assert_array_equal(o[2:8], o2)
+    np.testing.assert_array_equal(r[2:8], r2)
+    np.testing.assert_array_equal(d[2:8], d2)
+    assert len(infos) == 14
+    with pytest.raises(ValueError, match="chosen goes with team=True"):
+        MultiDomainVecEnv(["simple", "dynamic"], 2).score_actions(np.zeros((2, 3, 2)), chosen=np.zeros(2))

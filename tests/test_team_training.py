@@ -131,3 +131,28 @@ def test_team_settings_are_checked():
         parse_train_config({**TINY_PURSUERS, "domain_overrides": {}}, "bad")
     with pytest.raises(ConfigError, match="partner_model"):
         parse_train_config({**TINY_TEAM, "partner_model": "x.zip"}, "bad")
+
+
+def test_a_team_config_trains_every_agent_across_several_domains(tmp_path):
+    from sb3_robosoccer.envs.multi_vec_env import MultiDomainVecEnv
+
+    data = {
+        **TINY_TEAM,
+        "domains": {"simple": 1, "dynamic": 2},
+        "n_envs": 3,
+        "training_steps": 2,
+        "domain_overrides": {"observation": {"mode": "entities"}},
+        "policy": "HeadingChoicePolicy",
+        "policy_kwargs": {"headings": 4, "net_arch": [8]},
+        "hyperparams": {"n_steps": 2, "branch_horizon": 2, "branch_continuation": "baseline"},
+    }
+    config = parse_train_config(data, "teams")
+    assert config.n_slots == 1 * 1 + 2 * 3  # one world of simple's one agent, two of dynamic's three
+    env = build_env(config)
+    assert isinstance(env, MultiDomainVecEnv) and env.team and env.num_envs == 7
+    result = train(config, tmp_path / "run")
+    assert result.num_timesteps == 2 * 2 * 7
+    with pytest.raises(ConfigError, match="opponents learn in one domain"):
+        parse_train_config({**data, "team": "opponents"}, "bad")
+    with pytest.raises(ConfigError, match="partner_model: goes with one domain"):
+        parse_train_config({**data, "partner_model": "x.zip"}, "bad")

@@ -76,7 +76,7 @@ def _batched_parts(env: VecEnv) -> list[tuple[slice, RoboSoccerVecEnv]]:
     inner = env
     while hasattr(inner, "venv"):
         inner = inner.venv
-    if isinstance(inner, MultiDomainVecEnv):
+    if isinstance(inner, MultiDomainVecEnv) and not inner.team:
         return list(zip(inner._slices(), inner.parts, strict=True))
     if isinstance(inner, RoboSoccerVecEnv):
         return [(slice(0, inner.num_envs), inner)]

@@ -14,6 +14,15 @@ Seeding: ``seed(s)`` seeds sub-environment ``i`` with ``s + i``, as SB3 does. Be
 VecEnv API it offers the parts' batched ``score_actions`` (over the whole vector), and
 ``env_method("get_state" | "set_state" | "score_actions")`` per sub-environment, which is
 what BatchMeanREINFORCE's branch and episode modes need.
+
+With ``team=True`` every part is a team VecEnv
+(:class:`~sb3_robosoccer.envs.team_vec_env.RoboSoccerTeamVecEnv`): ``n_envs`` worlds are
+still split by weight, and every agent of every world is one slot, so the VecEnv has
+``sum_d n_d A_d`` slots, the first domain's first. World ``b`` (counted over the parts)
+gets seed ``s + b``, its slots sharing it, as in the team VecEnv. ``score_actions`` then
+takes ``chosen`` (``scores_with_chosen``), and ``env_method`` offers what the team VecEnv
+does (``get_state``, ``set_state``). The team VecEnv reports its episode statistics
+itself: :func:`make_multi_vec_env` does not wrap it in ``VecMonitor``.
 """
 
 from __future__ import annotations
@@ -26,11 +35,12 @@ from gymnasium import spaces
 from stable_baselines3.common.vec_env import VecEnv, VecMonitor
 from stable_baselines3.common.vec_env.base_vec_env import VecEnvIndices, VecEnvStepReturn
 
+from sb3_robosoccer.envs.team_vec_env import RoboSoccerTeamVecEnv
 from sb3_robosoccer.envs.vec_env import RoboSoccerVecEnv
 from sb3_robosoccer.sim.domains import DomainConfig, domain_config
 from sb3_robosoccer.sim.problems import largest_remainder
 
-__all__ = ["MultiDomainVecEnv", "common_layout", "make_multi_vec_env"]
+__all__ = ["MultiDomainVecEnv", "common_layout", "make_multi_vec_env", "split_worlds"]
 
 
 def common_layout(domains: Sequence[DomainConfig]) -> list[DomainConfig]:
@@ -44,13 +54,21 @@ def common_layout(domains: Sequence[DomainConfig]) -> list[DomainConfig]:
     return [d.replace(observation=change) for d in domains]
 
 
+def split_worlds(weights: Sequence[float], n_envs: int) -> np.ndarray:
+    """The worlds of every domain: one each, and the other ``n_envs - len(weights)`` by
+    weight (largest remainder, the domains' order breaking ties)."""
+    return largest_remainder([w / sum(weights) for w in weights], n_envs - len(weights)) + 1
+
+
 class MultiDomainVecEnv(VecEnv):
     """``n_envs`` worlds split among several domains (see the module docstring).
 
     :param domains: a mapping of domain names, paths or registered env ids to weights, or
         a list of domains (names, paths, env ids or configs)
-    :param n_envs: sub-environments in all; every domain gets at least one
+    :param n_envs: worlds in all (the sub-environments, or with ``team`` the worlds whose
+        agents are the slots); every domain gets at least one
     :param weights: the list's weights (default: equal)
+    :param team: every agent of every world a slot (the module docstring)
     """
 
     def __init__(
@@ -58,6 +76,7 @@ class MultiDomainVecEnv(VecEnv):
         domains: Mapping[str, float] | Sequence[Any],
         n_envs: int,
         weights: Sequence[float] | None = None,
+        team: bool = False,
     ) -> None:
         if isinstance(domains, Mapping):
             items = list(domains.items())
@@ -71,28 +90,40 @@ class MultiDomainVecEnv(VecEnv):
         if n_envs < len(items):
             raise ValueError(f"n_envs ({n_envs}) must be at least the number of domains ({len(items)})")
         configs = common_layout([domain_config(d) for d, _ in items])
-        counts = largest_remainder([w / sum(weights) for w in weights], n_envs - len(items)) + 1
-        self.parts = [RoboSoccerVecEnv(c, int(n)) for c, n in zip(configs, counts, strict=True)]
-        self.offsets = np.concatenate([[0], np.cumsum(counts)]).astype(int)
+        counts = split_worlds(weights, n_envs)
+        self.team = bool(team)
+        part_class = RoboSoccerTeamVecEnv if self.team else RoboSoccerVecEnv
+        self.parts: list[Any] = [part_class(c, int(n)) for c, n in zip(configs, counts, strict=True)]
+        #: The first sub-environment (slot) of every part, and the first world.
+        self.offsets = np.concatenate([[0], np.cumsum([p.num_envs for p in self.parts])]).astype(int)
+        self.world_offsets = np.concatenate([[0], np.cumsum(counts)]).astype(int)
         self.configs = configs
         low = np.min([p.observation_space.low for p in self.parts], axis=0)
         high = np.max([p.observation_space.high for p in self.parts], axis=0)
-        super().__init__(n_envs, spaces.Box(low, high, dtype=np.float32), self.parts[0].action_space)
+        super().__init__(
+            int(self.offsets[-1]), spaces.Box(low, high, dtype=np.float32), self.parts[0].action_space
+        )
         self.metadata = dict(self.parts[0].metadata)
         self.render_mode = None
 
     def _slices(self) -> list[slice]:
         return [slice(int(a), int(b)) for a, b in zip(self.offsets[:-1], self.offsets[1:], strict=True)]
 
-    def _locate(self, i: int) -> tuple[RoboSoccerVecEnv, int]:
+    @property
+    def scores_with_chosen(self) -> bool:
+        """Whether :meth:`score_actions` takes ``chosen`` (the team parts do)."""
+        return self.team
+
+    def _locate(self, i: int) -> tuple[Any, int]:
         k = int(np.searchsorted(self.offsets, i, side="right") - 1)
         return self.parts[k], i - int(self.offsets[k])
 
     # -- VecEnv API ---------------------------------------------------------------------
     def seed(self, seed: int | None = None) -> Sequence[None | int]:
-        for part, start in zip(self.parts, self.offsets[:-1], strict=True):
-            part.seed(None if seed is None else seed + int(start))
-        return [None if seed is None else seed + i for i in range(self.num_envs)]
+        seeds: list[None | int] = []
+        for part, start in zip(self.parts, self.world_offsets[:-1], strict=True):
+            seeds.extend(part.seed(None if seed is None else seed + int(start)))
+        return seeds if seed is not None else [None] * self.num_envs
 
     def set_options(self, options: list[dict] | dict | None = None) -> None:
         if isinstance(options, list):
@@ -152,16 +183,25 @@ class MultiDomainVecEnv(VecEnv):
     def env_is_wrapped(self, wrapper_class: type, indices: VecEnvIndices = None) -> list[bool]:
         return [False for _ in self._get_indices(indices)]
 
-    def score_actions(self, actions: np.ndarray, **kwargs: Any) -> np.ndarray:
-        """(n_envs, K) rewards of K candidate actions per sub-environment (each part's
-        :meth:`~sb3_robosoccer.envs.vec_env.RoboSoccerVecEnv.score_actions`)."""
+    def score_actions(
+        self, actions: np.ndarray, chosen: np.ndarray | None = None, **kwargs: Any
+    ) -> np.ndarray:
+        """(num_envs, K) rewards of K candidate actions per sub-environment (each part's
+        :meth:`~sb3_robosoccer.envs.vec_env.RoboSoccerVecEnv.score_actions`, or with
+        ``team`` :meth:`~sb3_robosoccer.envs.team_vec_env.RoboSoccerTeamVecEnv.score_actions`,
+        which takes ``chosen``: (num_envs,) the candidate each slot will play).
+
+        :raises ValueError: ``chosen`` without ``team``
+        """
+        if chosen is not None and not self.team:
+            raise ValueError("chosen goes with team=True (a single-agent part scores agent 0 alone)")
         actions = np.asarray(actions)
-        return np.concatenate(
-            [
-                part.score_actions(actions[sl], **kwargs)
-                for part, sl in zip(self.parts, self._slices(), strict=True)
-            ]
-        )
+        scores = []
+        for part, sl in zip(self.parts, self._slices(), strict=True):
+            if chosen is not None:
+                kwargs["chosen"] = np.asarray(chosen)[sl]
+            scores.append(part.score_actions(actions[sl], **kwargs))
+        return np.concatenate(scores)
 
 
 def make_multi_vec_env(
@@ -170,9 +210,11 @@ def make_multi_vec_env(
     seed: int | None = 0,
     monitor: bool = True,
     weights: Sequence[float] | None = None,
+    team: bool = False,
 ) -> VecEnv:
-    """:class:`MultiDomainVecEnv`, seeded, in a ``VecMonitor`` (as :func:`make_vec_env`)."""
-    venv: VecEnv = MultiDomainVecEnv(domains, n_envs, weights)
+    """:class:`MultiDomainVecEnv`, seeded, in a ``VecMonitor`` (as :func:`make_vec_env`;
+    with ``team`` never, since the team parts report their episodes themselves)."""
+    venv: VecEnv = MultiDomainVecEnv(domains, n_envs, weights, team=team)
     if seed is not None:
         venv.seed(seed)
-    return VecMonitor(venv) if monitor else venv
+    return VecMonitor(venv) if monitor and not team else venv

@@ -42,6 +42,11 @@ def _policy_kwargs(config: TrainConfig) -> dict[str, Any]:
 def build_env(config: TrainConfig) -> VecEnv:
     """The batched VecEnv of the run's domain, seeded with the run's seed (``team``: the
     team VecEnv, every agent a slot)."""
+    if config.team and len(config.domains) > 1:  # every agent of every world, several domains
+        configs, weights = zip(*config.domain_configs(), strict=True)
+        return make_multi_vec_env(
+            list(configs), n_envs=config.n_envs, seed=config.seed, weights=list(weights), team=True
+        )
     if config.team:
         domain, side = config.domain_config(), "opponents" if config.team == "opponents" else "agents"
         partner = None

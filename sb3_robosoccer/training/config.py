@@ -20,7 +20,7 @@ from stable_baselines3.common.base_class import BaseAlgorithm
 
 from sb3_robosoccer.common.config import ConfigError, apply_overrides, build_config, plain, read_yaml
 from sb3_robosoccer.dagger import DAgger
-from sb3_robosoccer.envs.multi_vec_env import common_layout
+from sb3_robosoccer.envs.multi_vec_env import common_layout, split_worlds
 from sb3_robosoccer.policies import EXTRACTORS, POLICIES, TARGET_INDICES
 from sb3_robosoccer.reinforce import BatchMeanREINFORCE
 from sb3_robosoccer.sim.domains import DomainConfig, DomainError, domain_to_dict, load_domain
@@ -92,7 +92,9 @@ class TrainConfig:
         seconds of training (``None``: no limit), for comparisons at equal wall time
     :param team: train every agent of every world at once, through the team VecEnv
         (:func:`~sb3_robosoccer.envs.make_team_vec_env`; one shared policy): ``n_envs``
-        worlds give ``n_envs * n_agents`` slots, each a learner's env. ``False``: agent 0
+        worlds give ``n_envs * n_agents`` slots, each a learner's env (with several
+        ``domains``, each domain's share of the worlds times its agents:
+        :class:`~sb3_robosoccer.envs.multi_vec_env.MultiDomainVecEnv` with ``team``). ``False``: agent 0
         of each world learns while its teammates follow the baseline. ``"opponents"``
         (a domain with ``obstacle_control: external``): the opponents learn, one slot per
         opponent, with the opponents' observations and the pursuit reward
@@ -152,10 +154,15 @@ class TrainConfig:
 
     @property
     def n_slots(self) -> int:
-        """The learner's envs: ``n_envs``, times the domain's agents with ``team``."""
+        """The learner's envs: ``n_envs``, times the domain's agents with ``team`` (with
+        several domains, each domain's worlds times its agents)."""
         if self.team == "opponents":
             return self.n_envs * self.domain_config().n_obstacles
-        return self.n_envs * (self.domain_config().n_agents if self.team else 1)
+        if not self.team:
+            return self.n_envs
+        configs, weights = zip(*self.domain_configs(), strict=True)
+        counts = split_worlds(list(weights), self.n_envs) if len(configs) > 1 else [self.n_envs]
+        return int(sum(int(n) * c.n_agents for n, c in zip(counts, configs, strict=True)))
 
     @property
     def total_timesteps(self) -> int:
@@ -199,8 +206,10 @@ def _validate(config: TrainConfig, source: str) -> TrainConfig:
     for name, weight in config.domains.items():
         if isinstance(weight, bool) or not isinstance(weight, (int, float)) or not weight > 0:
             raise err(f"domains.{name}", f"must be a weight > 0, got {weight!r}")
-    if len(config.domains) > 1 and config.team:
-        raise err("domains", "several domains train one agent per world (team: false)")
+    if len(config.domains) > 1 and config.team == "opponents":
+        raise err("domains", "opponents learn in one domain (team: opponents)")
+    if len(config.domains) > 1 and config.partner_model is not None:
+        raise err("partner_model", "goes with one domain, not several")
     if len(config.domains) > config.n_envs:
         raise err("domains", f"{len(config.domains)} domains need n_envs >= {len(config.domains)}")
     if config.team == "opponents" and domain.obstacle_control != "external":
