@@ -170,6 +170,26 @@ def test_the_env_continues_with_a_move_drawn_by_the_policys_probabilities():
     assert frequency[1] == frequency[4] == 0.0
 
 
+def test_the_rollout_temperature_sharpens_the_draw_and_at_zero_plays_the_deterministic_move():
+    model = _model(rollout_temperature=0.5)
+    probabilities = np.tile([0.6, 0.0, 0.3, 0.1, 0.0], (20000, 1))
+    frequency = np.bincount(model._choose_continuing(probabilities, 20000), minlength=5) / 20000
+    sharpened = probabilities[0] ** 2 / (probabilities[0] ** 2).sum()  # p^(1/T), renormalised
+    np.testing.assert_allclose(frequency, sharpened, atol=0.015)
+    # At 0 the env plays predict(deterministic=True)'s move in every state of the rollout.
+    greedy = _model(rollout_temperature=0.0, branch_horizon=2, branch_continuation="baseline")
+    step, played = greedy.env.step, []
+
+    def record(actions):
+        deterministic = greedy.predict(greedy._last_obs, deterministic=True)[0]
+        played.append(np.array_equal(np.asarray(actions, dtype=np.float32), deterministic))
+        return step(actions)
+
+    greedy.env.step = record
+    greedy.learn(4 * 2 * 2)
+    assert played == [True] * 4
+
+
 def test_training_is_reproducible_and_saves_loads_and_predicts(tmp_path):
     model = _model(branch_horizon=3, branch_continuation="baseline", normalize_advantage=True)
     model.learn(4 * 2 * 3)
@@ -234,6 +254,13 @@ def test_the_shipped_config_is_valid():
         ({"n_action_samples": 3}, "HeadingChoicePolicy", "leave n_action_samples unset"),
         ({"move_candidates": "every"}, "HeadingChoicePolicy", "move_candidates must be one of"),
         ({"advantage": "episode"}, "HeadingChoicePolicy", "branch mode"),
+        ({"rollout_temperature": -1}, "HeadingChoicePolicy", "rollout_temperature must be >= 0"),
+        ({"rollout_temperature": 0}, "MlpPolicy", "rollout_temperature goes with a policy"),
+        (
+            {"rollout_temperature": 0, "move_candidates": "sample"},
+            "HeadingChoicePolicy",
+            "goes with move_candidates='all'",
+        ),
     ],
 )
 def test_bad_arguments_are_one_clear_error(kwargs, policy, match):

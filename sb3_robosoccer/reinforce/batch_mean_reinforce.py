@@ -128,6 +128,11 @@ class BatchMeanREINFORCE(ActorOnlyAlgorithm):
         longer plays (the learners page says why it exists)
     :param move_temperature: ``move_weights="softmax"``: the temperature, in the units of
         the advantages (per-state standard deviations with ``normalize_advantage``)
+    :param rollout_temperature: a policy of finite moves with ``move_candidates="all"``:
+        the env continues with a move drawn from ``softmax(logits / rollout_temperature)``
+        (1: from the policy itself, the default; 0: its most likely move, the one
+        ``predict(deterministic=True)`` plays, so that the states trained on are those the
+        deterministic policy visits; every move is scored in every state either way)
     :param n_epochs: passes over an update's samples (1: the paper's one gradient step)
     :param batch_size: branch mode, states per gradient step within a pass, drawn in a
         random order from torch's generator (``None``: all of them, one step per pass)
@@ -174,6 +179,7 @@ class BatchMeanREINFORCE(ActorOnlyAlgorithm):
         move_candidates: Literal["all", "sample"] | None = None,
         move_weights: Literal["policy", "uniform", "softmax"] = "policy",
         move_temperature: float = 1.0,
+        rollout_temperature: float = 1.0,
         n_epochs: int = 1,
         batch_size: int | None = None,
         ent_coef: float = 0.0,
@@ -204,6 +210,8 @@ class BatchMeanREINFORCE(ActorOnlyAlgorithm):
             )
         if not float(move_temperature) > 0:
             raise ValueError(f"move_temperature must be positive, got {move_temperature}")
+        if not float(rollout_temperature) >= 0:
+            raise ValueError(f"rollout_temperature must be >= 0, got {rollout_temperature}")
         if move_weights != "policy" and move_candidates == "sample":
             raise ValueError("move_weights goes with move_candidates='all' (drawn moves weigh themselves)")
         if int(n_steps) < 1:
@@ -238,6 +246,7 @@ class BatchMeanREINFORCE(ActorOnlyAlgorithm):
         self.move_candidates = move_candidates
         self.move_weights = move_weights
         self.move_temperature = float(move_temperature)
+        self.rollout_temperature = float(rollout_temperature)
         self.n_epochs = int(n_epochs)
         self.batch_size = None if batch_size is None else int(batch_size)
         self.advantage = advantage
@@ -302,11 +311,15 @@ class BatchMeanREINFORCE(ActorOnlyAlgorithm):
         """K and the candidates of the policy now built: every move of a policy of finite
         moves (``move_candidates="all"``, the default), or K drawn ones."""
         if not self.finite_moves:
-            if self.move_candidates is not None:
-                raise ValueError(
-                    "move_candidates goes with a policy that chooses among a finite set of moves "
-                    f"(HeadingChoicePolicy), not {type(self.policy).__name__}"
-                )
+            for name, value, default in (
+                ("move_candidates", self.move_candidates, None),
+                ("rollout_temperature", self.rollout_temperature, 1.0),
+            ):
+                if value != default:
+                    raise ValueError(
+                        f"{name} goes with a policy that chooses among a finite set of moves "
+                        f"(HeadingChoicePolicy), not {type(self.policy).__name__}"
+                    )
             self.n_action_samples = self.n_action_samples or DEFAULT_SAMPLES
             return
         if self.advantage != "branch":
@@ -317,6 +330,8 @@ class BatchMeanREINFORCE(ActorOnlyAlgorithm):
         self.move_candidates = self.move_candidates or "all"
         n_moves = int(self.policy.n_moves)  # type: ignore[union-attr]
         if self.move_candidates == "sample":
+            if self.rollout_temperature != 1.0:
+                raise ValueError("rollout_temperature goes with move_candidates='all'")
             self.n_action_samples = self.n_action_samples or DEFAULT_SAMPLES
             return
         if self.n_action_samples not in (None, n_moves):
@@ -434,9 +449,16 @@ class BatchMeanREINFORCE(ActorOnlyAlgorithm):
 
     def _choose_continuing(self, probabilities: np.ndarray | None, n_envs: int) -> np.ndarray:
         """Which of the K candidates every env plays on: one drawn from the policy (uniform
-        over K samples of it; by its probabilities when every move is a candidate)."""
+        over K samples of it; by its probabilities when every move is a candidate, sharpened
+        by ``rollout_temperature``: 0, the most likely move)."""
         if probabilities is None or self.move_candidates != "all":
             return self._choice_rng.integers(self.n_action_samples, size=n_envs)
+        temperature = self.rollout_temperature
+        if temperature == 0:
+            return probabilities.argmax(-1)
+        if temperature != 1:
+            log_p = np.log(np.maximum(probabilities, 1e-300)) / temperature
+            probabilities = np.exp(log_p - log_p.max(-1, keepdims=True))
         cumulative = np.cumsum(probabilities, axis=-1)
         draws = self._choice_rng.random(n_envs)[:, None] * cumulative[:, -1:]
         return np.minimum((draws >= cumulative).sum(-1), probabilities.shape[-1] - 1)
