@@ -353,6 +353,7 @@ TABLES: dict[Path, Callable[[], str]] = {
     R / "learner" / "team.md": lambda: quality_table(R / "learner" / "team.csv"),
     R / "learner" / "rollout.md": lambda: quality_table(R / "learner" / "rollout.csv"),
     R / "learner" / "branches.md": lambda: quality_table(R / "learner" / "branches.csv"),
+    R / "learner" / "temperature.md": lambda: quality_table(R / "learner" / "temperature.csv"),
     R / "team" / "compare" / "table.md": lambda: _team("compare", R / "team" / "compare"),
     R / "team" / "pursuit" / "table.md": lambda: _team("pursuit", R / "team" / "pursuit"),
     R / "team" / "rounds.md": lambda: rounds_table(R / "team" / "rounds.csv"),
