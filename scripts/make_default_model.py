@@ -105,7 +105,7 @@ def main() -> int:
             )
         # Not the run's last rollout state (2,048 worlds' observations, 6 MB): only a
         # resumed run needs it, and the package's model is acted with or fine-tuned from.
-        trained.save(tmp, exclude=list(ROLLOUT_STATE))
+        trained.save(tmp, exclude=ROLLOUT_STATE)
     model = load_model(target)
     info = {
         "command": command,

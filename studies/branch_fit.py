@@ -214,7 +214,7 @@ def main() -> None:
         except RuntimeError:
             raise SystemExit(f"--template {args.template}: not a model of the fitted network") from None
         with atomic_path(args.save) as tmp:
-            model.save(tmp, exclude=list(ROLLOUT_STATE))
+            model.save(tmp, exclude=ROLLOUT_STATE)
 
 
 if __name__ == "__main__":

@@ -41,11 +41,17 @@ def _policy_kwargs(config: TrainConfig) -> dict[str, Any]:
 
 def build_env(config: TrainConfig) -> VecEnv:
     """The batched VecEnv of the run's domain, seeded with the run's seed (``team``: the
-    team VecEnv, every agent a slot)."""
-    if config.team and len(config.domains) > 1:  # every agent of every world, several domains
+    team VecEnv, every agent a slot; several ``domains``: the
+    :class:`~sb3_robosoccer.envs.multi_vec_env.MultiDomainVecEnv` of them, with ``team``
+    of team VecEnvs)."""
+    if len(config.domains) > 1:  # team: agents only (the config check refuses opponents)
         configs, weights = zip(*config.domain_configs(), strict=True)
         return make_multi_vec_env(
-            list(configs), n_envs=config.n_envs, seed=config.seed, weights=list(weights), team=True
+            list(configs),
+            n_envs=config.n_envs,
+            seed=config.seed,
+            weights=list(weights),
+            team=bool(config.team),
         )
     if config.team:
         domain, side = config.domain_config(), "opponents" if config.team == "opponents" else "agents"
@@ -63,11 +69,6 @@ def build_env(config: TrainConfig) -> VecEnv:
             team=side,  # type: ignore[arg-type]
             agent_policy=partner if side == "opponents" else None,
             opponent_policy=partner if side == "agents" else None,
-        )
-    if len(config.domains) > 1:
-        configs, weights = zip(*config.domain_configs(), strict=True)
-        return make_multi_vec_env(
-            list(configs), n_envs=config.n_envs, seed=config.seed, weights=list(weights)
         )
     return make_vec_env(config.domain_config(), n_envs=config.n_envs, seed=config.seed)
 

@@ -161,7 +161,7 @@ class TrainConfig:
         if not self.team:
             return self.n_envs
         configs, weights = zip(*self.domain_configs(), strict=True)
-        counts = split_worlds(list(weights), self.n_envs) if len(configs) > 1 else [self.n_envs]
+        counts = split_worlds(list(weights), self.n_envs)  # one domain: all n_envs
         return int(sum(int(n) * c.n_agents for n, c in zip(counts, configs, strict=True)))
 
     @property
