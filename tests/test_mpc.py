@@ -13,7 +13,7 @@ from sb3_robosoccer.evaluation.runner import evaluate, evaluate_state
 from sb3_robosoccer.planners import make_planner, planner_options
 from sb3_robosoccer.planners.mpc import MPCPolicy, hash_uniform, remaining_route
 from sb3_robosoccer.sim import world as world_module
-from sb3_robosoccer.sim.baselines import TargetToTargetPolicy
+from sb3_robosoccer.sim.baselines import TargetToTargetPolicy, baseline_actions
 from sb3_robosoccer.sim.domains import load_domain
 from sb3_robosoccer.sim.world import World
 
@@ -128,6 +128,7 @@ def test_hash_uniform_is_a_fixed_function_in_the_unit_interval():
         (dict(elite_fraction=0.0), "elite_fraction"),
         (dict(gamma=1.5), "gamma"),
         (dict(terminal_weight=-1.0), "terminal_weight"),
+        (dict(collision_weight=-1.0), "collision_weight"),
     ],
 )
 def test_parameters_are_checked(kwargs, match):
@@ -162,3 +163,22 @@ def test_make_policy_builds_the_mpc():
     assert files["model_file"] == ""
     with pytest.raises(ValueError, match="planning time"):
         make_policy("mpc", None, "dynamic", planning_ms=5.0)
+
+
+def test_collision_weight_prices_a_contact_in_the_rollouts():
+    world = World(load_domain("dynamic"))
+    world.reset(0, np.arange(4))
+    for _ in range(30):  # the chasers catch up with some agents
+        world.step(baseline_actions(world.state))
+    K, H = 3, 4
+    actions = np.random.default_rng(0).uniform(-1, 1, (4, K, H, 2))
+    own, hold = np.ones((4, K, H), dtype=bool), np.full((4, K, 2), np.nan)
+    rows, agent = np.arange(4), np.zeros(4, dtype=np.int64)
+    scores = {
+        w: MPCPolicy("dynamic", candidates=K, horizon=H, gamma=1.0, terminal_weight=0.0, collision_weight=w)
+        ._rollouts(world.state, rows, agent, actions, own, hold)
+        for w in (0.0, 1.0, 3.0)
+    }
+    contacts = scores[0.0] - scores[1.0]  # agent-steps in contact per rollout
+    assert (contacts > 0).any() and (contacts >= 0).all()
+    np.testing.assert_allclose(scores[0.0] - scores[3.0], 3.0 * contacts)

@@ -147,6 +147,9 @@ class MPCPolicy(ObservingPolicy):
     :param elite_fraction: share of the candidates the cross-entropy fit uses
     :param gamma: discount per rollout step of the score (1: none)
     :param terminal_weight: points per step length of route left at the rollout's end
+    :param collision_weight: points per agent-step in collision in the rollouts' score (1:
+        the score metric's :data:`COLLISION_POINTS`; the learner's score reward prices a
+        contact by its own ``collision_penalty``, which this matches)
     :param seed: mixed into every random number (the candidates' headings, the
         cross-entropy samples)
     :raises ValueError: a parameter is out of range
@@ -171,6 +174,7 @@ class MPCPolicy(ObservingPolicy):
         elite_fraction: float = 0.25,
         gamma: float = 0.97,
         terminal_weight: float = 1.0,
+        collision_weight: float = COLLISION_POINTS,
         seed: int = 0,
     ) -> None:
         if candidates < 3:
@@ -191,6 +195,8 @@ class MPCPolicy(ObservingPolicy):
             raise ValueError(f"gamma must be in (0, 1], got {gamma}")
         if not terminal_weight >= 0:
             raise ValueError(f"terminal_weight must be >= 0, got {terminal_weight}")
+        if not collision_weight >= 0:
+            raise ValueError(f"collision_weight must be >= 0, got {collision_weight}")
         self.config = domain_config(domain)
         self.candidates = int(candidates)
         self.horizon = int(horizon)
@@ -201,6 +207,7 @@ class MPCPolicy(ObservingPolicy):
         self.elite_fraction = float(elite_fraction)
         self.gamma = float(gamma)
         self.terminal_weight = float(terminal_weight)
+        self.collision_weight = float(collision_weight)
         self.seed = int(seed)
         self._memory: _Memory | None = None
         self.reset_stats()
@@ -401,7 +408,8 @@ class MPCPolicy(ObservingPolicy):
             counts = sim.t < self.config.horizon
             sim, events, _ = transition(self.config, sim, joint, observed=slice(0, 0))
             points = (
-                TARGET_POINTS * events.reached[rows, agent] - COLLISION_POINTS * events.collided[rows, agent]
+                TARGET_POINTS * events.reached[rows, agent]
+                - self.collision_weight * events.collided[rows, agent]
             )
             score += weight * np.where(counts, points, 0.0)
             weight *= self.gamma
