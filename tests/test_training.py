@@ -476,3 +476,41 @@ def test_a_config_can_train_one_policy_across_several_domains(tmp_path):
     }
     with pytest.raises(ConfigError, match="domains.agile: must be a weight > 0"):
         parse_train_config({**data, "domains": {"simple": 1, "agile": 0}}, "multi.yaml")
+
+
+def test_a_domain_of_several_takes_changes_of_its_own_after_the_shared_ones(tmp_path):
+    from sb3_robosoccer.common.config import read_yaml
+    from sb3_robosoccer.sim.domains import load_domain
+
+    data = {
+        "algorithm": "batch_mean_reinforce",
+        "domains": {"agile": {"weight": 2, "overrides": {"reward": {"collision_penalty": 3}}}, "dynamic": 1},
+        "domain_overrides": {"observation": {"mode": "entities"}, "reward": {"mode": "score", "progress": "route"}},
+        "n_envs": 6,
+        "training_steps": 1,
+        "checkpoint_every": 1,
+        "log_interval": 1,
+        "policy": "HeadingChoicePolicy",
+        "hyperparams": {"move_candidates": "all", "n_steps": 2},
+    }
+    config = parse_train_config(data, "multi.yaml")
+    (agile, w_agile), (dynamic, w_dynamic) = config.domain_configs()
+    assert (w_agile, w_dynamic) == (2, 1)
+    # the shared changes, then the domain's own, key by key within a section
+    assert (agile.reward.mode, agile.reward.progress, agile.reward.collision_penalty) == ("score", "route", 3.0)
+    assert (dynamic.reward.mode, dynamic.reward.progress, dynamic.reward.collision_penalty) == ("score", "route", 1.0)
+    assert agile.reward.target_bonus == load_domain("agile").reward.target_bonus
+    env = build_env(config)
+    assert [p.num_envs for p in env.venv.parts] == [4, 2]
+    assert env.venv.parts[0].config.reward.collision_penalty == 3.0
+    train(config, tmp_path / "run")
+    saved = read_yaml(tmp_path / "run" / "config.yaml")
+    assert parse_train_config(saved, "config.yaml").domain_configs() == config.domain_configs()
+    for domains, match in [
+        ({"agile": {"weight": 0}}, r"domains\.agile\.weight: must be a weight > 0"),
+        ({"agile": {"weigth": 2}}, r"domains\.agile\.weigth: unknown key \(expected weight, overrides\)"),
+        ({"agile": {"overrides": 3}}, r"domains\.agile\.overrides: must be a mapping"),
+        ({"agile": {"overrides": {"rewad": {}}}}, r"domains: .*rewad"),
+    ]:
+        with pytest.raises(ConfigError, match=match):
+            parse_train_config({**data, "domains": domains}, "multi.yaml")

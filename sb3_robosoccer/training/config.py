@@ -64,7 +64,9 @@ class TrainConfig:
     :param domain_overrides: changes to the domain (``{observation: {mode: relative}}``);
         with ``domains``, to every one of them
     :param domains: several domains to train one policy on, each with a weight
-        (``{simple: 1, dynamic: 1, agile: 2}``): ``n_envs`` worlds split among them by
+        (``{simple: 1, dynamic: 1, agile: 2}``), or a weight and changes of its own
+        applied after ``domain_overrides`` (``{agile: {weight: 2, overrides: {reward:
+        {collision_penalty: 3}}}}``: :func:`domain_entry`): ``n_envs`` worlds split among them by
         weight, one observation layout padded to the largest
         (:class:`~sb3_robosoccer.envs.multi_vec_env.MultiDomainVecEnv`); ``domain`` is
         then unused
@@ -136,12 +138,18 @@ class TrainConfig:
         (several domains) one observation layout
         (:func:`~sb3_robosoccer.envs.multi_vec_env.common_layout`)."""
         items = list(self.domains.items()) if self.domains else [(self.domain, 1.0)]
-        configs = [load_domain(d) for d, _ in items]
-        if self.domain_overrides:
-            configs = [c.replace(**self.domain_overrides) for c in configs]
+        configs, weights = [], []
+        for name, entry in items:
+            weight, own = domain_entry(entry)
+            config = load_domain(name)
+            for changes in (self.domain_overrides, own):
+                if changes:
+                    config = config.replace(**changes)
+            configs.append(config)
+            weights.append(weight)
         if len(configs) > 1:
             configs = common_layout(configs)
-        return list(zip(configs, [w for _, w in items], strict=True))
+        return list(zip(configs, weights, strict=True))
 
     def domain_config(self) -> DomainConfig:
         """The domain trained on (the first of ``domains``, with the shared layout)."""
@@ -179,6 +187,16 @@ class TrainConfig:
         return data
 
 
+def domain_entry(entry: float | Mapping[str, Any]) -> tuple[float, dict[str, Any]]:
+    """A ``domains`` entry's weight and its own changes to the domain: a number is a weight
+    with no changes; a mapping ``{weight: W, overrides: {...}}`` (weight 1 when left out)
+    changes the domain after ``domain_overrides``, a section's keys one by one
+    (:meth:`~sb3_robosoccer.sim.domains.DomainConfig.replace`)."""
+    if isinstance(entry, Mapping):
+        return entry.get("weight", 1.0), dict(entry.get("overrides") or {})
+    return entry, {}
+
+
 _MINIMA = {
     "n_envs": (1, True),
     "training_steps": (1, True),
@@ -199,13 +217,22 @@ def _validate(config: TrainConfig, source: str) -> TrainConfig:
     for key, maximum in _MAXIMA.items():
         if getattr(config, key) > maximum:
             raise err(key, f"must be <= {maximum}, got {getattr(config, key)}")
+    for name, entry in config.domains.items():
+        if isinstance(entry, Mapping):
+            unknown = sorted(set(entry) - {"weight", "overrides"})
+            if unknown:
+                raise err(f"domains.{name}.{unknown[0]}", "unknown key (expected weight, overrides)")
+            if not isinstance(entry.get("overrides", {}), Mapping):
+                raise err(f"domains.{name}.overrides", f"must be a mapping, got {entry['overrides']!r}")
+            key, weight = f"domains.{name}.weight", entry.get("weight", 1.0)
+        else:
+            key, weight = f"domains.{name}", entry
+        if isinstance(weight, bool) or not isinstance(weight, (int, float)) or not weight > 0:
+            raise err(key, f"must be a weight > 0, got {weight!r}")
     try:
         domain = config.domain_config()
     except DomainError as exc:
         raise err("domains" if config.domains else "domain", str(exc)) from None
-    for name, weight in config.domains.items():
-        if isinstance(weight, bool) or not isinstance(weight, (int, float)) or not weight > 0:
-            raise err(f"domains.{name}", f"must be a weight > 0, got {weight!r}")
     if len(config.domains) > 1 and config.team == "opponents":
         raise err("domains", "opponents learn in one domain (team: opponents)")
     if len(config.domains) > 1 and config.partner_model is not None:
