@@ -141,6 +141,23 @@ def signal_table(folder: Path) -> str:
     return "\n".join(lines) + "\n"
 
 
+def contact_table(folder: Path) -> str:
+    """``results/learner/contact.sh``: the restricted MPC at each price of a contact, minus the straight line."""
+    lines = [
+        "| domain | points per step in contact | MPC minus straight line (95% CI) "
+        "| collisions minus straight line | steps minus straight line |",
+        "|---|---:|---:|---:|---:|",
+    ]
+    cells = [(c, re.fullmatch(r"(\w+?)_c(\d+)", c.parent.name).groups()) for c in folder.glob("*_c*/paired.csv")]
+    for cell, (domain, price) in sorted(cells, key=lambda item: (item[1][0], int(item[1][1]))):
+        paired = pd.read_csv(cell)
+        lines.append(
+            f"| {domain} | {price} | {_paired_cell(paired.score)} | {paired.collisions.mean():+.1f} "
+            f"| {paired.steps.mean():+.1f} |"
+        )
+    return "\n".join(lines) + "\n"
+
+
 def domain_choice_table(path: Path) -> str:
     """``scripts/choose_domains.py``: the MPC's gain over the straight line per opponent rule."""
     rows = pd.read_csv(path)
@@ -336,6 +353,7 @@ TABLES: dict[Path, Callable[[], str]] = {
     ),
     R / "scaling" / "scaling.md": lambda: _scaling(R / "scaling"),
     R / "learner" / "signal.md": lambda: signal_table(R / "learner" / "signal"),
+    R / "learner" / "contact.md": lambda: contact_table(R / "learner" / "contact"),
     R / "learner" / "tuning.md": lambda: quality_table(R / "learner" / "tuning.csv"),
     R / "learner" / "quality.md": lambda: quality_table(R / "learner" / "quality.csv"),
     R / "learner" / "shield.md": lambda: quality_table(R / "learner" / "shield.csv"),
@@ -354,6 +372,8 @@ TABLES: dict[Path, Callable[[], str]] = {
     R / "learner" / "rollout.md": lambda: quality_table(R / "learner" / "rollout.csv"),
     R / "learner" / "branches.md": lambda: quality_table(R / "learner" / "branches.csv"),
     R / "learner" / "temperature.md": lambda: quality_table(R / "learner" / "temperature.csv"),
+    R / "learner" / "price_lookahead.md": lambda: quality_table(R / "learner" / "price_lookahead.csv"),
+    R / "learner" / "crowd_price.md": lambda: quality_table(R / "learner" / "crowd_price.csv"),
     R / "team" / "compare" / "table.md": lambda: _team("compare", R / "team" / "compare"),
     R / "team" / "pursuit" / "table.md": lambda: _team("pursuit", R / "team" / "pursuit"),
     R / "team" / "rounds.md": lambda: rounds_table(R / "team" / "rounds.csv"),
