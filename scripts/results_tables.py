@@ -142,13 +142,16 @@ def signal_table(folder: Path) -> str:
 
 
 def contact_table(folder: Path) -> str:
-    """``results/learner/contact.sh``: the restricted MPC at each price of a contact, minus the straight line."""
+    """``results/learner/contact.sh``: the restricted MPC at each price of a contact, minus the
+    straight line."""
     lines = [
         "| domain | points per step in contact | MPC minus straight line (95% CI) "
         "| collisions minus straight line | steps minus straight line |",
         "|---|---:|---:|---:|---:|",
     ]
-    cells = [(c, re.fullmatch(r"(\w+?)_c(\d+)", c.parent.name).groups()) for c in folder.glob("*_c*/paired.csv")]
+    cells = [
+        (c, re.fullmatch(r"(\w+?)_c(\d+)", c.parent.name).groups()) for c in folder.glob("*_c*/paired.csv")
+    ]
     for cell, (domain, price) in sorted(cells, key=lambda item: (item[1][0], int(item[1][1]))):
         paired = pd.read_csv(cell)
         lines.append(

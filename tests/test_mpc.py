@@ -175,8 +175,9 @@ def test_collision_weight_prices_a_contact_in_the_rollouts():
     own, hold = np.ones((4, K, H), dtype=bool), np.full((4, K, 2), np.nan)
     rows, agent = np.arange(4), np.zeros(4, dtype=np.int64)
     scores = {
-        w: MPCPolicy("dynamic", candidates=K, horizon=H, gamma=1.0, terminal_weight=0.0, collision_weight=w)
-        ._rollouts(world.state, rows, agent, actions, own, hold)
+        w: MPCPolicy(
+            "dynamic", candidates=K, horizon=H, gamma=1.0, terminal_weight=0.0, collision_weight=w
+        )._rollouts(world.state, rows, agent, actions, own, hold)
         for w in (0.0, 1.0, 3.0)
     }
     contacts = scores[0.0] - scores[1.0]  # agent-steps in contact per rollout

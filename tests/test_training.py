@@ -485,7 +485,10 @@ def test_a_domain_of_several_takes_changes_of_its_own_after_the_shared_ones(tmp_
     data = {
         "algorithm": "batch_mean_reinforce",
         "domains": {"agile": {"weight": 2, "overrides": {"reward": {"collision_penalty": 3}}}, "dynamic": 1},
-        "domain_overrides": {"observation": {"mode": "entities"}, "reward": {"mode": "score", "progress": "route"}},
+        "domain_overrides": {
+            "observation": {"mode": "entities"},
+            "reward": {"mode": "score", "progress": "route"},
+        },
         "n_envs": 6,
         "training_steps": 1,
         "checkpoint_every": 1,
@@ -497,8 +500,16 @@ def test_a_domain_of_several_takes_changes_of_its_own_after_the_shared_ones(tmp_
     (agile, w_agile), (dynamic, w_dynamic) = config.domain_configs()
     assert (w_agile, w_dynamic) == (2, 1)
     # the shared changes, then the domain's own, key by key within a section
-    assert (agile.reward.mode, agile.reward.progress, agile.reward.collision_penalty) == ("score", "route", 3.0)
-    assert (dynamic.reward.mode, dynamic.reward.progress, dynamic.reward.collision_penalty) == ("score", "route", 1.0)
+    assert (agile.reward.mode, agile.reward.progress, agile.reward.collision_penalty) == (
+        "score",
+        "route",
+        3.0,
+    )
+    assert (dynamic.reward.mode, dynamic.reward.progress, dynamic.reward.collision_penalty) == (
+        "score",
+        "route",
+        1.0,
+    )
     assert agile.reward.target_bonus == load_domain("agile").reward.target_bonus
     env = build_env(config)
     assert [p.num_envs for p in env.venv.parts] == [4, 2]
