@@ -193,7 +193,7 @@ def domain_entry(entry: float | Mapping[str, Any]) -> tuple[float, dict[str, Any
     changes the domain after ``domain_overrides``, a section's keys one by one
     (:meth:`~sb3_robosoccer.sim.domains.DomainConfig.replace`)."""
     if isinstance(entry, Mapping):
-        return entry.get("weight", 1.0), dict(entry.get("overrides") or {})
+        return entry.get("weight", 1.0), dict(entry.get("overrides", {}))
     return entry, {}
 
 
@@ -218,15 +218,15 @@ def _validate(config: TrainConfig, source: str) -> TrainConfig:
         if getattr(config, key) > maximum:
             raise err(key, f"must be <= {maximum}, got {getattr(config, key)}")
     for name, entry in config.domains.items():
+        key = f"domains.{name}"
         if isinstance(entry, Mapping):
             unknown = sorted(set(entry) - {"weight", "overrides"})
             if unknown:
-                raise err(f"domains.{name}.{unknown[0]}", "unknown key (expected weight, overrides)")
+                raise err(f"{key}.{unknown[0]}", "unknown key (expected weight, overrides)")
             if not isinstance(entry.get("overrides", {}), Mapping):
-                raise err(f"domains.{name}.overrides", f"must be a mapping, got {entry['overrides']!r}")
-            key, weight = f"domains.{name}.weight", entry.get("weight", 1.0)
-        else:
-            key, weight = f"domains.{name}", entry
+                raise err(f"{key}.overrides", f"must be a mapping, got {entry['overrides']!r}")
+            key += ".weight"
+        weight, _ = domain_entry(entry)
         if isinstance(weight, bool) or not isinstance(weight, (int, float)) or not weight > 0:
             raise err(key, f"must be a weight > 0, got {weight!r}")
     try:
