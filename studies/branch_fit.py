@@ -14,7 +14,7 @@ nearest opponent or teammate (under 2 step lengths, 2 to 5, farther).
         [--domain agile] [--progress target] [--collision-penalty 1] [--network plain]
         [--net-arch 128,128] [--lookahead 4] [--model runs/tune/route/model.zip]
         [--mark-chasers] [--worlds 512] [--weights spread] [--lr 0.001] [--context]
-        [--save runs/fit/model.zip --template runs/tune/ctx/model.zip]
+        [--save runs/fit/model.zip --template runs/tune/ctx/model.zip] [--loss regression]
 
 ``--network embedded`` fits the embedded model's network (the shipped learner's:
 ``clearance``, ``progress``, ``pooling: maxsum``, 48 x 48) instead of the plain one;
@@ -30,6 +30,9 @@ decisions are fitted (512: 20,480 states). ``--weights spread`` weighs each stat
 cross-entropy by the standard deviation of its 17 returns (over their mean): the states
 where the choice costs more count more, as in the regret, rather than every state alike.
 ``--lr`` is Adam's learning rate (the shipped learner's, 0.001, by default).
+``--loss regression`` fits the logits, centred per state, to ``A / 0.2`` by squared error
+(every move's advantage, not only the best moves' share of the softmax): the same
+policy at the optimum, a different use of a network that cannot fit every state.
 ``--context`` gives the network its pooled context between the entities
 (``HeadingChoicePolicy(context=True)``). ``--save PATH --template MODEL`` writes the
 fitted policy as a model file that ``robosoccer quality`` evaluates: MODEL's file (a
@@ -153,6 +156,9 @@ def main() -> None:
     parser.add_argument("--mark-chasers", action="store_true", help="mark agent 0's chasers (an oracle)")
     parser.add_argument("--lr", type=float, default=1e-3, help="Adam's learning rate")
     parser.add_argument("--weights", default="none", choices=["none", "spread"], help="per-state weights")
+    parser.add_argument(
+        "--loss", default="softmax", choices=["softmax", "regression"], help="the fit's loss (docstring)"
+    )
     parser.add_argument("--model", action="append", default=[], help="a trained heading policy to score too")
     parser.add_argument("--save", default=None, help="save the fitted policy as a model file")
     parser.add_argument("--template", default=None, help="a trained model of the same network, for --save")
@@ -175,7 +181,8 @@ def main() -> None:
     marked = args.mark_chasers
     train_obs, train_returns = collect(config, policy, args.train_seed, args.worlds, 40, marked)
     test_obs, test_returns = collect(config, policy, args.test_seed, 256, 40, marked)
-    target = th.softmax(th.as_tensor(batch_mean_advantages(train_returns, True)).float() / 0.2, 1)
+    scaled = th.as_tensor(batch_mean_advantages(train_returns, True)).float() / 0.2
+    target = th.softmax(scaled, 1)
     spread = th.as_tensor(train_returns.std(-1)).float()
     weight = spread / spread.mean() if args.weights == "spread" else th.ones(len(spread))
     x, x_test = th.as_tensor(train_obs).float(), th.as_tensor(test_obs).float()
@@ -186,7 +193,12 @@ def main() -> None:
     print(f"held out: regret of the straight line {regret(test_returns, straight):.3f}")
     for step in range(args.steps + 1):
         batch = th.randint(0, len(x), (1024,))
-        loss = -(weight[batch] * (target[batch] * th.log_softmax(policy.logits(x[batch]), -1)).sum(-1)).mean()
+        logits = policy.logits(x[batch])
+        if args.loss == "regression":  # the centred logits to A / 0.2: the same softmax at the optimum
+            centred = logits - logits.mean(-1, keepdim=True)
+            loss = (weight[batch] * ((centred - scaled[batch]) ** 2).mean(-1)).mean()
+        else:
+            loss = -(weight[batch] * (target[batch] * th.log_softmax(logits, -1)).sum(-1)).mean()
         optimizer.zero_grad()
         loss.backward()
         optimizer.step()

@@ -123,6 +123,31 @@ def test_softmax_move_weights_are_the_cross_entropy_to_the_tempered_advantages()
         _model(move_weights="softmax", move_temperature=0.0)
 
 
+def test_regression_move_weights_fit_the_centred_logits_to_the_tempered_advantages():
+    """move_weights="regression": the squared error of the logits, centred per state, to
+    A / T; the gradient on every logit is its residual (the advantages of a state sum to
+    0, so the centring takes nothing off), and logits that already are A / T plus a
+    constant per state have no loss."""
+    model = _model(move_weights="regression", move_temperature=0.5)
+    obs = obs_as_tensor(model.env.reset(), "cpu")
+    advantages = th.as_tensor(batch_mean_advantages(np.random.default_rng(3).normal(size=(4, 5)))).float()
+    samples = BatchMeanSamples(obs, th.zeros(4, 5, 2), advantages, th.arange(5).expand(4, 5))
+    loss, _, _ = model.compute_loss(samples)
+    with th.no_grad():
+        logits = model.policy.logits(obs)
+    residual = logits - logits.mean(1, keepdim=True) - advantages / 0.5
+    th.testing.assert_close(loss, (residual**2).mean())
+    free = (logits + 7.0).requires_grad_(True)
+    model.policy.logits = lambda _obs: free
+    model.compute_loss(samples)[0].backward()
+    th.testing.assert_close(free.grad, 2 * residual / residual.numel(), rtol=1e-4, atol=1e-6)
+    fitted = (advantages / 0.5 + th.arange(4.0)[:, None]).requires_grad_(True)
+    model.policy.logits = lambda _obs: fitted
+    assert model.compute_loss(samples)[0].item() < 1e-10
+    with pytest.raises(ValueError, match="move_weights goes with move_candidates='all'"):
+        _model(move_weights="regression", move_candidates="sample", n_action_samples=3)
+
+
 def test_epochs_and_minibatches_take_one_step_per_batch_of_each_pass(monkeypatch):
     model = _model(n_epochs=3, batch_size=3)  # 4 envs x 2 steps = 8 states: batches of 3, 3, 2
     sizes = []

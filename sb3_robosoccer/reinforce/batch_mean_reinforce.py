@@ -35,7 +35,7 @@ BRANCH_CONTINUATIONS = ("hold", "baseline", "policy")
 #: What a policy of finite moves is scored on: every move, or K moves drawn from it.
 MOVE_CANDIDATES = ("all", "sample")
 #: How ``move_candidates="all"`` weighs the moves of a state (class docstring).
-MOVE_WEIGHTS = ("policy", "uniform", "softmax")
+MOVE_WEIGHTS = ("policy", "uniform", "softmax", "regression")
 #: K when not given and the policy is a Gaussian (or draws its moves): the paper's.
 DEFAULT_SAMPLES = 8
 
@@ -125,9 +125,13 @@ class BatchMeanREINFORCE(ActorOnlyAlgorithm):
         ``softmax(A / move_temperature)``, the policy that maximises the expected
         advantage plus ``move_temperature`` times its entropy (the target of MPO and
         AWR, over every move): bounded, and it does not fade for moves the policy no
-        longer plays (the learners page says why it exists)
-    :param move_temperature: ``move_weights="softmax"``: the temperature, in the units of
-        the advantages (per-state standard deviations with ``normalize_advantage``)
+        longer plays (the learners page says why it exists);
+        ``"regression"`` fits the logits, centred per state, to ``A / move_temperature`` by
+        squared error: at its optimum the same policy as ``"softmax"``, but every move's
+        advantage counts alike, not only the best moves' share
+    :param move_temperature: ``move_weights="softmax"`` or ``"regression"``: the
+        temperature, in the units of the advantages (per-state standard deviations with
+        ``normalize_advantage``)
     :param rollout_temperature: a policy of finite moves with ``move_candidates="all"``:
         the env continues with a move drawn from ``softmax(logits / rollout_temperature)``
         (1: from the policy itself, the default; 0: its most likely move, the one
@@ -177,7 +181,7 @@ class BatchMeanREINFORCE(ActorOnlyAlgorithm):
         branch_continuation: Literal["hold", "baseline", "policy"] = "hold",
         branch_hold: int = 1,
         move_candidates: Literal["all", "sample"] | None = None,
-        move_weights: Literal["policy", "uniform", "softmax"] = "policy",
+        move_weights: Literal["policy", "uniform", "softmax", "regression"] = "policy",
         move_temperature: float = 1.0,
         rollout_temperature: float = 1.0,
         n_epochs: int = 1,
@@ -506,13 +510,18 @@ class BatchMeanREINFORCE(ActorOnlyAlgorithm):
         advantage of one decision); with ``move_weights="uniform"`` every move's term
         counts once, ``-(1/S) sum_s (1/K) sum_k A_sk log pi(k | s)``; with ``"softmax"``
         the cross-entropy to the tempered advantages' softmax, ``-(1/S) sum_s sum_k
-        softmax(A_s / T)_k log pi(k | s)``.
+        softmax(A_s / T)_k log pi(k | s)``; with ``"regression"`` the squared error of the
+        centred logits, ``(1/S) sum_s (1/K) sum_k (z_sk - mean_j z_sj - A_sk / T)^2``.
         """
         assert samples.choices is not None
         log_pi = th.log_softmax(self._move_logits(samples.observations), -1)
         log_prob = log_pi.gather(1, samples.choices)
         entropy = -(log_pi.exp() * log_pi).sum(-1)
         advantages = samples.advantages
+        if self.move_candidates == "all" and self.move_weights == "regression":
+            centred = log_pi - log_pi.mean(-1, keepdim=True)  # the logits less their mean
+            residual = centred - advantages / self.move_temperature
+            return (residual**2).mean() - self.ent_coef * entropy.mean(), log_prob, entropy
         if self.move_candidates == "all" and self.move_weights == "policy":
             advantages = advantages * log_prob.detach().exp() * advantages.shape[1]
         elif self.move_candidates == "all" and self.move_weights == "softmax":
