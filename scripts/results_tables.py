@@ -378,6 +378,8 @@ TABLES: dict[Path, Callable[[], str]] = {
     R / "learner" / "price_lookahead.md": lambda: quality_table(R / "learner" / "price_lookahead.csv"),
     R / "learner" / "crowd_price.md": lambda: quality_table(R / "learner" / "crowd_price.csv"),
     R / "learner" / "dynamic_alone.md": lambda: quality_table(R / "learner" / "dynamic_alone.csv"),
+    R / "learner" / "regression.md": lambda: quality_table(R / "learner" / "regression.csv"),
+    R / "learner" / "regression_dynamic.md": lambda: quality_table(R / "learner" / "regression_dynamic.csv"),
     R / "team" / "compare" / "table.md": lambda: _team("compare", R / "team" / "compare"),
     R / "team" / "pursuit" / "table.md": lambda: _team("pursuit", R / "team" / "pursuit"),
     R / "team" / "rounds.md": lambda: rounds_table(R / "team" / "rounds.csv"),
