@@ -5,8 +5,11 @@
 Times, on the state reached after a few random steps, the pieces ``RoboSoccerVecEnv.step``
 is made of: the teammates' baseline actions (``joint_action``), the world step
 (``transition``, of which the N-closest selection is the part that grows with the
-observed agents), the controlled agent's observation, SB3's list of ``info`` dicts, and
-the whole step. Medians of ``--repeats`` runs of ``--steps`` calls each.
+observed agents), the controlled agent's observation, SB3's list of ``info`` dicts, SB3's
+pass over them (``BaseAlgorithm._update_info_buffer``, which every SB3 algorithm makes
+after every step), and the whole step. Medians of ``--repeats`` runs of ``--steps``
+calls each. Timed alone, without ``cProfile``, whose overhead on every Python call
+makes the Python-level parts look several times larger than they are.
 """
 
 from __future__ import annotations
@@ -17,8 +20,11 @@ for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_var, "1")
 
 import argparse  # noqa: E402
+from collections import deque  # noqa: E402
+from types import SimpleNamespace  # noqa: E402
 
 import numpy as np  # noqa: E402
+from stable_baselines3.common.base_class import BaseAlgorithm  # noqa: E402
 
 from sb3_robosoccer import make_vec_env  # noqa: E402
 from sb3_robosoccer.envs.core import joint_action, step_infos  # noqa: E402
@@ -45,6 +51,8 @@ def main(argv: list[str] | None = None) -> int:
     config, state = world.config, world.state
     joint = joint_action(state, actions.astype(np.float64))
     nxt, events, entities = transition(config, state, joint, observed=slice(0, 1))
+    infos, dones = step_infos(events, nxt), np.zeros(n, dtype=bool)
+    buffers = SimpleNamespace(ep_info_buffer=deque(maxlen=100), ep_success_buffer=deque(maxlen=100))
     parts = {
         "teammates' baseline actions (joint_action)": lambda: joint_action(state, actions.astype(np.float64)),
         "world step, controlled agent observed (transition)": lambda: transition(
@@ -56,6 +64,9 @@ def main(argv: list[str] | None = None) -> int:
         "world step, every agent observed": lambda: transition(config, state, joint),
         "observation of the controlled agent (observe)": lambda: observe(config, nxt, entities, slice(0, 1)),
         "SB3 infos, a dict per env (step_infos)": lambda: step_infos(events, nxt),
+        "SB3's pass over them (BaseAlgorithm._update_info_buffer)": lambda: BaseAlgorithm._update_info_buffer(
+            buffers, infos, dones
+        ),
         "the whole VecEnv step": lambda: venv.step(actions),
     }
     print(f"{args.domain}, {n} envs, median ms of {args.repeats} runs of {args.steps} calls")
