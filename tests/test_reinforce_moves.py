@@ -102,11 +102,17 @@ def test_uniform_move_weights_give_every_logit_its_moves_advantage():
         _model(move_weights="uniform", move_candidates="sample", n_action_samples=3)
 
 
-def test_softmax_move_weights_are_the_cross_entropy_to_the_tempered_advantages():
-    model = _model(move_weights="softmax", move_temperature=0.5)
+def _every_move_scored(model):
+    """The 4 envs' first observations, batch-mean advantages of their 5 moves, and the
+    samples of an update holding them."""
     obs = obs_as_tensor(model.env.reset(), "cpu")
     advantages = th.as_tensor(batch_mean_advantages(np.random.default_rng(3).normal(size=(4, 5)))).float()
-    samples = BatchMeanSamples(obs, th.zeros(4, 5, 2), advantages, th.arange(5).expand(4, 5))
+    return obs, advantages, BatchMeanSamples(obs, th.zeros(4, 5, 2), advantages, th.arange(5).expand(4, 5))
+
+
+def test_softmax_move_weights_are_the_cross_entropy_to_the_tempered_advantages():
+    model = _model(move_weights="softmax", move_temperature=0.5)
+    obs, advantages, samples = _every_move_scored(model)
     loss, _, _ = model.compute_loss(samples)
     with th.no_grad():
         log_pi = th.log_softmax(model.policy.logits(obs), -1)
@@ -129,9 +135,7 @@ def test_regression_move_weights_fit_the_centred_logits_to_the_tempered_advantag
     0, so the centring takes nothing off), and logits that already are A / T plus a
     constant per state have no loss."""
     model = _model(move_weights="regression", move_temperature=0.5)
-    obs = obs_as_tensor(model.env.reset(), "cpu")
-    advantages = th.as_tensor(batch_mean_advantages(np.random.default_rng(3).normal(size=(4, 5)))).float()
-    samples = BatchMeanSamples(obs, th.zeros(4, 5, 2), advantages, th.arange(5).expand(4, 5))
+    obs, advantages, samples = _every_move_scored(model)
     loss, _, _ = model.compute_loss(samples)
     with th.no_grad():
         logits = model.policy.logits(obs)
