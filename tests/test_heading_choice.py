@@ -229,6 +229,7 @@ def test_imitation_loss_fits_labels():
         (None, {"lookahead": -1}, "lookahead must be an integer >= 0"),
         (None, {"lookahead": 1.5}, "lookahead must be an integer >= 0"),
         (None, {"lookahead": True}, "lookahead must be an integer >= 0"),
+        (None, {"lookahead_hold": -1}, "lookahead_hold must be an integer >= 0"),
     ],
 )
 def test_policy_bad_arguments(space, kwargs, match):
@@ -456,9 +457,12 @@ def test_clearance_policy_saves_loads_and_scores_any_number_of_slots(tmp_path):
         assert th.allclose(policy.logits(fewer), policy.logits(obs), atol=1e-6)
 
 
-def test_lookahead_gaps_are_the_true_gaps_of_held_moves_to_chasers_and_static_obstacles():
-    """Holding a move for L steps in the world: an opponent chasing the agent (no delay,
-    no noise, no turn limit: dynamic) and a static one end as the lookahead predicts."""
+@pytest.mark.parametrize("hold", [0, 1, 2])
+def test_lookahead_gaps_are_the_true_gaps_of_held_moves_to_chasers_and_static_obstacles(hold):
+    """Holding a move for L steps in the world (or ``hold`` steps, then the straight line):
+    an opponent chasing the agent (no delay, no noise, no turn limit: dynamic) and a
+    static one end as the lookahead predicts."""
+    from sb3_robosoccer.sim.baselines import baseline_actions
     from sb3_robosoccer.sim.kernels import MOTION_CHASE, MOTION_STATIC
     from sb3_robosoccer.sim.observation import observe
     from sb3_robosoccer.sim.world import World
@@ -472,7 +476,7 @@ def test_lookahead_gaps_are_the_true_gaps_of_held_moves_to_chasers_and_static_ob
     obs = th.as_tensor(observe(config, state, world.entities())[:, 0])
     slots = (obs.shape[1] - ENTITY_OWN) // ENTITY_SLOT
     L, headings = 3, 8
-    policy = _policy(slots=slots, headings=headings, lookahead=L)
+    policy = _policy(slots=slots, headings=headings, lookahead=L, lookahead_hold=hold)
     own = obs[:, :ENTITY_OWN]
     view = obs[:, ENTITY_OWN:].reshape(len(obs), slots, ENTITY_SLOT)
     gaps = policy._lookahead_gaps(obs, own, view).numpy()
@@ -484,12 +488,14 @@ def test_lookahead_gaps_are_the_true_gaps_of_held_moves_to_chasers_and_static_ob
         actions = np.zeros(state.agent_pos.shape)
         actions[:, 0] = moves[:, k]
         rolled, least = state, np.full(state.obstacle_pos.shape[:2], np.inf)
-        for _ in range(L):
+        for j in range(L):
+            if hold and j >= hold:  # then straight at the target, as the branches continue
+                actions[:, 0] = baseline_actions(rolled)[:, 0]
             rolled = transition(config, rolled, actions)[0]
             centres = np.linalg.norm(rolled.obstacle_pos - rolled.agent_pos[:, :1], axis=-1)
             gap = centres - rolled.obstacle_radius - rolled.agent_radius[:, :1]
             least = np.minimum(least, gap * s)
-        for b in range(len(obs)):
+        for b in np.nonzero(rolled.agent_progress[:, 0] == state.agent_progress[:, 0])[0]:
             for j in np.nonzero(view[b, :, 7].numpy() > 0.5)[0]:  # opponents
                 offset = (state.obstacle_pos[b] - state.agent_pos[b, 0]) * s
                 o = np.argmin(np.linalg.norm(offset - view[b, j, :2].numpy(), axis=-1))
@@ -510,7 +516,7 @@ def test_lookahead_policy_saves_loads_and_scores_any_number_of_slots(tmp_path):
     assert policy.phi_slot.in_features == ENTITY_SLOT + 7 + 14
     policy.save(tmp_path / "policy.pt")
     loaded = HeadingChoicePolicy.load(tmp_path / "policy.pt")
-    assert loaded.lookahead == 4
+    assert loaded.lookahead == 4 and loaded.lookahead_hold == 0
     obs = th.as_tensor(_obs(5, 4, seed=7, filled=np.array([1, 1, 0, 0], dtype=np.float32)))
     with th.no_grad():
         assert th.equal(loaded.logits(obs), policy.logits(obs))

@@ -45,7 +45,10 @@ its observed velocity, and with the entity chasing the agent (each step, at its 
 speed, toward where the agent is at the step's start: the chase rule of
 :mod:`sb3_robosoccer.sim.world` without a delay, a turn limit or heading noise). The
 second is right for a chaser of this agent and the first, roughly, for everything else;
-the slot's velocity tells the network which.
+the slot's velocity tells the network which. ``lookahead_hold=h`` (0 < h < L) follows the
+path of the learner's branches instead (``branch_hold: h``, ``branch_continuation:
+baseline``): every move held for h steps, then straight at the current target at the
+agent's step length.
 
 ``context=True`` lets each entity's scores depend on the others: after ``phi``'s first
 layer (and its ``ReLU``), every slot's features ``h_e`` become ``h_e + W max_e' h_e'``,
@@ -142,6 +145,8 @@ class HeadingChoicePolicy(BasePolicy):
     :param lookahead: 0 (default), or L: add every move's least predicted gap to each
         entity over L steps, constant velocity and chasing (module docstring), to the
         inputs of ``phi``
+    :param lookahead_hold: 0 (default: the move held all L steps), or h: the lookahead's
+        move held h steps, then straight at the current target (module docstring)
     :param context: add, after ``phi``'s first layer, a linear map of the max over the
         row's entities in view of that layer's features to every entity's (module
         docstring): each entity's scores then see the others
@@ -174,6 +179,7 @@ class HeadingChoicePolicy(BasePolicy):
         clearance: bool = False,
         progress: bool = False,
         lookahead: int = 0,
+        lookahead_hold: int = 0,
         context: bool = False,
         shield: float | None = None,
         shield_penalty: float | None = None,
@@ -197,8 +203,9 @@ class HeadingChoicePolicy(BasePolicy):
         _slots_of(observation_space)
         if isinstance(headings, bool) or int(headings) < 1:
             raise ValueError(f"headings must be >= 1, got {headings}")
-        if isinstance(lookahead, bool) or int(lookahead) != lookahead or int(lookahead) < 0:
-            raise ValueError(f"lookahead must be an integer >= 0, got {lookahead}")
+        for name, value in (("lookahead", lookahead), ("lookahead_hold", lookahead_hold)):
+            if isinstance(value, bool) or int(value) != value or int(value) < 0:
+                raise ValueError(f"{name} must be an integer >= 0, got {value}")
         if pooling not in POOLINGS:
             raise ValueError(f"pooling must be one of {', '.join(POOLINGS)}, got {pooling!r}")
         ix, iy = (int(i) for i in target_indices)
@@ -215,6 +222,7 @@ class HeadingChoicePolicy(BasePolicy):
         self.clearance = bool(clearance)
         self.progress = bool(progress)
         self.lookahead = int(lookahead)
+        self.lookahead_hold = int(lookahead_hold)
         self.context = bool(context)
         self.shield = None if shield is None else float(shield)
         self.shield_penalty = None if shield_penalty is None else float(shield_penalty)
@@ -273,6 +281,7 @@ class HeadingChoicePolicy(BasePolicy):
             clearance=self.clearance,
             progress=self.progress,
             lookahead=self.lookahead,
+            lookahead_hold=self.lookahead_hold,
             context=self.context,
             shield=self.shield,
             shield_penalty=self.shield_penalty,
@@ -369,9 +378,10 @@ class HeadingChoicePolicy(BasePolicy):
     @th.no_grad()
     def _lookahead_gaps(self, obs: th.Tensor, own: th.Tensor, slots: th.Tensor) -> th.Tensor:
         """(n, S, 2 (H + 1)) every move's least predicted gap to every slot's entity over
-        :attr:`lookahead` steps of the move held, the entity at its observed velocity, then
-        chasing the agent at its observed speed (:func:`~sb3_robosoccer.sim.kernels.lookahead_gaps`;
-        0 in empty slots, which no pooling reads; no parameter is involved: no gradient)."""
+        :attr:`lookahead` steps of the move (held, or :attr:`lookahead_hold` steps and then
+        straight at the target), the entity at its observed velocity, then chasing the agent
+        at its observed speed (:func:`~sb3_robosoccer.sim.kernels.lookahead_gaps`; 0 in empty
+        slots, which no pooling reads; no parameter is involved: no gradient)."""
         step = (own[:, 2, None, None] * self.moves(obs)).cpu().numpy()
         gaps = lookahead_gaps(
             slots[..., :2].cpu().numpy(),
@@ -380,6 +390,9 @@ class HeadingChoicePolicy(BasePolicy):
             (slots[..., SLOT_MASK] > 0.5).cpu().numpy(),
             step,
             self.lookahead,
+            obs[:, list(self.target_indices)].cpu().numpy(),
+            own[:, 2].cpu().numpy(),
+            self.lookahead_hold,
         )
         return th.from_numpy(gaps).to(obs.device)
 

@@ -1414,15 +1414,25 @@ def observe_worlds_parallel(*args) -> None:  # noqa: ANN002
 
 @njit(cache=True)
 def lookahead_gaps(
-    pos: np.ndarray, vel: np.ndarray, radius: np.ndarray, mask: np.ndarray, step: np.ndarray, steps: int
+    pos: np.ndarray,
+    vel: np.ndarray,
+    radius: np.ndarray,
+    mask: np.ndarray,
+    step: np.ndarray,
+    steps: int,
+    target: np.ndarray,
+    speed: np.ndarray,
+    hold: int = 0,
 ) -> np.ndarray:
     """Every move's least predicted gap to every entity over ``steps`` steps of the move
-    held (the heading policy's ``lookahead`` inputs, :mod:`sb3_robosoccer.policies.choice`).
+    (the heading policy's ``lookahead`` inputs, :mod:`sb3_robosoccer.policies.choice`).
 
     ``pos`` (n, S, 2) the entities relative to the agent, ``vel`` (n, S, 2) their
     displacements per step, ``radius`` (n, S) their radii plus the agent's, ``mask``
     (n, S) which slots hold an entity (the others get 0), ``step`` (n, K, 2) the agent's
-    displacement per step of every move. Returns (n, S, 2 K)
+    displacement per step of every move. The move is held for ``hold`` steps (0: all
+    ``steps``), then the agent steps ``speed`` (n,) straight at ``target`` (n, 2, relative
+    to it like ``pos``), as a branch of the learner's continues. Returns (n, S, 2 K)
     float32: the least gap at the end of steps 1 to ``steps`` with the entity at constant
     velocity (the first K), then with the entity chasing the agent (the last K): each
     step it moves ``min(|v|, d)`` toward where the agent is at the step's start, ``d``
@@ -1430,30 +1440,41 @@ def lookahead_gaps(
     """
     n, S = radius.shape
     K = step.shape[1]
+    held = steps if hold <= 0 else min(hold, steps)
     out = np.zeros((n, S, 2 * K), dtype=np.float32)
+    path = np.empty((steps + 1, 2))  # the agent's positions after 0 to ``steps`` steps of a move
     for i in range(n):
-        for s in range(S):
-            if not mask[i, s]:
-                continue
-            px, py = np.float64(pos[i, s, 0]), np.float64(pos[i, s, 1])
-            vx, vy = np.float64(vel[i, s, 0]), np.float64(vel[i, s, 1])
-            speed = math.sqrt(vx * vx + vy * vy)
-            r = np.float64(radius[i, s])
-            for k in range(K):
-                ux, uy = np.float64(step[i, k, 0]), np.float64(step[i, k, 1])
-                ax, ay, cx, cy = 0.0, 0.0, px, py
+        tx, ty, v = np.float64(target[i, 0]), np.float64(target[i, 1]), np.float64(speed[i])
+        for k in range(K):
+            ux, uy = np.float64(step[i, k, 0]), np.float64(step[i, k, 1])
+            ax, ay = 0.0, 0.0
+            path[0, 0], path[0, 1] = 0.0, 0.0
+            for j in range(1, steps + 1):
+                if j > held:
+                    ux, uy = _toward(ax, ay, tx, ty)
+                    ux, uy = ux * v, uy * v
+                ax, ay = ax + ux, ay + uy
+                path[j, 0], path[j, 1] = ax, ay
+            for s in range(S):
+                if not mask[i, s]:
+                    continue
+                px, py = np.float64(pos[i, s, 0]), np.float64(pos[i, s, 1])
+                vx, vy = np.float64(vel[i, s, 0]), np.float64(vel[i, s, 1])
+                chase = math.sqrt(vx * vx + vy * vy)
+                cx, cy = px, py
                 least_cv, least_chase = np.inf, np.inf  # squared distances: one root at the end
                 for j in range(1, steps + 1):
-                    ox, oy = ax - cx, ay - cy
+                    ox, oy = path[j - 1, 0] - cx, path[j - 1, 1] - cy
                     d = math.sqrt(ox * ox + oy * oy)
                     if d > 0:
-                        f = min(speed, d) / d
+                        f = min(chase, d) / d
                         cx, cy = cx + ox * f, cy + oy * f
-                    ax, ay = ax + ux, ay + uy
+                    ax, ay = path[j, 0], path[j, 1]
                     gx, gy = ax - (px + j * vx), ay - (py + j * vy)
                     least_cv = min(least_cv, gx * gx + gy * gy)
                     hx, hy = ax - cx, ay - cy
                     least_chase = min(least_chase, hx * hx + hy * hy)
+                r = np.float64(radius[i, s])
                 out[i, s, k] = math.sqrt(least_cv) - r
                 out[i, s, K + k] = math.sqrt(least_chase) - r
     return out
