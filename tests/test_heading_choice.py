@@ -488,8 +488,8 @@ def test_lookahead_gaps_are_the_true_gaps_of_held_moves_to_chasers_and_static_ob
         actions = np.zeros(state.agent_pos.shape)
         actions[:, 0] = moves[:, k]
         rolled, least = state, np.full(state.obstacle_pos.shape[:2], np.inf)
-        for j in range(L):
-            if hold and j >= hold:  # then straight at the target, as the branches continue
+        for t in range(L):
+            if hold and t >= hold:  # then straight at the target, as the branches continue
                 actions[:, 0] = baseline_actions(rolled)[:, 0]
             rolled = transition(config, rolled, actions)[0]
             centres = np.linalg.norm(rolled.obstacle_pos - rolled.agent_pos[:, :1], axis=-1)
